@@ -1,0 +1,1 @@
+//! Import flags shared by every command that reads a recording.

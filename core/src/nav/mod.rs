@@ -1,0 +1,7 @@
+//! Pedestrian navigation from a foot-mounted IMU.
+//!
+//! Shared output types live in [`output`]; the set-up calibration result in [`calib`].
+
+pub mod calib;
+pub mod output;
+pub use output::{Method, NavEvent, NavSummary, StrideRecord};

@@ -1,0 +1,1 @@
+//! The simulated shoe module: deterministic from a seed.

@@ -1,0 +1,62 @@
+//! Value types shared by every layer: one IMU sample in SI units, one GPS fix.
+
+use serde::{Deserialize, Serialize};
+
+/// Standard gravity, m/s^2 (used to convert accelerometer readings given in g).
+pub const STANDARD_GRAVITY_MPS2: f64 = 9.806_65;
+
+/// One sample of the foot module in SI units, after conversion at the edge.
+///
+/// The sensor frame is the module's own (whatever the mounting); navigation estimates the
+/// mounting from gravity during the still period at the start.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ImuSample {
+    /// Time of the sample, s, from the start of the recording (monotonic).
+    pub t_s: f64,
+    /// Specific force (accelerometer reading) in the sensor frame, m/s^2. At rest with an axis
+    /// pointing up, that axis reads about +9.81.
+    pub accel_mps2: [f64; 3],
+    /// Angular rate in the sensor frame, rad/s, right-handed.
+    pub gyro_rad_s: [f64; 3],
+    /// Force sensor under the heel, raw ADC counts (higher = more pressure), if the module has one.
+    pub fsr_heel: Option<f64>,
+    /// Force sensor under the toe/forefoot, raw ADC counts, if the module has one.
+    pub fsr_toe: Option<f64>,
+}
+
+impl ImuSample {
+    /// A sample with no force sensors.
+    pub fn new(t_s: f64, accel_mps2: [f64; 3], gyro_rad_s: [f64; 3]) -> Self {
+        Self {
+            t_s,
+            accel_mps2,
+            gyro_rad_s,
+            fsr_heel: None,
+            fsr_toe: None,
+        }
+    }
+
+    /// True when every number in the sample is finite (no NaN, no infinity).
+    pub fn is_finite(&self) -> bool {
+        self.t_s.is_finite()
+            && self.accel_mps2.iter().all(|v| v.is_finite())
+            && self.gyro_rad_s.iter().all(|v| v.is_finite())
+            && self.fsr_heel.is_none_or(f64::is_finite)
+            && self.fsr_toe.is_none_or(f64::is_finite)
+    }
+}
+
+/// One GPS fix as the phone reports it.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct GpsFix {
+    /// Time of the fix on the same time base as the IMU samples, s.
+    pub t_s: f64,
+    /// Latitude, degrees (WGS84).
+    pub lat_deg: f64,
+    /// Longitude, degrees (WGS84).
+    pub lon_deg: f64,
+    /// Altitude above the ellipsoid, m.
+    pub alt_m: f64,
+    /// Estimated horizontal accuracy (1 sigma), m.
+    pub h_acc_m: f64,
+}

@@ -1,0 +1,3 @@
+//! # plasys-mobile
+//!
+//! The app facade.

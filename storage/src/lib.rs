@@ -1,0 +1,3 @@
+//! # plasys-storage
+//!
+//! Trips in SQLite.
