@@ -159,6 +159,9 @@ pub struct NavSummary {
     pub duration_s: f64,
     /// Final position [east, north, up] from the start, m.
     pub final_position_m: [f64; 3],
+    /// Total time with no samples (link gaps, disconnects) that was not integrated across, s.
+    #[serde(default)]
+    pub gap_s: f64,
     /// One record per stance phase.
     pub track: Vec<StrideRecord>,
 }
