@@ -1,1 +1,777 @@
 //! The simulated shoe module: deterministic from a seed.
+//!
+//! [`simulate`] turns a [`WalkSpec`] (scenario, distance, gait, walker height, mounting, still
+//! period, rate, which error sources are on) into a [`SimWalk`]: the raw counts the module
+//! would send, the same converted to SI as the decoder does, the error-free signals, GPS fixes
+//! and the ground truth. Same seed, same spec: bit-identical output (ChaCha20 streams, one per
+//! error source, so that switching GPS off does not change the IMU data).
+//!
+//! Frames: navigation ENU with its origin at the module's position during the start still
+//! period and the foot's forward direction at the start along +east. Foot frame x forward
+//! (toe), y left, z up, origin at the module. Sensor frame = foot frame rotated by the
+//! mounting rotation `Rz(yaw) Ry(pitch) Rx(roll)` (a vector in the sensor frame is
+//! `R^T` times the same vector in the foot frame). The model is described in `docs/sim.md`.
+
+mod gait;
+pub mod gps;
+mod jet;
+mod motion;
+mod path;
+pub mod sensors;
+
+use std::fmt;
+use std::str::FromStr;
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha20Rng;
+use rand_distr::{Distribution, StandardNormal};
+use serde::Serialize;
+
+use crate::protocol::{DeviceInfo, RawSample};
+use crate::types::{GpsFix, ImuSample};
+
+pub use gait::{STAIR_RISER_M, STAIR_TREAD_M};
+use motion::{rot_zyx_t, FootGeometry, Motion, StrideMotion};
+pub use sensors::{ForceSensor, SensorErrors};
+
+/// Rate of [`Truth::path_m`], Hz.
+pub const TRUTH_PATH_RATE_HZ: f64 = 10.0;
+/// Largest number of IMU samples one simulation may produce (about 5.5 h at 100 Hz).
+pub const MAX_SAMPLES: usize = 2_000_000;
+
+/// What kind of walk.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Scenario {
+    /// Straight ahead along +east, `distance_m` long (stride count rounded, strides rescaled so
+    /// the distance is exact).
+    Straight,
+    /// A stadium-shaped loop (two straights, two left half circles) ending exactly at the start
+    /// pose; at least 6 strides.
+    Loop,
+    /// Legs of 2-5 strides joined by 90 degree left/right turns (from the seed), each spread over
+    /// two strides; at least 4 strides.
+    Turns,
+    /// Up a straight flight of stairs (riser [`STAIR_RISER_M`], tread [`STAIR_TREAD_M`], one body
+    /// step per stair): `distance_m` is rounded to whole strides of two treads.
+    Stairs,
+    /// A long walk: wandering heading, street corners every 50-150 m, gentle slopes, GPS outages.
+    Outdoor,
+}
+
+impl Scenario {
+    /// All scenarios.
+    pub const ALL: [Scenario; 5] = [
+        Scenario::Straight,
+        Scenario::Loop,
+        Scenario::Turns,
+        Scenario::Stairs,
+        Scenario::Outdoor,
+    ];
+
+    /// The lowercase name ("straight", ...).
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Scenario::Straight => "straight",
+            Scenario::Loop => "loop",
+            Scenario::Turns => "turns",
+            Scenario::Stairs => "stairs",
+            Scenario::Outdoor => "outdoor",
+        }
+    }
+}
+
+impl fmt::Display for Scenario {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl FromStr for Scenario {
+    type Err = SimError;
+    fn from_str(s: &str) -> Result<Self, SimError> {
+        Scenario::ALL
+            .into_iter()
+            .find(|x| x.as_str().eq_ignore_ascii_case(s.trim()))
+            .ok_or_else(|| SimError::UnknownScenario { got: s.to_owned() })
+    }
+}
+
+/// How fast the walker goes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Gait {
+    /// Slow walk: stride 0.65 x height, 90 steps/min (for 1.75 m), ~0.85 m/s.
+    Slow,
+    /// Normal walk: stride 0.83 x height, 110 steps/min, ~1.3 m/s.
+    Normal,
+    /// Fast walk: stride 0.95 x height, 125 steps/min, ~1.7 m/s.
+    Fast,
+    /// Running: stride 1.3 x height, 165 steps/min, ~3.1 m/s, stance ~36 % of the cycle.
+    Run,
+}
+
+impl Gait {
+    /// All gaits.
+    pub const ALL: [Gait; 4] = [Gait::Slow, Gait::Normal, Gait::Fast, Gait::Run];
+
+    /// The lowercase name ("slow", ...).
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Gait::Slow => "slow",
+            Gait::Normal => "normal",
+            Gait::Fast => "fast",
+            Gait::Run => "run",
+        }
+    }
+}
+
+impl fmt::Display for Gait {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl FromStr for Gait {
+    type Err = SimError;
+    fn from_str(s: &str) -> Result<Self, SimError> {
+        Gait::ALL
+            .into_iter()
+            .find(|x| x.as_str().eq_ignore_ascii_case(s.trim()))
+            .ok_or_else(|| SimError::UnknownGait { got: s.to_owned() })
+    }
+}
+
+/// Why a walk cannot be simulated.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum SimError {
+    /// A numeric field is out of its range.
+    #[error("invalid walk spec: {field} = {got}, expected {expected}")]
+    InvalidSpec {
+        /// The field of [`WalkSpec`].
+        field: &'static str,
+        /// The value given.
+        got: f64,
+        /// The accepted range.
+        expected: &'static str,
+    },
+    /// The distance is too short for the scenario's shape.
+    #[error(
+        "walk too short for scenario {scenario}: {distance_m} m gives {strides} strides, \
+         at least {min_strides} needed (about {min_distance_m:.1} m at this gait and height)"
+    )]
+    TooShort {
+        /// The scenario.
+        scenario: Scenario,
+        /// Distance asked for, m.
+        distance_m: f64,
+        /// Strides that distance gives.
+        strides: usize,
+        /// Strides the scenario needs.
+        min_strides: usize,
+        /// Distance that would do, m.
+        min_distance_m: f64,
+    },
+    /// The walk would produce too many samples.
+    #[error("walk too long: {samples} samples at {rate_hz} Hz, at most {max} (shorten the walk or lower the rate)")]
+    TooLong {
+        /// Samples it would need.
+        samples: usize,
+        /// Sample rate, Hz.
+        rate_hz: f64,
+        /// [`MAX_SAMPLES`].
+        max: usize,
+    },
+    /// Unknown scenario name.
+    #[error("unknown scenario {got:?}, expected one of straight, loop, turns, stairs, outdoor")]
+    UnknownScenario {
+        /// The name given.
+        got: String,
+    },
+    /// Unknown gait name.
+    #[error("unknown gait {got:?}, expected one of slow, normal, fast, run")]
+    UnknownGait {
+        /// The name given.
+        got: String,
+    },
+}
+
+/// What to simulate.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct WalkSpec {
+    /// Kind of walk.
+    pub scenario: Scenario,
+    /// Walk length (horizontal), m; 0 < d <= 50 km.
+    pub distance_m: f64,
+    /// Gait.
+    pub gait: Gait,
+    /// Walker height, m (1.2-2.2); sets stride length, cadence and foot size.
+    pub height_m: f64,
+    /// Seed of every random choice.
+    pub seed: u64,
+    /// Mounting of the module on the foot, roll/pitch/yaw in degrees (sensor frame = foot frame
+    /// rotated by `Rz(yaw) Ry(pitch) Rx(roll)`); `None`: drawn from the seed (roll +-10,
+    /// pitch +-20, yaw +-30 degrees).
+    pub mounting_rpy_deg: Option<[f64; 3]>,
+    /// Standing still at the start (set-up calibration), s (0-600).
+    pub still_s: f64,
+    /// Standing still at the end, s (0-600; at least one normal foot-flat).
+    pub end_still_s: f64,
+    /// Output sample rate, Hz (50-400).
+    pub rate_hz: f64,
+    /// Sensor errors on (bias, scale, noise, misalignment, impacts, quantisation); `false`:
+    /// `samples` equal `ideal` (the raw counts are still the quantised ideal signals).
+    pub sensor_errors: bool,
+    /// Produce GPS fixes.
+    pub gps: bool,
+    /// GPS outages (default: on for [`Scenario::Outdoor`] only).
+    pub gps_outages: bool,
+    /// Force sensors fitted (`false`: `fsr_*` are `None` in the samples and 0 in the counts).
+    pub force_sensors: bool,
+}
+
+impl WalkSpec {
+    /// A spec with defaults: height 1.75 m, mounting from the seed, 4 s still at the start,
+    /// 2 s at the end, 100 Hz, sensor errors, GPS and force sensors on, outages for outdoor.
+    pub fn new(scenario: Scenario, distance_m: f64, gait: Gait, seed: u64) -> Self {
+        Self {
+            scenario,
+            distance_m,
+            gait,
+            height_m: 1.75,
+            seed,
+            mounting_rpy_deg: None,
+            still_s: 4.0,
+            end_still_s: 2.0,
+            rate_hz: 100.0,
+            sensor_errors: true,
+            gps: true,
+            gps_outages: scenario == Scenario::Outdoor,
+            force_sensors: true,
+        }
+    }
+
+    fn validate(&self) -> Result<(), SimError> {
+        fn check(
+            field: &'static str,
+            got: f64,
+            lo: f64,
+            hi: f64,
+            expected: &'static str,
+        ) -> Result<(), SimError> {
+            if got.is_finite() && got >= lo && got <= hi {
+                Ok(())
+            } else {
+                Err(SimError::InvalidSpec {
+                    field,
+                    got,
+                    expected,
+                })
+            }
+        }
+        check(
+            "distance_m",
+            self.distance_m,
+            1e-3,
+            50_000.0,
+            "0 < distance_m <= 50000",
+        )?;
+        check(
+            "height_m",
+            self.height_m,
+            1.2,
+            2.2,
+            "1.2 <= height_m <= 2.2",
+        )?;
+        check("still_s", self.still_s, 0.0, 600.0, "0 <= still_s <= 600")?;
+        check(
+            "end_still_s",
+            self.end_still_s,
+            0.0,
+            600.0,
+            "0 <= end_still_s <= 600",
+        )?;
+        check("rate_hz", self.rate_hz, 50.0, 400.0, "50 <= rate_hz <= 400")?;
+        if let Some([r, p, y]) = self.mounting_rpy_deg {
+            check("mounting roll_deg", r, -180.0, 180.0, "-180 <= roll <= 180")?;
+            check("mounting pitch_deg", p, -90.0, 90.0, "-90 <= pitch <= 90")?;
+            check("mounting yaw_deg", y, -180.0, 180.0, "-180 <= yaw <= 180")?;
+        }
+        Ok(())
+    }
+}
+
+/// Ground truth of a simulated walk (module position, stances, strides, error parameters).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Truth {
+    /// Sum of the horizontal stride displacements, m.
+    pub distance_m: f64,
+    /// Foot moves (strides of the instrumented foot).
+    pub strides: u32,
+    /// Body steps = 2 x strides (the other foot's final closing step is counted: each stride of
+    /// the instrumented foot stands for two body steps).
+    pub steps: u32,
+    /// Module position at the end, ENU (e, n, u), m.
+    pub displacement_m: [f64; 3],
+    /// Foot-flat intervals `[start, end]`, s; the first is the still period, the last the end
+    /// still period. `strides + 1` entries; the foot is exactly still inside them.
+    pub stance_s: Vec<[f64; 2]>,
+    /// `[t, e, n, u]` at the start of each foot flat (module position, m), `strides + 1` rows.
+    pub stride_positions_m: Vec<[f64; 4]>,
+    /// `[t, e, n, u]` of the module at [`TRUTH_PATH_RATE_HZ`].
+    pub path_m: Vec<[f64; 4]>,
+    /// Foot heading (yaw from east towards north, not wrapped) during each foot flat, rad.
+    pub heading_rad: Vec<f64>,
+    /// Heel strikes, s (one per stride).
+    pub heel_strike_s: Vec<f64>,
+    /// Toe-offs, s (one per stride).
+    pub toe_off_s: Vec<f64>,
+    /// Mounting roll, pitch, yaw, degrees.
+    pub mounting_rpy_deg: [f64; 3],
+    /// Gait.
+    pub gait: Gait,
+    /// Scenario.
+    pub scenario: Scenario,
+    /// Walker height, m.
+    pub height_m: f64,
+    /// Seed.
+    pub seed: u64,
+    /// Nominal stride length of this walker and gait, m.
+    pub nominal_stride_m: f64,
+    /// Nominal cadence, body steps per minute.
+    pub nominal_cadence_steps_per_min: f64,
+    /// Total duration, s (the last sample is at or just before it).
+    pub duration_s: f64,
+    /// The sensor errors drawn (`None` with `sensor_errors: false`).
+    pub sensor_errors: Option<SensorErrors>,
+    /// Heel and toe force sensors (`None` without force sensors).
+    pub force_sensors: Option<[ForceSensor; 2]>,
+    /// GPS outages `[start, end]`, s.
+    pub gps_outages_s: Vec<[f64; 2]>,
+    /// Times of GPS fixes that are outliers, s.
+    pub gps_outlier_t_s: Vec<f64>,
+}
+
+impl Truth {
+    /// True if `t_s` lies in a true foot-flat interval.
+    pub fn in_stance(&self, t_s: f64) -> bool {
+        let i = self.stance_s.partition_point(|s| s[0] <= t_s);
+        i > 0 && t_s <= self.stance_s[i - 1][1]
+    }
+
+    /// Rotation from the sensor frame to ENU during the start still period (foot flat,
+    /// heading 0): the mounting rotation.
+    pub fn initial_nav_from_sensor(&self) -> nalgebra::Rotation3<f64> {
+        let [r, p, y] = self.mounting_rpy_deg.map(f64::to_radians);
+        nalgebra::Rotation3::from_euler_angles(r, p, y)
+    }
+}
+
+/// A simulated walk.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SimWalk {
+    /// The module's device info ([`DeviceInfo::thesis_module`], rate = spec rate).
+    pub device_info: DeviceInfo,
+    /// Device timestamp of the first sample, µs (sometimes close to the u32 wrap).
+    pub t0_us: u64,
+    /// Raw counts, one per sample, quantised and saturated.
+    pub raw: Vec<RawSample>,
+    /// `raw` converted to SI as the decoder does (`t_s` from 0), or the ideal signals when the
+    /// spec turns sensor errors off.
+    pub samples: Vec<ImuSample>,
+    /// Error-free specific force and angular rate at the same times, sensor frame.
+    pub ideal: Vec<ImuSample>,
+    /// GPS fixes (1 Hz, none in outages).
+    pub gps: Vec<GpsFix>,
+    /// Latitude deg, longitude deg, altitude m of the ENU origin.
+    pub gps_origin: [f64; 3],
+    /// Ground truth.
+    pub truth: Truth,
+}
+
+impl SimWalk {
+    /// Device timestamp of sample `i`, µs (not wrapped: the encoder keeps the low 32 bits).
+    pub fn timestamp_us(&self, i: usize) -> u64 {
+        self.t0_us + (i as f64 * 1e6 / self.device_info.sample_rate_hz as f64).round() as u64
+    }
+}
+
+fn rng_stream(seed: u64, stream: u64) -> ChaCha20Rng {
+    let mut r = ChaCha20Rng::seed_from_u64(seed);
+    r.set_stream(stream);
+    r
+}
+
+mod stream {
+    pub const PATH: u64 = 1;
+    pub const TIMING: u64 = 2;
+    pub const MOUNTING: u64 = 3;
+    pub const SENSOR_PARAMS: u64 = 4;
+    pub const ACCEL: u64 = 5;
+    pub const GYRO: u64 = 6;
+    pub const FSR: u64 = 7;
+    pub const IMPACT: u64 = 8;
+    pub const GPS: u64 = 9;
+    pub const DEVICE: u64 = 10;
+}
+
+fn normal(rng: &mut ChaCha20Rng) -> f64 {
+    StandardNormal.sample(rng)
+}
+
+/// Simulates a walk. Deterministic: the same spec gives bit-identical output.
+pub fn simulate(spec: &WalkSpec) -> Result<SimWalk, SimError> {
+    spec.validate()?;
+    // Running up stairs is fast stair climbing: one step per stair, no flight phase.
+    let gait_model = match (spec.scenario, spec.gait) {
+        (Scenario::Stairs, Gait::Run) => Gait::Fast,
+        (_, g) => g,
+    };
+    let gp = gait::params(gait_model, spec.height_m);
+    let plan = path::plan(
+        spec.scenario,
+        spec.distance_m,
+        gp.stride_length_m,
+        &mut rng_stream(spec.seed, stream::PATH),
+    )?;
+    let motion = build_motion(spec, &gp, &plan.poses);
+    let n_samples = (motion.end_s * spec.rate_hz).floor() as usize + 1;
+    if n_samples > MAX_SAMPLES {
+        return Err(SimError::TooLong {
+            samples: n_samples,
+            rate_hz: spec.rate_hz,
+            max: MAX_SAMPLES,
+        });
+    }
+
+    let mounting_rpy_deg = spec.mounting_rpy_deg.unwrap_or_else(|| {
+        let mut r = rng_stream(spec.seed, stream::MOUNTING);
+        [
+            r.random_range(-10.0..10.0),
+            r.random_range(-20.0..20.0),
+            r.random_range(-30.0..30.0),
+        ]
+    });
+    let mount = mounting_rpy_deg.map(f64::to_radians);
+
+    let mut device_info = DeviceInfo::thesis_module({
+        let mut r = rng_stream(spec.seed, stream::DEVICE);
+        std::array::from_fn(|_| r.random::<u8>())
+    });
+    device_info.sample_rate_hz = spec.rate_hz as f32;
+    let t0_us = {
+        let mut r = rng_stream(spec.seed, stream::DEVICE);
+        r.set_word_pos(1 << 20);
+        const WRAP: u64 = 1 << 32;
+        if r.random_bool(0.25) {
+            // Wrap the u32 microsecond counter within the first seconds of the walk.
+            let ahead = (motion.end_s.min(20.0) * 1e6) as u64;
+            WRAP - r.random_range(1..=ahead.max(2))
+        } else {
+            r.random_range(0..WRAP / 2)
+        }
+    };
+
+    let mut sensor_params_rng = rng_stream(spec.seed, stream::SENSOR_PARAMS);
+    let errors = SensorErrors::draw(&mut sensor_params_rng, spec.rate_hz);
+    let fsr = [
+        ForceSensor::draw(
+            &mut sensor_params_rng,
+            device_info.force_adc_bits,
+            spec.sensor_errors,
+        ),
+        ForceSensor::draw(
+            &mut sensor_params_rng,
+            device_info.force_adc_bits,
+            spec.sensor_errors,
+        ),
+    ];
+    let impacts = draw_impacts(spec, &gp, &motion);
+    let mut sensor = sensors::SensorState::new(
+        errors.clone(),
+        rng_stream(spec.seed, stream::ACCEL),
+        rng_stream(spec.seed, stream::GYRO),
+        spec.rate_hz,
+    );
+    let mut fsr_rng = rng_stream(spec.seed, stream::FSR);
+    let accel_max =
+        sensors::max_counts(device_info.accel_range_g, device_info.accel_scale_g_per_lsb);
+    let gyro_max = sensors::max_counts(
+        device_info.gyro_range_dps,
+        device_info.gyro_scale_dps_per_lsb,
+    );
+    let g0 = crate::types::STANDARD_GRAVITY_MPS2;
+
+    let mut raw = Vec::with_capacity(n_samples);
+    let mut samples = Vec::with_capacity(n_samples);
+    let mut ideal = Vec::with_capacity(n_samples);
+    let mut next_impact = 0;
+    for i in 0..n_samples {
+        let t = i as f64 / spec.rate_hz;
+        let k = motion.eval(t);
+        let f_s = rot_zyx_t(mount, k.specific_force_f);
+        let w_s = rot_zyx_t(mount, k.omega_f);
+        let (fsr_heel, fsr_toe) = if spec.force_sensors {
+            (
+                Some(fsr[0].ideal(k.heel_load)),
+                Some(fsr[1].ideal(k.toe_load)),
+            )
+        } else {
+            (None, None)
+        };
+        let ideal_sample = ImuSample {
+            t_s: t,
+            accel_mps2: f_s,
+            gyro_rad_s: w_s,
+            fsr_heel,
+            fsr_toe,
+        };
+        ideal.push(ideal_sample);
+
+        let (accel_meas, gyro_meas) = if spec.sensor_errors {
+            while next_impact < impacts.len()
+                && impacts[next_impact].t_s + sensors::Impact::LENGTH_S < t
+            {
+                next_impact += 1;
+            }
+            let mut fa = k.specific_force_f;
+            let mut wa = k.omega_f;
+            for imp in impacts[next_impact..].iter().take_while(|imp| imp.t_s <= t) {
+                let sh = imp.shape(t);
+                for j in 0..3 {
+                    fa[j] += sh * imp.accel_f[j];
+                    wa[j] += sh * imp.gyro_f[j];
+                }
+            }
+            (
+                sensor.accel(rot_zyx_t(mount, fa)),
+                sensor.gyro(rot_zyx_t(mount, wa)),
+            )
+        } else {
+            (f_s, w_s)
+        };
+        let accel = accel_meas
+            .map(|a| sensors::quantize(a / g0, device_info.accel_scale_g_per_lsb, accel_max));
+        let gyro = gyro_meas.map(|w| {
+            sensors::quantize(w.to_degrees(), device_info.gyro_scale_dps_per_lsb, gyro_max)
+        });
+        let (heel_counts, toe_counts) = if spec.force_sensors {
+            if spec.sensor_errors {
+                (
+                    fsr[0].measure(k.heel_load, &mut fsr_rng),
+                    fsr[1].measure(k.toe_load, &mut fsr_rng),
+                )
+            } else {
+                (
+                    fsr[0].ideal(k.heel_load).round() as u16,
+                    fsr[1].ideal(k.toe_load).round() as u16,
+                )
+            }
+        } else {
+            (0, 0)
+        };
+        let r = RawSample {
+            accel,
+            gyro,
+            fsr_heel: heel_counts,
+            fsr_toe: toe_counts,
+        };
+        raw.push(r);
+        samples.push(if spec.sensor_errors {
+            ImuSample {
+                t_s: t,
+                accel_mps2: accel.map(|c| sensors::accel_counts_to_mps2(c, &device_info)),
+                gyro_rad_s: gyro.map(|c| sensors::gyro_counts_to_rad_s(c, &device_info)),
+                fsr_heel: spec.force_sensors.then_some(f64::from(heel_counts)),
+                fsr_toe: spec.force_sensors.then_some(f64::from(toe_counts)),
+            }
+        } else {
+            ideal_sample
+        });
+    }
+
+    let gps_origin = {
+        let mut r = rng_stream(spec.seed, stream::GPS);
+        r.set_word_pos(1 << 20);
+        [
+            r.random_range(-60.0..60.0),
+            r.random_range(-180.0..180.0),
+            r.random_range(0.0..500.0),
+        ]
+    };
+    let gps_run = if spec.gps {
+        gps::simulate_gps(
+            &mut rng_stream(spec.seed, stream::GPS),
+            gps_origin,
+            motion.end_s,
+            spec.gps_outages,
+            |t| motion.eval(t).pos,
+        )
+    } else {
+        gps::GpsRun::default()
+    };
+
+    let truth = build_truth(spec, &gp, &motion, mounting_rpy_deg, errors, fsr, &gps_run);
+    tracing::debug!(
+        scenario = %spec.scenario,
+        gait = %spec.gait,
+        strides = truth.strides,
+        samples = raw.len(),
+        "simulated walk"
+    );
+    Ok(SimWalk {
+        device_info,
+        t0_us,
+        raw,
+        samples,
+        ideal,
+        gps: gps_run.fixes,
+        gps_origin,
+        truth,
+    })
+}
+
+/// Timing of every stride (with natural variability) on the planned poses.
+fn build_motion(spec: &WalkSpec, gp: &gait::GaitParams, poses: &[motion::Pose]) -> Motion {
+    let mut rng = rng_stream(spec.seed, stream::TIMING);
+    let stairs = spec.scenario == Scenario::Stairs;
+    // Stair climbing is slower (~90 steps/min walking, at most ~2 steps/s running).
+    let stride_s = if stairs {
+        (1.25 * gp.stride_s()).max(0.95)
+    } else {
+        gp.stride_s()
+    };
+    let mut t = spec.still_s;
+    let n = poses.len().saturating_sub(1);
+    let mut strides = Vec::with_capacity(n);
+    for k in 0..n {
+        let ts = stride_s * (1.0 + 0.02 * normal(&mut rng)).clamp(0.93, 1.07);
+        let amp = |rng: &mut ChaCha20Rng| (1.0 + 0.05 * normal(rng)).clamp(0.85, 1.15);
+        let (from, to) = (poses[k], poses[k + 1]);
+        let climb = (to.pos[2] - from.pos[2]).max(0.0);
+        let t_heel_off = t;
+        let t_toe_off = t_heel_off + ts * gp.frac_heel_off;
+        let t_heel_strike = t_toe_off + ts * gp.frac_swing;
+        let t_foot_flat = t_heel_strike + ts * gp.frac_loading;
+        let flat = ts * gp.frac_flat;
+        let t_flat_end = t_foot_flat
+            + if k + 1 == n {
+                flat.max(spec.end_still_s)
+            } else {
+                flat
+            };
+        strides.push(StrideMotion {
+            t_heel_off,
+            t_toe_off,
+            t_heel_strike,
+            t_foot_flat,
+            t_flat_end,
+            from,
+            to,
+            pitch_toe_off_rad: gp.pitch_toe_off_rad * amp(&mut rng),
+            pitch_heel_strike_rad: gp.pitch_heel_strike_rad * amp(&mut rng),
+            lift_m: gp.lift_m * amp(&mut rng) + 0.5 * climb,
+            roll_rad: (3.0f64.to_radians() * normal(&mut rng)).clamp(-0.15, 0.15),
+        });
+        t = t_flat_end;
+    }
+    let end_s = if n == 0 {
+        spec.still_s + spec.end_still_s
+    } else {
+        t
+    };
+    Motion {
+        geom: FootGeometry::for_height(spec.height_m),
+        start: poses.first().copied().unwrap_or(motion::Pose {
+            pos: [0.0; 3],
+            heading_rad: 0.0,
+        }),
+        strides,
+        end_s,
+    }
+}
+
+fn draw_impacts(spec: &WalkSpec, gp: &gait::GaitParams, motion: &Motion) -> Vec<sensors::Impact> {
+    let mut rng = rng_stream(spec.seed, stream::IMPACT);
+    motion
+        .strides
+        .iter()
+        .map(|s| {
+            let a = gp.impact_mps2 * (1.0 + 0.25 * normal(&mut rng)).clamp(0.3, 1.8);
+            let side = 0.1 * normal(&mut rng);
+            let dir = [-0.35, side, 1.0];
+            let norm = (dir[0] * dir[0] + dir[1] * dir[1] + dir[2] * dir[2]).sqrt();
+            sensors::Impact {
+                t_s: s.t_heel_strike,
+                accel_f: dir.map(|d| a * d / norm),
+                gyro_f: [
+                    0.01 * a * normal(&mut rng),
+                    0.04 * a,
+                    0.01 * a * normal(&mut rng),
+                ],
+            }
+        })
+        .collect()
+}
+
+fn build_truth(
+    spec: &WalkSpec,
+    gp: &gait::GaitParams,
+    motion: &Motion,
+    mounting_rpy_deg: [f64; 3],
+    errors: SensorErrors,
+    fsr: [ForceSensor; 2],
+    gps_run: &gps::GpsRun,
+) -> Truth {
+    let mut stance_s = vec![[
+        0.0,
+        motion
+            .strides
+            .first()
+            .map_or(motion.end_s, |s| s.t_heel_off),
+    ]];
+    let p0 = motion.start.pos;
+    let mut stride_positions_m = vec![[0.0, p0[0], p0[1], p0[2]]];
+    let mut heading_rad = vec![motion.start.heading_rad];
+    let mut distance_m = 0.0;
+    for s in &motion.strides {
+        stance_s.push([s.t_foot_flat, s.t_flat_end]);
+        let p = s.to.pos;
+        stride_positions_m.push([s.t_foot_flat, p[0], p[1], p[2]]);
+        heading_rad.push(s.to.heading_rad);
+        distance_m += (p[0] - s.from.pos[0]).hypot(p[1] - s.from.pos[1]);
+    }
+    let n_path = (motion.end_s * TRUTH_PATH_RATE_HZ).floor() as usize + 1;
+    let path_m = (0..n_path)
+        .map(|i| {
+            let t = i as f64 / TRUTH_PATH_RATE_HZ;
+            let p = motion.eval(t).pos;
+            [t, p[0], p[1], p[2]]
+        })
+        .collect();
+    let strides = motion.strides.len() as u32;
+    Truth {
+        distance_m,
+        strides,
+        steps: 2 * strides,
+        displacement_m: motion.strides.last().map_or(p0, |s| s.to.pos),
+        stance_s,
+        stride_positions_m,
+        path_m,
+        heading_rad,
+        heel_strike_s: motion.strides.iter().map(|s| s.t_heel_strike).collect(),
+        toe_off_s: motion.strides.iter().map(|s| s.t_toe_off).collect(),
+        mounting_rpy_deg,
+        gait: spec.gait,
+        scenario: spec.scenario,
+        height_m: spec.height_m,
+        seed: spec.seed,
+        nominal_stride_m: gp.stride_length_m,
+        nominal_cadence_steps_per_min: gp.cadence_steps_per_min,
+        duration_s: motion.end_s,
+        sensor_errors: spec.sensor_errors.then_some(errors),
+        force_sensors: spec.force_sensors.then_some(fsr),
+        gps_outages_s: gps_run.outages_s.clone(),
+        gps_outlier_t_s: gps_run.outlier_t_s.clone(),
+    }
+}
