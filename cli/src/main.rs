@@ -26,6 +26,7 @@ struct Cli {
 }
 
 #[derive(Subcommand, Debug)]
+#[allow(clippy::large_enum_variant)] // parsed once per run
 enum Command {
     /// Run the main job on its embedded default: a simulated walk through the whole pipeline.
     Demo(cmd_demo::Args),
