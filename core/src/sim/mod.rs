@@ -50,7 +50,7 @@ pub enum Scenario {
     /// pose; at least 6 strides.
     Loop,
     /// Legs of 2-5 strides joined by 90 degree left/right turns (from the seed), each spread over
-    /// two strides; at least 4 strides.
+    /// two strides; at least 5 strides (one turn).
     Turns,
     /// Up a straight flight of stairs (riser [`STAIR_RISER_M`], tread [`STAIR_TREAD_M`], one body
     /// step per stair): `distance_m` is rounded to whole strides of two treads.
@@ -228,6 +228,9 @@ pub struct WalkSpec {
     pub gps_outages: bool,
     /// Force sensors fitted (`false`: `fsr_*` are `None` in the samples and 0 in the counts).
     pub force_sensors: bool,
+    /// Multiplier of the heel-strike impact transients (1 = typical for the gait: ~2-4 g
+    /// walking, ~8 g running; 0 = none). Only with `sensor_errors`.
+    pub impact_scale: f64,
 }
 
 impl WalkSpec {
@@ -248,6 +251,7 @@ impl WalkSpec {
             gps: true,
             gps_outages: scenario == Scenario::Outdoor,
             force_sensors: true,
+            impact_scale: 1.0,
         }
     }
 
@@ -292,6 +296,13 @@ impl WalkSpec {
             "0 <= end_still_s <= 600",
         )?;
         check("rate_hz", self.rate_hz, 50.0, 400.0, "50 <= rate_hz <= 400")?;
+        check(
+            "impact_scale",
+            self.impact_scale,
+            0.0,
+            10.0,
+            "0 <= impact_scale <= 10",
+        )?;
         if let Some([r, p, y]) = self.mounting_rpy_deg {
             check("mounting roll_deg", r, -180.0, 180.0, "-180 <= roll <= 180")?;
             check("mounting pitch_deg", p, -90.0, 90.0, "-90 <= pitch <= 90")?;
@@ -697,7 +708,9 @@ fn draw_impacts(spec: &WalkSpec, gp: &gait::GaitParams, motion: &Motion) -> Vec<
         .strides
         .iter()
         .map(|s| {
-            let a = gp.impact_mps2 * (1.0 + 0.25 * normal(&mut rng)).clamp(0.3, 1.8);
+            let a = spec.impact_scale
+                * gp.impact_mps2
+                * (1.0 + 0.25 * normal(&mut rng)).clamp(0.3, 1.8);
             let side = 0.1 * normal(&mut rng);
             let dir = [-0.35, side, 1.0];
             let norm = (dir[0] * dir[0] + dir[1] * dir[1] + dir[2] * dir[2]).sqrt();

@@ -133,7 +133,7 @@ fn plan_loop(distance_m: f64, stride_m: f64) -> Result<Vec<Pose>, SimError> {
     Ok(poses)
 }
 
-/// Legs of 3-6 strides joined by 90 degree turns (left or right, from the seed) spread over
+/// Legs of 2-5 strides (the last one up to 7) joined by 90 degree turns (left or right, from the seed) spread over
 /// two strides.
 fn plan_turns(
     distance_m: f64,
@@ -141,7 +141,7 @@ fn plan_turns(
     rng: &mut ChaCha20Rng,
 ) -> Result<Vec<Pose>, SimError> {
     let n = stride_count(distance_m, stride_m);
-    const MIN: usize = 4;
+    const MIN: usize = 5;
     if n < MIN {
         return Err(too_short(Scenario::Turns, distance_m, n, MIN, stride_m));
     }
@@ -149,14 +149,19 @@ fn plan_turns(
     let mut h: f64 = 0.0;
     let mut k = 0;
     while k < n {
-        let leg = rng.random_range(2..=5usize).min(n - k);
+        let mut leg = rng.random_range(2..=5usize).min(n - k);
+        if n - k - leg < 3 {
+            // Too little left for a turn and a stride after it: finish on this leg (but the
+            // first leg always leaves room for one turn).
+            leg = if k == 0 { n - 3 } else { n - k };
+        }
         for _ in 0..leg {
             headings.push(h);
         }
         k += leg;
-        let side = if rng.random_bool(0.5) { 1.0 } else { -1.0 };
-        for _ in 0..2 {
-            if k < n {
+        if k < n {
+            let side = if rng.random_bool(0.5) { 1.0 } else { -1.0 };
+            for _ in 0..2 {
                 h += side * PI / 4.0;
                 headings.push(h);
                 k += 1;
