@@ -533,3 +533,49 @@ fn invalid_specs_are_rejected_with_evidence() {
         Err(SimError::UnknownScenario { .. })
     ));
 }
+
+// ---------------------------------------------------------------- robustness
+
+mod robustness {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn any_f64() -> impl Strategy<Value = f64> {
+        prop_oneof![
+            Just(f64::NAN),
+            Just(f64::INFINITY),
+            Just(-1.0),
+            Just(0.0),
+            -1e6..1e6f64,
+        ]
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(128))]
+        /// Any spec gives a walk or a typed error, never a panic; a walk is always finite.
+        #[test]
+        fn any_spec_simulates_or_is_rejected(
+            scenario in prop::sample::select(Scenario::ALL.to_vec()),
+            gait in prop::sample::select(Gait::ALL.to_vec()),
+            distance in prop_oneof![any_f64(), 0.0..12.0f64],
+            height in prop_oneof![any_f64(), 1.2..2.2f64],
+            rate in prop_oneof![any_f64(), 50.0..400.0f64],
+            still in prop_oneof![any_f64(), 0.0..2.0f64],
+            mount in prop::option::of((any_f64(), -90.0..90.0f64, -180.0..180.0f64)),
+            seed in any::<u64>(),
+        ) {
+            let mut spec = WalkSpec::new(scenario, distance, gait, seed);
+            spec.height_m = height;
+            spec.rate_hz = rate;
+            spec.still_s = still;
+            spec.end_still_s = 0.5;
+            spec.mounting_rpy_deg = mount.map(|(r, p, y)| [r, p, y]);
+            if let Ok(w) = simulate(&spec) {
+                prop_assert!(w.samples.iter().all(|s| s.is_finite()));
+                prop_assert!(w.ideal.iter().all(|s| s.is_finite()));
+                prop_assert_eq!(w.truth.stance_s.len(), w.truth.strides as usize + 1);
+                prop_assert!(w.gps.iter().all(|f| f.lat_deg.abs() <= 90.0 && f.h_acc_m > 0.0));
+            }
+        }
+    }
+}

@@ -25,7 +25,7 @@ use std::str::FromStr;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha20Rng;
 use rand_distr::{Distribution, StandardNormal};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::protocol::{DeviceInfo, RawSample};
 use crate::types::{GpsFix, ImuSample};
@@ -40,7 +40,7 @@ pub const TRUTH_PATH_RATE_HZ: f64 = 10.0;
 pub const MAX_SAMPLES: usize = 2_000_000;
 
 /// What kind of walk.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Scenario {
     /// Straight ahead along +east, `distance_m` long (stride count rounded, strides rescaled so
@@ -98,7 +98,7 @@ impl FromStr for Scenario {
 }
 
 /// How fast the walker goes.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Gait {
     /// Slow walk: stride 0.65 x height, 90 steps/min (for 1.75 m), ~0.85 m/s.
@@ -197,7 +197,7 @@ pub enum SimError {
 }
 
 /// What to simulate.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct WalkSpec {
     /// Kind of walk.
     pub scenario: Scenario,
