@@ -199,7 +199,18 @@ fn stride_count_matches_the_still_phases_of_the_ideal_signals() {
         let phases = still.windows(2).filter(|p| p[1] && !p[0]).count() + usize::from(still[0]);
         assert_eq!(phases, w.truth.strides as usize + 1, "{scenario}");
         for (s, st) in w.ideal.iter().zip(&still) {
-            assert_eq!(w.truth.in_stance(s.t_s), *st, "{scenario} at {} s", s.t_s);
+            // Exactly still in every true stance; moving elsewhere, except within a few
+            // samples of a boundary where the smooth motion starts or ends.
+            let near_boundary = w
+                .truth
+                .stance_s
+                .iter()
+                .any(|p| (s.t_s - p[0]).abs() < 0.03 || (s.t_s - p[1]).abs() < 0.03);
+            if w.truth.in_stance(s.t_s) {
+                assert!(*st, "{scenario} at {} s", s.t_s);
+            } else if !near_boundary {
+                assert!(!*st, "{scenario} at {} s", s.t_s);
+            }
         }
     }
 }

@@ -135,6 +135,26 @@ pub(crate) fn step(t: f64, t0: f64, duration: f64) -> Jet {
     Jet::ramp(t, t0, duration).map(smoothstep7(Jet::ramp(t, t0, duration).v))
 }
 
+/// The smooth step on warped time `u^p` (`p >= 1`): same end conditions as [`smoothstep7`]
+/// (C3), but the rate peaks later (at `u = 0.73` for `p = 2`), as the foot's heel-off rotation
+/// does. Returns value, first and second derivative with respect to `u`.
+pub(crate) fn smoothstep7_late(u: f64, p: f64) -> (f64, f64, f64) {
+    if u <= 0.0 || u >= 1.0 {
+        return smoothstep7(u);
+    }
+    let w = u.powf(p);
+    let w1 = p * u.powf(p - 1.0);
+    let w2 = p * (p - 1.0) * u.powf(p - 2.0);
+    let (s, s1, s2) = smoothstep7(w);
+    (s, s1 * w1, s2 * w1 * w1 + s1 * w2)
+}
+
+/// [`smoothstep7_late`] of time `t` from `t0` over `duration`, as a jet in `t`.
+pub(crate) fn step_late(t: f64, t0: f64, duration: f64, p: f64) -> Jet {
+    let u = Jet::ramp(t, t0, duration);
+    u.map(smoothstep7_late(u.v, p))
+}
+
 /// A smooth pulse of time: 0 before `a`, rising to 1 at `p`, back to 0 at `b` and after
 /// (`a < p < b`). C3.
 pub(crate) fn pulse(t: f64, a: f64, p: f64, b: f64) -> Jet {
@@ -174,6 +194,15 @@ mod tests {
             assert!((0.0..=1.0).contains(&s));
         }
         assert_eq!(smoothstep7(0.5).0, 0.5);
+        for &u in &[0.1, 0.3, 0.5, 0.77, 0.95] {
+            let (_, s1, s2) = smoothstep7_late(u, 1.7);
+            let (sp, s1p, _) = smoothstep7_late(u + h, 1.7);
+            let (sm, s1m, _) = smoothstep7_late(u - h, 1.7);
+            assert!((s1 - (sp - sm) / (2.0 * h)).abs() < 1e-6, "u={u}");
+            assert!((s2 - (s1p - s1m) / (2.0 * h)).abs() < 1e-5, "u={u}");
+        }
+        let (s, s1, s2) = smoothstep7_late(1.0 - 1e-9, 2.0);
+        assert!((s - 1.0).abs() < 1e-12 && s1.abs() < 1e-12 && s2.abs() < 1e-9);
     }
 
     #[test]

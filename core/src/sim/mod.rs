@@ -652,6 +652,8 @@ fn build_motion(spec: &WalkSpec, gp: &gait::GaitParams, poses: &[motion::Pose]) 
     } else {
         gp.stride_s()
     };
+    // Climbing stairs, the foot lands nearly flat on the tread and rolls off less.
+    let stair_pitch = if stairs { 0.6 } else { 1.0 };
     let mut t = spec.still_s;
     let n = poses.len().saturating_sub(1);
     let mut strides = Vec::with_capacity(n);
@@ -679,8 +681,8 @@ fn build_motion(spec: &WalkSpec, gp: &gait::GaitParams, poses: &[motion::Pose]) 
             t_flat_end,
             from,
             to,
-            pitch_toe_off_rad: gp.pitch_toe_off_rad * amp(&mut rng),
-            pitch_heel_strike_rad: gp.pitch_heel_strike_rad * amp(&mut rng),
+            pitch_toe_off_rad: gp.pitch_toe_off_rad * stair_pitch * amp(&mut rng),
+            pitch_heel_strike_rad: gp.pitch_heel_strike_rad * stair_pitch * amp(&mut rng),
             lift_m: gp.lift_m * amp(&mut rng) + 0.5 * climb,
             roll_rad: (3.0f64.to_radians() * normal(&mut rng)).clamp(-0.15, 0.15),
         });

@@ -6,7 +6,7 @@
 //! the module. Foot attitude `R = Rz(yaw) Ry(pitch) Rx(roll)`; positive pitch is toe down
 //! (heel up).
 
-use super::jet::{pulse, rotate_zyx, step, Jet, Jet3};
+use super::jet::{pulse, rotate_zyx, step, step_late, Jet, Jet3};
 use crate::types::STANDARD_GRAVITY_MPS2;
 
 /// Where the foot rests during a foot-flat phase: the module's position and the foot heading.
@@ -86,6 +86,11 @@ pub(crate) struct Kinematics {
     pub toe_load: f64,
 }
 
+/// Peak pitch comes this fraction of the swing after toe-off.
+const PITCH_PEAK_AFTER_TOE_OFF: f64 = 0.08;
+/// Time warp of the heel-off rotation (1 = symmetric smooth step; larger = rate peaks later).
+const HEEL_OFF_WARP: f64 = 1.6;
+
 /// Load levels while standing still.
 const HEEL_STAND: f64 = 0.6;
 const TOE_STAND: f64 = 0.4;
@@ -135,8 +140,13 @@ impl Motion {
         let swing_s = s.t_heel_strike - s.t_toe_off;
         let yaw = Jet::c(s.from.heading_rad)
             + step(t, s.t_heel_off, move_s) * (s.to.heading_rad - s.from.heading_rad);
+        // Toe-down rotation accelerating through heel-off (rate peaks near toe-off), peak pitch
+        // just after toe-off, then toe up through swing and down again about the heel.
+        let p1 = s.t_toe_off + PITCH_PEAK_AFTER_TOE_OFF * swing_s;
         let p2 = s.t_heel_strike - 0.1 * swing_s;
-        let pitch = pulse(t, s.t_heel_off, s.t_toe_off, s.t_heel_strike) * s.pitch_toe_off_rad
+        let rise = step_late(t, s.t_heel_off, p1 - s.t_heel_off, HEEL_OFF_WARP);
+        let fall = step(t, p1, s.t_heel_strike - p1);
+        let pitch = (rise - fall) * s.pitch_toe_off_rad
             - pulse(t, s.t_toe_off, p2, s.t_foot_flat) * s.pitch_heel_strike_rad;
         let roll = pulse(t, s.t_toe_off, s.t_toe_off + 0.5 * swing_s, s.t_heel_strike) * s.roll_rad;
         let sigma = step(t, s.t_toe_off, swing_s);
