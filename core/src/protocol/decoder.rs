@@ -210,7 +210,7 @@ impl Decoder {
     /// Bytes held, waiting for the rest of a frame (at most [`MAX_FRAME_LEN`](super::frame::MAX_FRAME_LEN) - 1 once
     /// [`Decoder::poll`] returned `None`).
     pub fn buffered_len(&self) -> usize {
-        self.buf.len() - self.pos + self.pending.as_ref().map_or(0, Frame::wire_len)
+        self.buf.len() - self.pos
     }
 
     /// Stream offset of the next byte the decoder will look at.

@@ -1,0 +1,240 @@
+//! The raw frame log: round trip, exact replay, truncated logs, bad headers.
+
+use hex_literal::hex;
+use plasys_core::protocol::framelog::{FRAMELOG_HEADER_LEN, RECORD_HEADER_LEN};
+use plasys_core::protocol::{
+    decode_all, notify_chunks, replay, Decoder, DeviceInfo, Encoder, FrameError, FrameLogError,
+    FrameLogReader, FrameLogWriter, LogRecord, RawSample,
+};
+
+fn info() -> DeviceInfo {
+    DeviceInfo::thesis_module(hex!("de ad be ef 00 00 00 01"))
+}
+
+/// A 3 s recording at 100 Hz, 5 samples a frame, cut into 20-byte notifications; one
+/// notification dropped in the middle so the log holds a gap.
+fn notifications() -> Vec<Vec<u8>> {
+    let mut e = Encoder::new(100.0).with_samples_per_frame(5);
+    let samples: Vec<RawSample> = (0..300)
+        .map(|k| RawSample {
+            accel: [k as i16, 0, 256],
+            gyro: [0, -(k as i16), 0],
+            fsr_heel: 100,
+            fsr_toe: 900,
+        })
+        .collect();
+    let mut n = notify_chunks(&e.encode(0, &samples), 20);
+    n.remove(n.len() / 2);
+    n
+}
+
+fn write_log(notes: &[Vec<u8>]) -> Vec<u8> {
+    let mut w = FrameLogWriter::new(Vec::new(), &info()).expect("header");
+    for (k, n) in notes.iter().enumerate() {
+        w.write_record(1_000 + k as u64 * 2_500, n).expect("record");
+    }
+    assert_eq!(w.records(), notes.len() as u64);
+    w.into_inner().expect("flush")
+}
+
+#[test]
+fn header_layout_is_as_documented() {
+    let log = write_log(&[]);
+    let di = info().encode();
+    assert_eq!(&log[..8], b"PLASFLOG");
+    assert_eq!(&log[8..10], &[1, 0]);
+    assert_eq!(&log[10..12], &(di.len() as u16).to_le_bytes());
+    assert_eq!(&log[12..], di.as_slice());
+    let one = {
+        let mut w = FrameLogWriter::new(Vec::new(), &info()).expect("header");
+        w.write_record(0x0102_0304_0506_0708, &[0xAA, 0xBB])
+            .expect("rec");
+        w.into_inner().expect("flush")
+    };
+    assert_eq!(
+        &one[log.len()..],
+        hex!("08 07 06 05 04 03 02 01  02 00  aa bb")
+    );
+}
+
+#[test]
+fn round_trip_keeps_every_byte_and_time() {
+    let notes = notifications();
+    let log = write_log(&notes);
+    let reader = FrameLogReader::new(log.as_slice()).expect("header");
+    assert_eq!(reader.device_info(), &info());
+    assert_eq!(reader.device_info_bytes(), info().encode().as_slice());
+    let records: Vec<LogRecord> = reader.map(|r| r.expect("complete")).collect();
+    assert_eq!(records.len(), notes.len());
+    for (k, (r, n)) in records.iter().zip(&notes).enumerate() {
+        assert_eq!(&r.bytes, n);
+        assert_eq!(r.arrival_us, 1_000 + k as u64 * 2_500);
+    }
+}
+
+#[test]
+fn replay_equals_live_decoding() {
+    let notes = notifications();
+    let log = write_log(&notes);
+    // Live: the decoder fed the notifications as they came.
+    let mut live = Decoder::for_device(&info());
+    let mut live_out = Vec::new();
+    for n in &notes {
+        live.push(n);
+        while let Some(ev) = live.poll() {
+            live_out.push(ev);
+        }
+    }
+    // Replay from the log.
+    let mut reader = FrameLogReader::new(log.as_slice()).expect("header");
+    let mut dec = Decoder::for_device(reader.device_info());
+    let mut out = Vec::new();
+    let mut arrivals = Vec::new();
+    let summary = replay(&mut reader, &mut dec, |t, ev| {
+        arrivals.push(t);
+        out.push(ev);
+    })
+    .expect("clean log");
+    assert_eq!(summary.records, notes.len() as u64);
+    assert_eq!(out, live_out);
+    assert_eq!(dec.stats(), live.stats());
+    assert!(arrivals.windows(2).all(|w| w[0] <= w[1]));
+    // The dropped notification tore one frame: the frame after it comes with a gap.
+    assert_eq!(dec.stats().gaps, 1);
+    assert!(out
+        .iter()
+        .any(|e| matches!(e, Err(FrameError::SequenceGap { .. }))));
+    assert!(dec.stats().frames >= 57);
+}
+
+#[test]
+fn truncated_log_yields_every_complete_record_then_the_offset() {
+    let notes: Vec<Vec<u8>> = notifications().into_iter().take(6).collect();
+    let log = write_log(&notes);
+    let header = FRAMELOG_HEADER_LEN + info().encode().len();
+    // Record k starts at `starts[k]`.
+    let mut starts = vec![header];
+    for n in &notes {
+        let last = *starts.last().expect("non-empty");
+        starts.push(last + RECORD_HEADER_LEN + n.len());
+    }
+    assert_eq!(*starts.last().expect("end"), log.len());
+    for cut in header..log.len() {
+        let reader = FrameLogReader::new(&log[..cut]).expect("header intact");
+        let (records, err) = reader.read_all();
+        let complete = starts.iter().skip(1).filter(|&&s| s <= cut).count();
+        assert_eq!(records.len(), complete, "cut {cut}");
+        assert_eq!(records, write_back(&notes[..complete]));
+        match err {
+            None => assert_eq!(cut, starts[complete], "clean end only at a record boundary"),
+            Some(FrameLogError::Truncated {
+                offset,
+                what,
+                expected,
+                got,
+            }) => {
+                assert_eq!(offset, starts[complete] as u64, "cut {cut}");
+                assert_eq!(what, "record");
+                assert_eq!(got, cut - starts[complete]);
+                assert!(expected > got);
+            }
+            Some(other) => panic!("cut {cut}: {other}"),
+        }
+    }
+}
+
+fn write_back(notes: &[Vec<u8>]) -> Vec<LogRecord> {
+    notes
+        .iter()
+        .enumerate()
+        .map(|(k, n)| LogRecord {
+            arrival_us: 1_000 + k as u64 * 2_500,
+            bytes: n.clone(),
+        })
+        .collect()
+}
+
+#[test]
+fn replay_of_a_truncated_log_decodes_what_is_there_then_errors() {
+    let notes = notifications();
+    let log = write_log(&notes);
+    let cut = log.len() - 7;
+    let mut reader = FrameLogReader::new(&log[..cut]).expect("header");
+    let mut dec = Decoder::new();
+    let mut frames = 0;
+    let res = replay(&mut reader, &mut dec, |_, ev| {
+        frames += usize::from(ev.is_ok())
+    });
+    assert!(matches!(res, Err(FrameLogError::Truncated { .. })));
+    assert!(frames >= 55, "{frames}");
+}
+
+#[test]
+fn truncated_header_and_bad_headers_are_typed() {
+    let log = write_log(&[]);
+    for cut in 0..log.len() {
+        match FrameLogReader::new(&log[..cut]) {
+            Err(FrameLogError::Truncated { offset, what, .. }) => {
+                if cut < FRAMELOG_HEADER_LEN {
+                    assert_eq!((offset, what), (0, "file header"));
+                } else {
+                    assert_eq!((offset, what), (12, "device info"));
+                }
+            }
+            other => panic!("cut {cut}: {other:?}"),
+        }
+    }
+    let mut bad = log.clone();
+    bad[0] = b'X';
+    assert!(matches!(
+        FrameLogReader::new(bad.as_slice()),
+        Err(FrameLogError::BadMagic { .. })
+    ));
+    let mut bad = log.clone();
+    bad[8] = 9;
+    assert!(matches!(
+        FrameLogReader::new(bad.as_slice()),
+        Err(FrameLogError::UnsupportedVersion {
+            got: 9,
+            supported: 1
+        })
+    ));
+    let mut bad = log;
+    bad[12] = 7; // device info protocol version
+    assert!(matches!(
+        FrameLogReader::new(bad.as_slice()),
+        Err(FrameLogError::DeviceInfo(_))
+    ));
+}
+
+#[test]
+fn oversized_record_is_refused_by_the_writer() {
+    let mut w = FrameLogWriter::new(Vec::new(), &info()).expect("header");
+    assert!(matches!(
+        w.write_record(0, &vec![0u8; 70_000]),
+        Err(FrameLogError::RecordTooLong { len: 70_000, .. })
+    ));
+    // The log is still valid after the refusal.
+    w.write_record(5, &[1]).expect("small record");
+    let bytes = w.into_inner().expect("flush");
+    let (recs, err) = FrameLogReader::new(bytes.as_slice())
+        .expect("header")
+        .read_all();
+    assert!(err.is_none());
+    assert_eq!(recs.len(), 1);
+}
+
+#[test]
+fn log_of_whole_frames_decodes_identically_to_the_stream() {
+    let mut e = Encoder::new(100.0);
+    let stream = e.encode(0, &vec![RawSample::default(); 64]);
+    let mut w = FrameLogWriter::new(Vec::new(), &info()).expect("header");
+    w.write_record(0, &stream).expect("rec");
+    let log = w.into_inner().expect("flush");
+    let mut reader = FrameLogReader::new(log.as_slice()).expect("header");
+    let mut d1 = Decoder::new();
+    let mut out = Vec::new();
+    replay(&mut reader, &mut d1, |_, ev| out.push(ev)).expect("clean");
+    let mut d2 = Decoder::new();
+    assert_eq!(out, decode_all(&mut d2, &stream));
+}
