@@ -176,6 +176,11 @@ fn golden_frame_converts_to_si() {
     assert!((out[1].accel_mps2[0] + 0.0039 * g).abs() < 1e-6);
     assert!((out[0].gyro_rad_s[1] - (-0.7f64).to_radians()).abs() < 1e-7);
     assert!((out[1].gyro_rad_s[2] - 70f64.to_radians()).abs() < 1e-6);
+    // The numbers quoted in docs/protocol.md section 5.
+    let a = out[1].accel_mps2;
+    assert!((a[0] + 0.0382).abs() < 1e-4 && (a[1] - 0.0765).abs() < 1e-4);
+    assert!((a[2] - 9.7527).abs() < 1e-4, "{a:?}");
+    assert!((out[1].gyro_rad_s[2] - 1.2217).abs() < 1e-4);
     assert_eq!(out[1].fsr_heel, Some(1023.0));
     assert_eq!(out[1].fsr_toe, Some(0.0));
     assert_eq!(conv.origin_us(), Some(1_000_000));
