@@ -114,7 +114,7 @@ impl FrameError {
 /// Counters of everything a [`Decoder`] has seen.
 ///
 /// Invariant: `bytes_in == bytes_framed + bytes_skipped + Decoder::buffered_len()`.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct DecoderStats {
     /// Good frames returned (duplicates not included).
     pub frames: u64,

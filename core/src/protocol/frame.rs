@@ -65,7 +65,7 @@ pub const fn frame_len(n: usize) -> usize {
 }
 
 /// One decoded data frame.
-#[derive(Clone, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct Frame {
     /// Protocol version byte of the frame (always [`PROTOCOL_VERSION`] once decoded).
     pub version: u8,
