@@ -228,15 +228,14 @@ fn samples_are_quantised_counts_converted_like_the_decoder() {
     assert!((lsb_a - 0.0039 * 9.80665).abs() < 1e-6);
     for (s, r) in w.samples.iter().zip(&w.raw) {
         for i in 0..3 {
+            // The decoder's conversion, bit for bit.
             assert_eq!(
                 s.accel_mps2[i],
-                f64::from(r.accel[i])
-                    * f64::from(info.accel_scale_g_per_lsb)
-                    * STANDARD_GRAVITY_MPS2
+                f64::from(r.accel[i]) * info.accel_scale_mps2_per_lsb()
             );
             assert_eq!(
                 s.gyro_rad_s[i],
-                (f64::from(r.gyro[i]) * f64::from(info.gyro_scale_dps_per_lsb)).to_radians()
+                f64::from(r.gyro[i]) * info.gyro_scale_rad_s_per_lsb()
             );
         }
         for v in s.gyro_rad_s {
@@ -589,4 +588,55 @@ mod robustness {
             }
         }
     }
+}
+
+// ---------------------------------------------------------------- frames
+
+#[test]
+fn frames_decode_back_to_the_samples_across_the_clock_wrap() {
+    use plasys_core::protocol::{decode_all, Decoder, SampleConverter};
+    // Find a seed whose device clock wraps during the walk.
+    let w = (0..40)
+        .map(|seed| walk(&short(Scenario::Straight, 4.0, Gait::Normal, seed)))
+        .find(|w| w.timestamp_us(w.raw.len() - 1) >= 1 << 32)
+        .expect("some seed wraps the clock");
+    let frames = w.frames(10);
+    assert_eq!(frames.len(), w.raw.len().div_ceil(10));
+    let mut decoder = Decoder::for_device(&w.device_info);
+    let mut converter = SampleConverter::new(&w.device_info).expect("valid device info");
+    let mut decoded = Vec::new();
+    let mut t0s = Vec::new();
+    for f in &frames {
+        for r in decode_all(&mut decoder, f) {
+            let frame = r.expect("clean frame");
+            t0s.push(frame.t0_us);
+            converter.convert(&frame, &mut decoded);
+        }
+    }
+    assert_eq!(decoded.len(), w.samples.len());
+    assert!(
+        t0s.windows(2).all(|p| p[1] > p[0]),
+        "time unwrapped monotonic"
+    );
+    assert_eq!(t0s[0], w.t0_us);
+    for (d, s) in decoded.iter().zip(&w.samples) {
+        assert_eq!(d.accel_mps2, s.accel_mps2);
+        assert_eq!(d.gyro_rad_s, s.gyro_rad_s);
+        assert_eq!(d.fsr_heel, s.fsr_heel);
+        assert!((d.t_s - s.t_s).abs() < 2e-6, "{} vs {}", d.t_s, s.t_s);
+    }
+    // Without force sensors the device says so and the decoder gives None.
+    let mut spec = short(Scenario::Straight, 3.0, Gait::Normal, 1);
+    spec.force_sensors = false;
+    let w = walk(&spec);
+    assert_eq!(w.device_info.force_adc_bits, 0);
+    let mut decoder = Decoder::for_device(&w.device_info);
+    let bytes: Vec<u8> = w.frames(25).concat();
+    let frame = decode_all(&mut decoder, &bytes)
+        .remove(0)
+        .expect("clean frame");
+    let s = SampleConverter::new(&w.device_info)
+        .expect("valid")
+        .convert_sample(0.0, &frame.samples[0]);
+    assert_eq!(s.fsr_heel, None);
 }

@@ -27,7 +27,7 @@ use rand_chacha::ChaCha20Rng;
 use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 
-use crate::protocol::{DeviceInfo, RawSample};
+use crate::protocol::{DeviceInfo, Encoder, RawSample, SampleConverter, MAX_SAMPLES_PER_FRAME};
 use crate::types::{GpsFix, ImuSample};
 
 pub use gait::{STAIR_RISER_M, STAIR_TREAD_M};
@@ -181,6 +181,13 @@ pub enum SimError {
         rate_hz: f64,
         /// [`MAX_SAMPLES`].
         max: usize,
+    },
+    /// The simulated module's device info is not usable by the decoder (a bug, reported
+    /// rather than panicking).
+    #[error("simulated device info rejected: {reason}")]
+    Device {
+        /// The decoder's complaint.
+        reason: String,
     },
     /// Unknown scenario name.
     #[error("unknown scenario {got:?}, expected one of straight, loop, turns, stairs, outdoor")]
@@ -403,7 +410,22 @@ pub struct SimWalk {
 impl SimWalk {
     /// Device timestamp of sample `i`, µs (not wrapped: the encoder keeps the low 32 bits).
     pub fn timestamp_us(&self, i: usize) -> u64 {
-        self.t0_us + (i as f64 * 1e6 / self.device_info.sample_rate_hz as f64).round() as u64
+        self.t0_us + (i as f64 * self.device_info.sample_period_us()).round() as u64
+    }
+
+    /// The raw samples as the module would send them: one data frame (bytes, through
+    /// [`protocol::Encoder`](crate::protocol::Encoder)) per `samples_per_frame` samples
+    /// (clamped to 1..=[`MAX_SAMPLES_PER_FRAME`]; the last frame may be shorter), sequence
+    /// numbers from 0, the first flagged as stream start, device time from [`Self::t0_us`]
+    /// (wrapping at 2^32 µs on the wire).
+    pub fn frames(&self, samples_per_frame: usize) -> Vec<Vec<u8>> {
+        let n = samples_per_frame.clamp(1, MAX_SAMPLES_PER_FRAME);
+        let mut encoder = Encoder::new(self.device_info.sample_rate_hz).with_samples_per_frame(n);
+        self.raw
+            .chunks(n)
+            .enumerate()
+            .map(|(k, chunk)| encoder.encode(self.timestamp_us(k * n), chunk))
+            .collect()
     }
 }
 
@@ -470,6 +492,13 @@ pub fn simulate(spec: &WalkSpec) -> Result<SimWalk, SimError> {
         std::array::from_fn(|_| r.random::<u8>())
     });
     device_info.sample_rate_hz = spec.rate_hz as f32;
+    let adc_bits = device_info.force_adc_bits;
+    if !spec.force_sensors {
+        device_info.force_adc_bits = 0;
+    }
+    let converter = SampleConverter::new(&device_info).map_err(|e| SimError::Device {
+        reason: e.to_string(),
+    })?;
     let t0_us = {
         let mut r = rng_stream(spec.seed, stream::DEVICE);
         r.set_word_pos(1 << 20);
@@ -486,16 +515,8 @@ pub fn simulate(spec: &WalkSpec) -> Result<SimWalk, SimError> {
     let mut sensor_params_rng = rng_stream(spec.seed, stream::SENSOR_PARAMS);
     let errors = SensorErrors::draw(&mut sensor_params_rng, spec.rate_hz);
     let fsr = [
-        ForceSensor::draw(
-            &mut sensor_params_rng,
-            device_info.force_adc_bits,
-            spec.sensor_errors,
-        ),
-        ForceSensor::draw(
-            &mut sensor_params_rng,
-            device_info.force_adc_bits,
-            spec.sensor_errors,
-        ),
+        ForceSensor::draw(&mut sensor_params_rng, adc_bits, spec.sensor_errors),
+        ForceSensor::draw(&mut sensor_params_rng, adc_bits, spec.sensor_errors),
     ];
     let impacts = draw_impacts(spec, &gp, &motion);
     let mut sensor = sensors::SensorState::new(
@@ -589,13 +610,8 @@ pub fn simulate(spec: &WalkSpec) -> Result<SimWalk, SimError> {
         };
         raw.push(r);
         samples.push(if spec.sensor_errors {
-            ImuSample {
-                t_s: t,
-                accel_mps2: accel.map(|c| sensors::accel_counts_to_mps2(c, &device_info)),
-                gyro_rad_s: gyro.map(|c| sensors::gyro_counts_to_rad_s(c, &device_info)),
-                fsr_heel: spec.force_sensors.then_some(f64::from(heel_counts)),
-                fsr_toe: spec.force_sensors.then_some(f64::from(toe_counts)),
-            }
+            // Exactly the decoder's conversion (the time stays the exact i / rate).
+            converter.convert_sample(t, &r)
         } else {
             ideal_sample
         });

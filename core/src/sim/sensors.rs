@@ -6,7 +6,6 @@ use rand_chacha::ChaCha20Rng;
 use rand_distr::{Distribution, StandardNormal};
 use serde::Serialize;
 
-use crate::protocol::DeviceInfo;
 use crate::types::STANDARD_GRAVITY_MPS2;
 
 fn normal(rng: &mut ChaCha20Rng) -> f64 {
@@ -27,18 +26,6 @@ pub fn quantize(value: f64, scale_per_lsb: f32, max: i16) -> i16 {
         return 0;
     }
     c.clamp(-f64::from(max), f64::from(max)) as i16
-}
-
-/// Accelerometer counts to m/s^2, exactly as the decoder converts them
-/// (`counts x accel_scale_g_per_lsb x STANDARD_GRAVITY_MPS2`).
-pub fn accel_counts_to_mps2(counts: i16, info: &DeviceInfo) -> f64 {
-    f64::from(counts) * f64::from(info.accel_scale_g_per_lsb) * STANDARD_GRAVITY_MPS2
-}
-
-/// Gyroscope counts to rad/s, exactly as the decoder converts them
-/// (`(counts x gyro_scale_dps_per_lsb).to_radians()`).
-pub fn gyro_counts_to_rad_s(counts: i16, info: &DeviceInfo) -> f64 {
-    (f64::from(counts) * f64::from(info.gyro_scale_dps_per_lsb)).to_radians()
 }
 
 /// The error parameters drawn for one simulated module (the truth a calibration can be
