@@ -446,6 +446,8 @@ mod stream {
     pub const IMPACT: u64 = 8;
     pub const GPS: u64 = 9;
     pub const DEVICE: u64 = 10;
+    pub const DEVICE_CLOCK: u64 = 11;
+    pub const GPS_ORIGIN: u64 = 12;
 }
 
 fn normal(rng: &mut ChaCha20Rng) -> f64 {
@@ -500,8 +502,7 @@ pub fn simulate(spec: &WalkSpec) -> Result<SimWalk, SimError> {
         reason: e.to_string(),
     })?;
     let t0_us = {
-        let mut r = rng_stream(spec.seed, stream::DEVICE);
-        r.set_word_pos(1 << 20);
+        let mut r = rng_stream(spec.seed, stream::DEVICE_CLOCK);
         const WRAP: u64 = 1 << 32;
         if r.random_bool(0.25) {
             // Wrap the u32 microsecond counter within the first seconds of the walk.
@@ -618,8 +619,7 @@ pub fn simulate(spec: &WalkSpec) -> Result<SimWalk, SimError> {
     }
 
     let gps_origin = {
-        let mut r = rng_stream(spec.seed, stream::GPS);
-        r.set_word_pos(1 << 20);
+        let mut r = rng_stream(spec.seed, stream::GPS_ORIGIN);
         [
             r.random_range(-60.0..60.0),
             r.random_range(-180.0..180.0),
