@@ -365,8 +365,6 @@ fn cut(bytes: &[u8], cuts: &[usize]) -> Vec<Vec<u8>> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(256))]
-
     /// encode -> any chunking -> decode = identity.
     #[test]
     fn round_trip_any_chunking(

@@ -238,3 +238,39 @@ fn log_of_whole_frames_decodes_identically_to_the_stream() {
     let mut d2 = Decoder::new();
     assert_eq!(out, decode_all(&mut d2, &stream));
 }
+
+#[test]
+fn decode_log_converts_everything_and_survives_truncation() {
+    use plasys_core::protocol::{decode_log, is_frame_log};
+    let notes = notifications();
+    let log = write_log(&notes);
+    assert!(is_frame_log(&log));
+    assert!(!is_frame_log(b"t_s,ax,ay"));
+    let full = decode_log(log.as_slice()).expect("valid log");
+    assert!(full.truncated.is_none());
+    assert_eq!(full.records, notes.len() as u64);
+    assert_eq!(full.samples.len() as u64, full.stats.samples);
+    assert_eq!(full.stats.samples + full.stats.lost_samples, 300);
+    assert_eq!(full.saturation.samples, full.stats.samples);
+    assert_eq!(full.saturation.any, 0);
+    assert!(full
+        .events
+        .iter()
+        .any(|e| matches!(e, FrameError::SequenceGap { .. })));
+    // Time: 100 Hz, monotonic, and the gap shows as a jump.
+    let ts: Vec<f64> = full.samples.iter().map(|s| s.t_s).collect();
+    assert_eq!(ts[0], 0.0);
+    assert!(ts.windows(2).all(|w| w[1] > w[0]));
+    assert!((ts[ts.len() - 1] - 2.99).abs() < 1e-9);
+    // Gravity on z: 256 counts * 3.9 mg.
+    assert!((full.samples[0].accel_mps2[2] - 256.0 * 0.0039 * 9.80665).abs() < 1e-4);
+
+    let cut = decode_log(&log[..log.len() - 3]).expect("header intact");
+    assert!(matches!(
+        cut.truncated,
+        Some(FrameLogError::Truncated { .. })
+    ));
+    assert_eq!(cut.records, notes.len() as u64 - 1);
+    assert!(cut.samples.len() < full.samples.len());
+    assert_eq!(cut.samples[..], full.samples[..cut.samples.len()]);
+}

@@ -25,7 +25,10 @@ pub use frame::{
     encode_frame, encode_frame_into, frame_crc, frame_len, EncodeError, Encoder, Frame,
     FLAG_BATTERY_LOW, FLAG_STREAM_START, MAX_FRAME_LEN, MAX_SAMPLES_PER_FRAME, MIN_FRAME_LEN,
 };
-pub use framelog::{replay, FrameLogError, FrameLogReader, FrameLogWriter, LogRecord};
+pub use framelog::{
+    decode_log, is_frame_log, replay, DecodedLog, FrameLogError, FrameLogReader, FrameLogWriter,
+    LogRecord,
+};
 pub use notify::{notify_chunks, notify_chunks_per_frame, DEFAULT_MTU_PAYLOAD};
 pub use types::{DeviceInfo, RawSample};
 
