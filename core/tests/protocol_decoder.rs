@@ -461,3 +461,83 @@ proptest! {
         check_byte_accounting(&d);
     }
 }
+
+#[derive(Clone, Copy, Debug)]
+enum Link {
+    Send,
+    Drop,
+    Duplicate,
+}
+
+proptest! {
+    /// Model check: frames of varying size, some dropped, some sent twice, any chunking. The
+    /// decoder delivers exactly the sent frames once, announces each run of dropped frames
+    /// with the exact number of lost samples (timestamps, 100 Hz) and counts the copies.
+    #[test]
+    fn gaps_and_duplicates_match_the_model(
+        frames in prop::collection::vec(
+            (1usize..=12, prop_oneof![
+                6 => Just(Link::Send), 2 => Just(Link::Drop), 1 => Just(Link::Duplicate)
+            ]),
+            2..60,
+        ),
+        start_seq in any::<u16>(),
+        cuts in prop::collection::vec(any::<usize>(), 0..30),
+    ) {
+        let mut e = Encoder::new(100.0).with_next_seq(start_seq);
+        let mut t_us = 7_000_000u64;
+        let mut wire = Vec::new();
+        let mut expected_frames = Vec::new();
+        let mut expected_gaps = Vec::new(); // (got_seq, lost_frames, lost_samples)
+        let mut run = (0u16, 0u64);
+        let mut dups = 0;
+        let mut seen_any = false;
+        let last = frames.len() - 1;
+        for (k, (n, link)) in frames.iter().enumerate() {
+            let link = if k == 0 || k == last { Link::Send } else { *link };
+            let seq = e.next_seq();
+            e = e.with_samples_per_frame(*n);
+            let bytes = e.encode(t_us, &samples(k as i32, *n));
+            t_us += *n as u64 * 10_000;
+            match link {
+                Link::Drop => {
+                    run.0 += 1;
+                    run.1 += *n as u64;
+                    continue;
+                }
+                Link::Duplicate => {
+                    wire.extend_from_slice(&bytes);
+                    dups += 1;
+                }
+                Link::Send => {}
+            }
+            wire.extend_from_slice(&bytes);
+            if run.0 > 0 && seen_any {
+                expected_gaps.push((seq, run.0, run.1));
+            }
+            run = (0, 0);
+            seen_any = true;
+            expected_frames.push(seq);
+        }
+        let mut d = Decoder::with_sample_rate(100.0);
+        let out = decode_chunks(&mut d, &cut(&wire, &cuts));
+        let got_frames: Vec<u16> = oks(&out).iter().map(|f| f.seq).collect();
+        prop_assert_eq!(got_frames, expected_frames);
+        let mut gaps = Vec::new();
+        for (i, ev) in out.iter().enumerate() {
+            match ev {
+                Err(FrameError::SequenceGap { got_seq, lost_frames, lost_samples, .. }) => {
+                    // immediately followed by the frame it announces
+                    let next = out.get(i + 1).and_then(|r| r.as_ref().ok()).map(|f| f.seq);
+                    prop_assert_eq!(next, Some(*got_seq));
+                    gaps.push((*got_seq, *lost_frames, *lost_samples));
+                }
+                Err(other) => prop_assert!(false, "unexpected {}", other),
+                Ok(_) => {}
+            }
+        }
+        prop_assert_eq!(gaps, expected_gaps);
+        prop_assert_eq!(d.stats().duplicates, dups);
+        check_byte_accounting(&d);
+    }
+}
