@@ -200,3 +200,29 @@ fn uuids_are_fixed() {
     );
     assert_eq!(MAX_SAMPLES_PER_FRAME, 32);
 }
+
+#[test]
+fn golden_frame_in_20_byte_notifications() {
+    use plasys_core::protocol::notify_chunks;
+    let notes = notify_chunks(&GOLDEN_FRAME, 20);
+    assert_eq!(
+        notes,
+        vec![
+            hex!("a55a0100341240420f00020000000000010a00f6").to_vec(),
+            hex!("ff000000020300ffff0200ff0000000000e803ff").to_vec(),
+            hex!("030000876d").to_vec(),
+        ]
+    );
+    let mut d = Decoder::new();
+    let mut frames = Vec::new();
+    for n in &notes {
+        d.push(n);
+        while let Some(ev) = d.poll() {
+            frames.push(ev.expect("good frame"));
+        }
+        assert!(d.buffered_len() <= 40, "only the incomplete frame is held");
+    }
+    assert_eq!(d.buffered_len(), 0);
+    assert_eq!(frames.len(), 1);
+    assert_eq!(frames[0].samples, golden_samples());
+}
