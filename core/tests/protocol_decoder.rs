@@ -228,6 +228,26 @@ fn duplicates_are_dropped_and_counted() {
 }
 
 #[test]
+fn late_copy_of_a_recent_frame_is_a_duplicate_not_a_restart() {
+    let f: Vec<Vec<u8>> = (0..5u16)
+        .map(|k| encode_frame(k, u32::from(k) * 30_000, 0, &samples(0, 3)).expect("enc"))
+        .collect();
+    // 0 1 2 1 3 0 4: the copies of 1 and 0 come after newer frames.
+    let wire = [&f[0], &f[1], &f[2], &f[1], &f[3], &f[0], &f[4]]
+        .map(|v| v.as_slice())
+        .concat();
+    let mut d = Decoder::with_sample_rate(100.0);
+    let out = decode_all(&mut d, &wire);
+    let seqs: Vec<u16> = out
+        .iter()
+        .map(|r| r.as_ref().map(|f| f.seq).expect("no restart, no gap"))
+        .collect();
+    assert_eq!(seqs, vec![0, 1, 2, 3, 4]);
+    assert_eq!(d.stats().duplicates, 2);
+    assert_eq!(d.stats().restarts, 0);
+}
+
+#[test]
 fn sequence_number_wraps_without_a_gap() {
     let mut e = Encoder::new(100.0)
         .with_samples_per_frame(4)

@@ -149,6 +149,9 @@ struct Track {
     n: usize,
 }
 
+/// How many recently accepted frames a duplicate is looked for among.
+pub const DUPLICATE_WINDOW: usize = 16;
+
 /// The push decoder. See the module docs.
 ///
 /// Memory: the decoder keeps at most the bytes of one incomplete frame
@@ -162,6 +165,9 @@ pub struct Decoder {
     base: u64,
     pending: Option<Frame>,
     track: Option<Track>,
+    /// (seq, t0_us_raw) of the last [`DUPLICATE_WINDOW`] accepted frames, a ring.
+    recent: [Option<(u16, u32)>; DUPLICATE_WINDOW],
+    recent_next: usize,
     period_us: Option<f64>,
     learned_period_us: Option<f64>,
     stats: DecoderStats,
@@ -315,7 +321,7 @@ impl Decoder {
             let event = match self.track {
                 None => None,
                 Some(tr) => {
-                    if seq == tr.seq && t0_us_raw == tr.t0_us_raw {
+                    if self.recent.contains(&Some((seq, t0_us_raw))) {
                         self.stats.duplicates += 1;
                         tracing::trace!(offset, seq, "duplicate frame dropped");
                         continue;
@@ -323,6 +329,8 @@ impl Decoder {
                     self.sequence(tr, &mut frame, offset)
                 }
             };
+            self.recent[self.recent_next] = Some((seq, t0_us_raw));
+            self.recent_next = (self.recent_next + 1) % DUPLICATE_WINDOW;
             self.track = Some(Track {
                 seq,
                 t0_us_raw,

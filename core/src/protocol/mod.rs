@@ -19,7 +19,7 @@ pub mod notify;
 mod types;
 
 pub use convert::{SampleConverter, Saturation, SaturationCounts, SaturationLimits};
-pub use decoder::{decode_all, Decoder, DecoderStats, FrameError};
+pub use decoder::{decode_all, Decoder, DecoderStats, FrameError, DUPLICATE_WINDOW};
 pub use device_info::{DeviceInfoError, DEVICE_INFO_FIXED_LEN, MAX_MODEL_LEN, MAX_SAMPLE_RATE_HZ};
 pub use frame::{
     encode_frame, encode_frame_into, frame_crc, frame_len, EncodeError, Encoder, Frame,
