@@ -20,7 +20,8 @@ pub struct Args {
 
 /// Runs `plasys inspect`.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let rec = load_recording(&args.file, &args.import)?;
+    let loaded = load_recording(&args.file, &args.import)?;
+    let rec = &loaded.recording;
     let report = inspect(
         &rec.samples,
         rec.report.dropped_timestamps,
@@ -35,6 +36,19 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 serde_json::to_value(&rec.report.resolved_columns)?,
             );
             obj.insert("header_rows".into(), rec.report.header_rows.into());
+            if let Some(log) = &loaded.log {
+                obj.insert(
+                    "frame_log".into(),
+                    serde_json::json!({
+                        "device_id": log.device_info.device_id_hex(),
+                        "device_info": log.device_info,
+                        "decoder": log.stats,
+                        "events": log.events,
+                        "saturated_samples": log.saturation.any,
+                        "truncated": log.truncated,
+                    }),
+                );
+            }
         }
         println!("{}", serde_json::to_string_pretty(&value)?);
         return Ok(());
@@ -90,6 +104,28 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             "                {:.2} s - {:.2} s (|accel| {:.3} m/s^2)",
             p.from_s, p.to_s, p.accel_norm_mps2
         );
+    }
+    if let Some(log) = &loaded.log {
+        let info = &log.device_info;
+        println!(
+            "frame log     module {} ({} / {}, {} Hz), {} frames, {} CRC errors, {} gaps ({} samples lost), {} duplicates",
+            info.device_id_hex(),
+            info.accel_model,
+            info.gyro_model,
+            info.sample_rate_hz,
+            log.stats.frames,
+            log.stats.crc_errors,
+            log.stats.gaps,
+            log.stats.lost_samples,
+            log.stats.duplicates
+        );
+        println!(
+            "              {} samples at the sensor's full scale",
+            log.saturation.any
+        );
+        if let Some(t) = &log.truncated {
+            println!("warning: {t}");
+        }
     }
     for w in &report.warnings {
         println!("warning: {w}");

@@ -3,8 +3,12 @@
 use std::path::Path;
 
 use anyhow::Context;
+use std::io::Read;
+
+use plasys_core::protocol::framelog::FRAMELOG_MAGIC;
 use plasys_core::recording::{
-    import_csv, AccelUnit, ColumnMap, GyroUnit, ImportOptions, Recording, TimeUnit,
+    decode_frame_log, import_csv, AccelUnit, ColumnMap, DecodedLog, GyroUnit, ImportOptions,
+    ImportReport, Recording, TimeUnit,
 };
 
 /// How to read a recording file (CSV of any IMU).
@@ -42,12 +46,52 @@ impl ImportArgs {
     }
 }
 
-/// Loads a recording file: a CSV read with the import flags.
-pub fn load_recording(path: &Path, args: &ImportArgs) -> anyhow::Result<Recording> {
-    let file = std::fs::File::open(path)
-        .with_context(|| format!("cannot open recording {}", path.display()))?;
-    let reader = std::io::BufReader::new(file);
+/// A loaded recording; `log` is set when the file was a raw frame log (its samples moved
+/// into `recording`).
+pub struct Loaded {
+    /// The samples and the CSV import report (default for a frame log).
+    pub recording: Recording,
+    /// What decoding the frame log found (gaps, corrupt frames, truncation, saturation).
+    pub log: Option<DecodedLog>,
+}
+
+/// Loads a recording file: a raw frame log (recognised by its magic bytes, e.g. the
+/// simulator's `frames.bin`), or else a CSV read with the import flags.
+pub fn load_recording(path: &Path, args: &ImportArgs) -> anyhow::Result<Loaded> {
+    let open = || {
+        std::fs::File::open(path)
+            .map(std::io::BufReader::new)
+            .with_context(|| format!("cannot open recording {}", path.display()))
+    };
+    let mut magic = [0u8; FRAMELOG_MAGIC.len()];
+    let is_log = {
+        let mut f = open()?;
+        f.read_exact(&mut magic).is_ok() && magic == FRAMELOG_MAGIC
+    };
     let name = path.display().to_string();
-    let rec = import_csv(reader, &name, &args.options())?;
-    Ok(rec)
+    if is_log {
+        let mut log = decode_frame_log(open()?)
+            .with_context(|| format!("{name}: cannot read the frame log"))?;
+        if let Some(t) = &log.truncated {
+            tracing::warn!("{name}: {t}; decoded everything before it");
+        }
+        let samples = std::mem::take(&mut log.samples);
+        let recording = Recording {
+            report: ImportReport {
+                rows: samples.len(),
+                has_force_sensors: samples.iter().any(|s| s.fsr_heel.is_some()),
+                ..ImportReport::default()
+            },
+            samples,
+        };
+        return Ok(Loaded {
+            recording,
+            log: Some(log),
+        });
+    }
+    let recording = import_csv(open()?, &name, &args.options())?;
+    Ok(Loaded {
+        recording,
+        log: None,
+    })
 }
