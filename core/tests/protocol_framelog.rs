@@ -3,9 +3,11 @@
 use hex_literal::hex;
 use plasys_core::protocol::framelog::{FRAMELOG_HEADER_LEN, RECORD_HEADER_LEN};
 use plasys_core::protocol::{
-    decode_all, notify_chunks, replay, Decoder, DeviceInfo, Encoder, FrameError, FrameLogError,
-    FrameLogReader, FrameLogWriter, LogRecord, RawSample,
+    decode_all, is_frame_log, notify_chunks, replay, Decoder, DecoderStats, DeviceInfo, Encoder,
+    FrameError, FrameLogError, FrameLogReader, FrameLogWriter, LogRecord, RawSample,
+    SampleConverter,
 };
+use plasys_core::types::ImuSample;
 
 fn info() -> DeviceInfo {
     DeviceInfo::thesis_module(hex!("de ad be ef 00 00 00 01"))
@@ -239,38 +241,39 @@ fn log_of_whole_frames_decodes_identically_to_the_stream() {
     assert_eq!(out, decode_all(&mut d2, &stream));
 }
 
+/// Replay + conversion, as `plasys decode` does: every sample back in SI, the lost ones counted.
+fn replay_to_si(log: &[u8]) -> (Vec<ImuSample>, DecoderStats, Result<(), FrameLogError>) {
+    let mut reader = FrameLogReader::new(log).expect("header intact");
+    let mut conv = SampleConverter::new(reader.device_info()).expect("valid info");
+    let mut dec = Decoder::for_device(reader.device_info());
+    let mut out = Vec::new();
+    let res = replay(&mut reader, &mut dec, |_, ev| {
+        if let Ok(f) = ev {
+            conv.convert(&f, &mut out);
+        }
+    });
+    (out, dec.stats(), res.map(|_| ()))
+}
+
 #[test]
-fn decode_log_converts_everything_and_survives_truncation() {
-    use plasys_core::protocol::{decode_log, is_frame_log};
-    let notes = notifications();
-    let log = write_log(&notes);
+fn replayed_log_converts_to_si_and_survives_truncation() {
+    let log = write_log(&notifications());
     assert!(is_frame_log(&log));
     assert!(!is_frame_log(b"t_s,ax,ay"));
-    let full = decode_log(log.as_slice()).expect("valid log");
-    assert!(full.truncated.is_none());
-    assert_eq!(full.records, notes.len() as u64);
-    assert_eq!(full.samples.len() as u64, full.stats.samples);
-    assert_eq!(full.stats.samples + full.stats.lost_samples, 300);
-    assert_eq!(full.saturation.samples, full.stats.samples);
-    assert_eq!(full.saturation.any, 0);
-    assert!(full
-        .events
-        .iter()
-        .any(|e| matches!(e, FrameError::SequenceGap { .. })));
-    // Time: 100 Hz, monotonic, and the gap shows as a jump.
-    let ts: Vec<f64> = full.samples.iter().map(|s| s.t_s).collect();
+    let (full, stats, res) = replay_to_si(&log);
+    assert!(res.is_ok());
+    assert_eq!(full.len() as u64, stats.samples);
+    assert_eq!(stats.samples + stats.lost_samples, 300, "{stats:?}");
+    // Time: 100 Hz, monotonic, the last sample at 2.99 s although some were lost before it.
+    let ts: Vec<f64> = full.iter().map(|s| s.t_s).collect();
     assert_eq!(ts[0], 0.0);
     assert!(ts.windows(2).all(|w| w[1] > w[0]));
     assert!((ts[ts.len() - 1] - 2.99).abs() < 1e-9);
     // Gravity on z: 256 counts * 3.9 mg.
-    assert!((full.samples[0].accel_mps2[2] - 256.0 * 0.0039 * 9.80665).abs() < 1e-4);
+    assert!((full[0].accel_mps2[2] - 256.0 * 0.0039 * 9.80665).abs() < 1e-4);
 
-    let cut = decode_log(&log[..log.len() - 3]).expect("header intact");
-    assert!(matches!(
-        cut.truncated,
-        Some(FrameLogError::Truncated { .. })
-    ));
-    assert_eq!(cut.records, notes.len() as u64 - 1);
-    assert!(cut.samples.len() < full.samples.len());
-    assert_eq!(cut.samples[..], full.samples[..cut.samples.len()]);
+    let (cut, _, res) = replay_to_si(&log[..log.len() - 3]);
+    assert!(matches!(res, Err(FrameLogError::Truncated { .. })));
+    assert!(cut.len() < full.len());
+    assert_eq!(cut[..], full[..cut.len()]);
 }

@@ -25,12 +25,10 @@
 
 use std::io::{self, Read, Write};
 
-use super::convert::{SampleConverter, SaturationCounts};
-use super::decoder::{Decoder, DecoderStats, FrameError};
+use super::decoder::{Decoder, FrameError};
 use super::device_info::DeviceInfoError;
 use super::frame::Frame;
 use super::types::DeviceInfo;
-use crate::types::ImuSample;
 
 /// First 8 bytes of every frame log.
 pub const FRAMELOG_MAGIC: [u8; 8] = *b"PLASFLOG";
@@ -394,63 +392,6 @@ pub fn replay<R: Read>(
 /// True when `prefix` (the first bytes of a file, at least 8) starts with [`FRAMELOG_MAGIC`].
 pub fn is_frame_log(prefix: &[u8]) -> bool {
     prefix.starts_with(&FRAMELOG_MAGIC)
-}
-
-/// A whole frame log decoded and converted to SI: what `plasys decode` / `inspect` need.
-#[derive(Debug)]
-pub struct DecodedLog {
-    /// The module's device info from the header.
-    pub device_info: DeviceInfo,
-    /// Every sample, SI units, `t_s` from sample 0 of the first frame.
-    pub samples: Vec<ImuSample>,
-    /// Decoder counters at the end (frames, gaps, lost samples, CRC errors, ...).
-    pub stats: DecoderStats,
-    /// Every decoder error and sequence event, in stream order.
-    pub events: Vec<FrameError>,
-    /// Raw-count saturation over all samples.
-    pub saturation: SaturationCounts,
-    /// Records read.
-    pub records: u64,
-    /// Set when the log ends inside a record (everything before it was decoded).
-    pub truncated: Option<FrameLogError>,
-}
-
-/// Reads a frame log from `r`, replays it through a decoder for its device, and converts every
-/// frame. Header problems are errors; a truncated last record is reported in
-/// [`DecodedLog::truncated`] after decoding everything before it. Other read errors are
-/// returned as errors.
-pub fn decode_log<R: Read>(r: R) -> Result<DecodedLog, FrameLogError> {
-    let mut reader = FrameLogReader::new(r)?;
-    let device_info = reader.device_info().clone();
-    let mut converter = SampleConverter::new(&device_info)?;
-    let limits = *converter.limits();
-    let mut decoder = Decoder::for_device(&device_info);
-    let mut samples = Vec::new();
-    let mut events = Vec::new();
-    let mut saturation = SaturationCounts::default();
-    let result = replay(&mut reader, &mut decoder, |_, ev| match ev {
-        Ok(frame) => {
-            for raw in &frame.samples {
-                saturation.add(&limits.check(raw));
-            }
-            converter.convert(&frame, &mut samples);
-        }
-        Err(e) => events.push(e),
-    });
-    let (records, truncated) = match result {
-        Ok(summary) => (summary.records, None),
-        Err(e @ FrameLogError::Truncated { .. }) => (reader.records_read(), Some(e)),
-        Err(e) => return Err(e),
-    };
-    Ok(DecodedLog {
-        device_info,
-        samples,
-        stats: decoder.stats(),
-        events,
-        saturation,
-        records,
-        truncated,
-    })
 }
 
 #[cfg(test)]
