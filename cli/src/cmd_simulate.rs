@@ -1,10 +1,185 @@
-//! `plasys simulate`.
+//! `plasys simulate`: a simulated walk of the shoe module, written as a recording with its
+//! ground truth.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use anyhow::Context;
+use plasys_core::protocol::{notify_chunks_per_frame, FrameLogWriter, DEFAULT_MTU_PAYLOAD};
+use plasys_core::sim::{self, Gait, Scenario, SimWalk, WalkSpec};
+
+use crate::cmd_decode::write_samples_csv;
+
+/// Samples per frame the simulated module sends (10 at 100 Hz: a frame every 100 ms).
+pub const SAMPLES_PER_FRAME: usize = 10;
+
+/// The walk to simulate (shared by `simulate`, `record --simulate` and `demo`).
+#[derive(clap::Args, Debug, Clone)]
+pub struct WalkArgs {
+    /// straight, loop, turns, stairs or outdoor.
+    #[arg(long, default_value = "straight")]
+    pub scenario: Scenario,
+    /// Walked distance, m.
+    #[arg(long, default_value_t = 10.0)]
+    pub distance_m: f64,
+    /// slow, normal, fast or run.
+    #[arg(long, default_value = "normal")]
+    pub gait: Gait,
+    /// Seed of every random choice (same seed, same walk).
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Walker height, m.
+    #[arg(long, default_value_t = 1.75)]
+    pub height_m: f64,
+    /// Mounting of the module on the foot as roll,pitch,yaw in degrees (default: drawn from the seed).
+    #[arg(long, value_name = "R,P,Y", value_parser = parse_rpy)]
+    pub mounting_deg: Option<[f64; 3]>,
+    /// Standing still at the start (set-up calibration), s.
+    #[arg(long, default_value_t = 4.0)]
+    pub still_s: f64,
+    /// Sample rate, Hz (50-400).
+    #[arg(long, default_value_t = 100.0)]
+    pub rate_hz: f64,
+    /// Ideal sensors: no bias, noise, scale or misalignment errors.
+    #[arg(long)]
+    pub ideal: bool,
+    /// No force sensors under heel and toe.
+    #[arg(long)]
+    pub no_fsr: bool,
+}
+
+fn parse_rpy(s: &str) -> Result<[f64; 3], String> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|p| p.trim().parse::<f64>().map_err(|e| format!("{p:?}: {e}")))
+        .collect::<Result<_, _>>()?;
+    <[f64; 3]>::try_from(v).map_err(|v| format!("expected 3 angles R,P,Y, got {}", v.len()))
+}
+
+impl WalkArgs {
+    /// The simulator's spec for these arguments.
+    pub fn spec(&self) -> WalkSpec {
+        let mut spec = WalkSpec::new(self.scenario, self.distance_m, self.gait, self.seed);
+        spec.height_m = self.height_m;
+        spec.mounting_rpy_deg = self.mounting_deg;
+        spec.still_s = self.still_s;
+        spec.rate_hz = self.rate_hz;
+        spec.sensor_errors = !self.ideal;
+        spec.force_sensors = !self.no_fsr;
+        spec
+    }
+}
 
 /// Arguments of `plasys simulate`.
 #[derive(clap::Args, Debug)]
-pub struct Args {}
+pub struct Args {
+    #[command(flatten)]
+    pub walk: WalkArgs,
+    /// Output folder (created): imu.csv, gps.csv, frames.bin, truth.json.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Print a JSON summary on stdout.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// The simulated module's notifications as they would arrive: each frame cut into BLE
+/// payloads of the default MTU, arriving 2 ms after the frame's last sample.
+/// Returns `(arrival_us, payload)`, arrival on the receiver's clock from the first sample.
+pub fn notifications(walk: &SimWalk) -> Vec<(u64, Vec<u8>)> {
+    let rate = f64::from(walk.device_info.sample_rate_hz);
+    let frames = walk.frames(SAMPLES_PER_FRAME);
+    let mut out = Vec::with_capacity(frames.len() * 2);
+    for (k, frame) in frames.iter().enumerate() {
+        let last_sample = ((k + 1) * SAMPLES_PER_FRAME).min(walk.raw.len()) as f64;
+        let arrival_us = (last_sample / rate * 1e6) as u64 + 2_000;
+        for chunk in notify_chunks_per_frame([frame], DEFAULT_MTU_PAYLOAD) {
+            out.push((arrival_us, chunk));
+        }
+    }
+    out
+}
+
+/// Writes the walk's notifications as a raw frame log.
+pub fn write_frame_log(path: &Path, walk: &SimWalk) -> anyhow::Result<()> {
+    let file = std::fs::File::create(path)
+        .with_context(|| format!("cannot create {}", path.display()))?;
+    let mut log = FrameLogWriter::new(std::io::BufWriter::new(file), &walk.device_info)?;
+    for (arrival_us, bytes) in notifications(walk) {
+        log.write_record(arrival_us, &bytes)?;
+    }
+    log.into_inner()?
+        .flush()
+        .with_context(|| format!("cannot write {}", path.display()))?;
+    Ok(())
+}
+
+fn write_gps_csv(path: &Path, walk: &SimWalk) -> anyhow::Result<()> {
+    let mut w = csv::Writer::from_path(path)
+        .with_context(|| format!("cannot create {}", path.display()))?;
+    w.write_record(["t_s", "lat_deg", "lon_deg", "alt_m", "h_acc_m"])?;
+    for f in &walk.gps {
+        w.write_record([
+            format!("{:.3}", f.t_s),
+            format!("{:.8}", f.lat_deg),
+            format!("{:.8}", f.lon_deg),
+            format!("{:.2}", f.alt_m),
+            format!("{:.2}", f.h_acc_m),
+        ])?;
+    }
+    w.flush()?;
+    Ok(())
+}
 
 /// Runs `plasys simulate`.
-pub fn run(_args: Args) -> anyhow::Result<()> {
-    anyhow::bail!("plasys simulate is not built yet")
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let spec = args.walk.spec();
+    let walk = sim::simulate(&spec)?;
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("cannot create {}", args.out.display()))?;
+    write_samples_csv(&args.out.join("imu.csv"), &walk.samples)?;
+    write_gps_csv(&args.out.join("gps.csv"), &walk)?;
+    write_frame_log(&args.out.join("frames.bin"), &walk)?;
+    let mut truth = serde_json::to_value(&walk.truth)?;
+    if let Some(obj) = truth.as_object_mut() {
+        obj.insert("gps_origin".into(), serde_json::json!({
+            "lat_deg": walk.gps_origin[0], "lon_deg": walk.gps_origin[1], "alt_m": walk.gps_origin[2]
+        }));
+        obj.insert("spec".into(), serde_json::to_value(&spec)?);
+        obj.insert("device_id".into(), walk.device_info.device_id_hex().into());
+    }
+    let truth_path = args.out.join("truth.json");
+    std::fs::write(&truth_path, serde_json::to_string_pretty(&truth)?)
+        .with_context(|| format!("cannot write {}", truth_path.display()))?;
+    let summary = serde_json::json!({
+        "out": args.out.display().to_string(),
+        "samples": walk.samples.len(),
+        "duration_s": walk.truth.duration_s,
+        "distance_m": walk.truth.distance_m,
+        "strides": walk.truth.strides,
+        "steps": walk.truth.steps,
+        "displacement_m": walk.truth.displacement_m,
+        "gps_fixes": walk.gps.len(),
+    });
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&summary)?);
+    } else {
+        println!(
+            "simulated {} {} walk: {:.2} m in {} strides ({} steps), {:.1} s, {} samples at {} Hz, {} GPS fixes",
+            spec.gait,
+            spec.scenario,
+            walk.truth.distance_m,
+            walk.truth.strides,
+            walk.truth.steps,
+            walk.truth.duration_s,
+            walk.samples.len(),
+            spec.rate_hz,
+            walk.gps.len()
+        );
+        println!(
+            "wrote {}/{{imu.csv, gps.csv, frames.bin, truth.json}}",
+            args.out.display()
+        );
+    }
+    Ok(())
 }
