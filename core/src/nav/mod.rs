@@ -1,7 +1,23 @@
 //! Pedestrian navigation from a foot-mounted IMU.
 //!
-//! Shared output types live in [`output`]; the set-up calibration result in [`calib`].
+//! - [`Navigator`]: the streaming engine (`push(sample) -> events`, `finish() -> summary`);
+//!   [`navigate`] runs it over a slice (same code path).
+//! - [`config`]: the typed configuration ([`NavConfig`], [`StanceKind`]).
+//! - [`calib`]: the set-up calibration and the still-period detector.
+//! - [`stance`]: the zero-velocity detectors.
+//! - [`ekf`]: the 15-state error-state Kalman filter.
+//!
+//! Shared output types live in [`output`].
 
 pub mod calib;
+pub mod config;
+pub mod ekf;
+pub mod error;
+pub mod navigator;
 pub mod output;
+pub mod stance;
+
+pub use config::{NavConfig, StanceKind};
+pub use error::NavError;
+pub use navigator::{navigate, Navigator};
 pub use output::{Method, NavEvent, NavSummary, StrideRecord};

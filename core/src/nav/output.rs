@@ -162,6 +162,9 @@ pub struct NavSummary {
     /// Total time with no samples (link gaps, disconnects) that was not integrated across, s.
     #[serde(default)]
     pub gap_s: f64,
+    /// Samples skipped because a number was NaN/infinite or the time did not advance.
+    #[serde(default)]
+    pub skipped_samples: u32,
     /// One record per stance phase.
     pub track: Vec<StrideRecord>,
 }

@@ -1,0 +1,339 @@
+//! Typed navigation configuration. Every default is rate independent (windows in seconds) and
+//! was chosen to work on foot IMUs at 100-400 Hz without per-user or per-device tuning.
+
+use super::error::NavError;
+use super::output::Method;
+use serde::{Deserialize, Serialize};
+use std::fmt;
+use std::str::FromStr;
+
+/// Which zero-velocity (stance) detector drives the filter.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum StanceKind {
+    /// Thesis algorithm (a): acceleration magnitude within a threshold of gravity in this and
+    /// the previous sample.
+    Accel,
+    /// Thesis algorithm (b): (a) and a force sensor pressed (falls back to (a) if the force
+    /// sensors are missing or judged failed).
+    Fsr,
+    /// Generalised likelihood ratio test (SHOE) over a window of accelerometer and gyroscope
+    /// samples, fixed threshold.
+    Shoe,
+    /// The default: SHOE statistic with a threshold that adapts to gait speed, force sensors
+    /// used when present and healthy. See `docs/navigation.md`.
+    #[default]
+    Adaptive,
+}
+
+impl StanceKind {
+    /// Every detector.
+    pub const ALL: [StanceKind; 4] = [
+        StanceKind::Accel,
+        StanceKind::Fsr,
+        StanceKind::Shoe,
+        StanceKind::Adaptive,
+    ];
+    /// The name used on the command line and in JSON.
+    pub fn name(self) -> &'static str {
+        match self {
+            StanceKind::Accel => "accel",
+            StanceKind::Fsr => "fsr",
+            StanceKind::Shoe => "shoe",
+            StanceKind::Adaptive => "adaptive",
+        }
+    }
+}
+
+impl fmt::Display for StanceKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// The name given is not a known stance detector.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("unknown stance detector {got:?}; expected one of: accel, fsr, shoe, adaptive")]
+pub struct UnknownStance {
+    /// What was given.
+    pub got: String,
+}
+
+impl FromStr for StanceKind {
+    type Err = UnknownStance;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        StanceKind::ALL
+            .iter()
+            .copied()
+            .find(|k| k.name() == s)
+            .ok_or_else(|| UnknownStance { got: s.to_owned() })
+    }
+}
+
+/// Set-up calibration parameters (still period detection).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct CalibParams {
+    /// Minimum still time needed to calibrate, s.
+    pub min_still_s: f64,
+    /// A sample belongs to the still period while every gyro axis stays within this of the
+    /// running mean, rad/s.
+    pub gyro_dev_rad_s: f64,
+    /// ... and every accelerometer axis within this of the running mean, m/s^2.
+    pub accel_dev_mps2: f64,
+    /// Apply the thesis's 3-sigma gyro dead band (readings within it are set to zero). Off by
+    /// default: it throws away slow real rotation that the filter needs.
+    pub deadband: bool,
+}
+
+impl Default for CalibParams {
+    fn default() -> Self {
+        Self {
+            min_still_s: 0.5,
+            gyro_dev_rad_s: 0.1,
+            accel_dev_mps2: 0.4,
+            deadband: false,
+        }
+    }
+}
+
+/// Stance detector parameters.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct StanceParams {
+    /// Thesis (a)/(b): acceleration magnitude threshold around gravity, m/s^2.
+    pub accel_threshold_mps2: f64,
+    /// Thesis (a)/(b) also require the gyro norm below this, rad/s (the thesis's gyro dead band
+    /// idea; infinite disables it).
+    pub accel_gyro_threshold_rad_s: f64,
+    /// SHOE window, s.
+    pub shoe_window_s: f64,
+    /// SHOE accelerometer noise, m/s^2 (1 sigma).
+    pub shoe_sigma_accel_mps2: f64,
+    /// SHOE gyroscope noise, rad/s (1 sigma).
+    pub shoe_sigma_gyro_rad_s: f64,
+    /// SHOE threshold on the test statistic (dimensionless).
+    pub shoe_threshold: f64,
+    /// Adaptive: the threshold is this fraction of the squared swing-peak statistic... see docs.
+    pub adaptive_ratio: f64,
+    /// Adaptive: lower bound of the threshold (dimensionless, same scale as `shoe_threshold`).
+    pub adaptive_min_threshold: f64,
+    /// Adaptive: upper bound of the threshold.
+    pub adaptive_max_threshold: f64,
+    /// A stance phase shorter than this is ignored, s.
+    pub min_stance_s: f64,
+    /// Two stance phases separated by less swing than this are merged, s.
+    pub min_swing_s: f64,
+}
+
+impl Default for StanceParams {
+    fn default() -> Self {
+        Self {
+            accel_threshold_mps2: 0.6,
+            accel_gyro_threshold_rad_s: 0.6,
+            shoe_window_s: 0.04,
+            shoe_sigma_accel_mps2: 0.4,
+            shoe_sigma_gyro_rad_s: 0.2,
+            shoe_threshold: 1.0,
+            adaptive_ratio: 0.004,
+            adaptive_min_threshold: 0.5,
+            adaptive_max_threshold: 40.0,
+            min_stance_s: 0.03,
+            min_swing_s: 0.2,
+        }
+    }
+}
+
+/// Error-state Kalman filter parameters. Noise values are standard deviations (1 sigma), the
+/// unit says whether it is a density (per square-root second) or a plain value.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct EkfParams {
+    /// Accelerometer white noise density, m/s^2/sqrt(Hz) (includes vibration and model error).
+    pub accel_noise_mps2_rthz: f64,
+    /// Gyroscope white noise density, rad/s/sqrt(Hz).
+    pub gyro_noise_rad_s_rthz: f64,
+    /// Accelerometer bias random walk, m/s^3/sqrt(Hz).
+    pub accel_bias_rw: f64,
+    /// Gyroscope bias random walk, rad/s^2/sqrt(Hz).
+    pub gyro_bias_rw: f64,
+    /// Zero-velocity pseudo-measurement noise, m/s (1 sigma).
+    pub zupt_sigma_m_s: f64,
+    /// Zero-angular-rate pseudo-measurement noise, rad/s (1 sigma).
+    pub zaru_sigma_rad_s: f64,
+    /// Initial accelerometer bias uncertainty, m/s^2 (1 sigma).
+    pub init_accel_bias_sigma_mps2: f64,
+    /// Initial gyroscope bias uncertainty after calibration, rad/s (1 sigma).
+    pub init_gyro_bias_sigma_rad_s: f64,
+    /// Initial roll/pitch uncertainty, rad (1 sigma).
+    pub init_tilt_sigma_rad: f64,
+    /// Heuristic drift reduction: pull the heading of near-straight strides to the dominant
+    /// direction of the recent strides. Off by default (it assumes corridors).
+    pub hdr: bool,
+    /// HDR: strides whose heading differs from the reference by less than this are pulled, rad.
+    pub hdr_window_rad: f64,
+    /// HDR heading pseudo-measurement noise, rad (1 sigma).
+    pub hdr_sigma_rad: f64,
+    /// A time step larger than this many nominal periods is a gap (not integrated across).
+    pub gap_factor: f64,
+    /// ... and at least this long, s.
+    pub gap_min_s: f64,
+}
+
+impl Default for EkfParams {
+    fn default() -> Self {
+        Self {
+            accel_noise_mps2_rthz: 0.05,
+            gyro_noise_rad_s_rthz: 0.003,
+            accel_bias_rw: 1e-3,
+            gyro_bias_rw: 1e-4,
+            zupt_sigma_m_s: 0.01,
+            zaru_sigma_rad_s: 0.01,
+            init_accel_bias_sigma_mps2: 0.05,
+            init_gyro_bias_sigma_rad_s: 0.002,
+            init_tilt_sigma_rad: 0.01,
+            hdr: false,
+            hdr_window_rad: 0.2,
+            hdr_sigma_rad: 0.02,
+            gap_factor: 10.0,
+            gap_min_s: 0.05,
+        }
+    }
+}
+
+/// Parameters of the step-counting methods.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct StepParams {
+    /// Window for the steps-per-window step-length tables, s (thesis: 2 s).
+    pub window_s: f64,
+    /// Calibrated model: step length = a + b * step frequency; a, m.
+    pub calibrated_a_m: f64,
+    /// Calibrated model: b, m*s (metres per step per step/s).
+    pub calibrated_b_m_s: f64,
+}
+
+impl Default for StepParams {
+    fn default() -> Self {
+        Self {
+            window_s: 2.0,
+            calibrated_a_m: 0.3,
+            calibrated_b_m_s: 0.25,
+        }
+    }
+}
+
+/// Everything that configures a [`crate::nav::Navigator`].
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct NavConfig {
+    /// Navigation method.
+    pub method: Method,
+    /// Stance detector.
+    pub stance: StanceKind,
+    /// User height, m (step-length methods).
+    pub height_m: f64,
+    /// Step-length model parameters.
+    pub step: StepParams,
+    /// Error-state filter parameters.
+    pub filter: EkfParams,
+    /// Stance detector parameters.
+    pub stance_params: StanceParams,
+    /// Set-up calibration parameters.
+    pub calib: CalibParams,
+    /// Emit a `NavEvent::Position` every this many seconds of accepted samples (0 = every sample).
+    pub position_every_s: f64,
+}
+
+impl Default for NavConfig {
+    fn default() -> Self {
+        Self {
+            method: Method::Ekf,
+            stance: StanceKind::Adaptive,
+            height_m: 1.75,
+            step: StepParams::default(),
+            filter: EkfParams::default(),
+            stance_params: StanceParams::default(),
+            calib: CalibParams::default(),
+            position_every_s: 0.1,
+        }
+    }
+}
+
+fn positive(field: &'static str, v: f64) -> Result<(), NavError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(NavError::InvalidConfig {
+            field,
+            value: v,
+            reason: "must be finite and > 0",
+        })
+    }
+}
+
+impl NavConfig {
+    /// Checks every numeric parameter.
+    pub fn validate(&self) -> Result<(), NavError> {
+        positive("height_m", self.height_m)?;
+        positive("step.window_s", self.step.window_s)?;
+        let f = &self.filter;
+        positive("filter.accel_noise_mps2_rthz", f.accel_noise_mps2_rthz)?;
+        positive("filter.gyro_noise_rad_s_rthz", f.gyro_noise_rad_s_rthz)?;
+        positive("filter.accel_bias_rw", f.accel_bias_rw)?;
+        positive("filter.gyro_bias_rw", f.gyro_bias_rw)?;
+        positive("filter.zupt_sigma_m_s", f.zupt_sigma_m_s)?;
+        positive("filter.zaru_sigma_rad_s", f.zaru_sigma_rad_s)?;
+        positive(
+            "filter.init_accel_bias_sigma_mps2",
+            f.init_accel_bias_sigma_mps2,
+        )?;
+        positive(
+            "filter.init_gyro_bias_sigma_rad_s",
+            f.init_gyro_bias_sigma_rad_s,
+        )?;
+        positive("filter.init_tilt_sigma_rad", f.init_tilt_sigma_rad)?;
+        positive("filter.hdr_window_rad", f.hdr_window_rad)?;
+        positive("filter.hdr_sigma_rad", f.hdr_sigma_rad)?;
+        positive("filter.gap_factor", f.gap_factor)?;
+        positive("filter.gap_min_s", f.gap_min_s)?;
+        let s = &self.stance_params;
+        positive("stance_params.accel_threshold_mps2", s.accel_threshold_mps2)?;
+        positive(
+            "stance_params.accel_gyro_threshold_rad_s",
+            s.accel_gyro_threshold_rad_s,
+        )?;
+        positive("stance_params.shoe_window_s", s.shoe_window_s)?;
+        positive(
+            "stance_params.shoe_sigma_accel_mps2",
+            s.shoe_sigma_accel_mps2,
+        )?;
+        positive(
+            "stance_params.shoe_sigma_gyro_rad_s",
+            s.shoe_sigma_gyro_rad_s,
+        )?;
+        positive("stance_params.shoe_threshold", s.shoe_threshold)?;
+        positive("stance_params.adaptive_ratio", s.adaptive_ratio)?;
+        positive(
+            "stance_params.adaptive_min_threshold",
+            s.adaptive_min_threshold,
+        )?;
+        positive(
+            "stance_params.adaptive_max_threshold",
+            s.adaptive_max_threshold,
+        )?;
+        positive("stance_params.min_stance_s", s.min_stance_s)?;
+        positive("stance_params.min_swing_s", s.min_swing_s)?;
+        positive("calib.min_still_s", self.calib.min_still_s)?;
+        positive("calib.gyro_dev_rad_s", self.calib.gyro_dev_rad_s)?;
+        positive("calib.accel_dev_mps2", self.calib.accel_dev_mps2)?;
+        if !(self.position_every_s.is_finite() && self.position_every_s >= 0.0) {
+            return Err(NavError::InvalidConfig {
+                field: "position_every_s",
+                value: self.position_every_s,
+                reason: "must be finite and >= 0",
+            });
+        }
+        Ok(())
+    }
+}

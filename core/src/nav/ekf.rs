@@ -1,0 +1,325 @@
+//! The production filter: an error-state Kalman filter on a strapdown mechanisation with
+//! quaternion attitude (15 error states: position, velocity, attitude, accelerometer bias,
+//! gyroscope bias), zero-velocity and zero-angular-rate pseudo-measurements during stance.
+//!
+//! Frames: the navigation frame is a local level frame with z up (ENU once rotated for output);
+//! the attitude quaternion rotates sensor-frame vectors into it. The attitude error is expressed
+//! in the navigation frame: `R_true = exp([dθ]x) R_est`.
+//!
+//! Covariance propagation exploits the block sparsity of the transition matrix
+//! `F = I + E` where only four 3x3 blocks of `E` are non-zero (`POS<-VEL`, `VEL<-ATT`,
+//! `VEL<-BA`, `ATT<-BG`), so `F P F^T` costs a handful of 3x3 by 3x15 products instead of two
+//! dense 15x15 products. Updates use the Joseph form, written out for selection matrices.
+
+use super::config::EkfParams;
+use super::error::NavError;
+use nalgebra::{Matrix3, SMatrix, SVector, UnitQuaternion, Vector3};
+
+/// Offset of the position error in the state vector.
+pub const POS: usize = 0;
+/// Offset of the velocity error.
+pub const VEL: usize = 3;
+/// Offset of the attitude error (navigation frame, rad).
+pub const ATT: usize = 6;
+/// Offset of the accelerometer bias error.
+pub const BA: usize = 9;
+/// Offset of the gyroscope bias error.
+pub const BG: usize = 12;
+/// Number of error states.
+pub const N: usize = 15;
+
+/// Error-state covariance.
+pub type Cov = SMatrix<f64, N, N>;
+/// Error-state vector.
+pub type ErrState = SVector<f64, N>;
+
+/// The nominal (full) state.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct NominalState {
+    /// Position in the navigation frame, m.
+    pub pos_m: Vector3<f64>,
+    /// Velocity in the navigation frame, m/s.
+    pub vel_m_s: Vector3<f64>,
+    /// Attitude: sensor frame to navigation frame.
+    pub att: UnitQuaternion<f64>,
+    /// Accelerometer bias, m/s^2, sensor frame.
+    pub accel_bias_mps2: Vector3<f64>,
+    /// Gyroscope bias, rad/s, sensor frame.
+    pub gyro_bias_rad_s: Vector3<f64>,
+}
+
+/// Skew-symmetric (cross-product) matrix.
+#[inline]
+pub fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
+    Matrix3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)
+}
+
+/// The transition of one propagation step, kept for the smoother: the non-zero blocks of `E`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Transition {
+    /// Time step, s.
+    pub dt_s: f64,
+    /// `-[R f]x dt` (velocity from attitude error).
+    pub f_va: Matrix3<f64>,
+    /// `-R dt` (velocity from accelerometer bias and attitude from gyro bias).
+    pub f_vb: Matrix3<f64>,
+}
+
+impl Transition {
+    /// `F * M` for a 15-row matrix `M` with `C` columns.
+    pub fn apply_left<const C: usize>(&self, m: &SMatrix<f64, N, C>) -> SMatrix<f64, N, C> {
+        let mut a = *m;
+        let vel = m.fixed_rows::<3>(VEL);
+        let mut pos = a.fixed_rows_mut::<3>(POS);
+        pos += vel * self.dt_s;
+        let dv = self.f_va * m.fixed_rows::<3>(ATT) + self.f_vb * m.fixed_rows::<3>(BA);
+        let mut v = a.fixed_rows_mut::<3>(VEL);
+        v += dv;
+        let da = self.f_vb * m.fixed_rows::<3>(BG);
+        let mut at = a.fixed_rows_mut::<3>(ATT);
+        at += da;
+        a
+    }
+
+    /// `M * F^T` for a 15x15 matrix.
+    pub fn apply_right_t(&self, m: &Cov) -> Cov {
+        let mut a = *m;
+        let vel = m.fixed_columns::<3>(VEL);
+        let mut pos = a.fixed_columns_mut::<3>(POS);
+        pos += vel * self.dt_s;
+        let dv = m.fixed_columns::<3>(ATT) * self.f_va.transpose()
+            + m.fixed_columns::<3>(BA) * self.f_vb.transpose();
+        let mut v = a.fixed_columns_mut::<3>(VEL);
+        v += dv;
+        let da = m.fixed_columns::<3>(BG) * self.f_vb.transpose();
+        let mut at = a.fixed_columns_mut::<3>(ATT);
+        at += da;
+        a
+    }
+}
+
+/// The error-state Kalman filter.
+#[derive(Clone, Debug)]
+pub struct Ekf {
+    /// Nominal state.
+    pub x: NominalState,
+    /// Error-state covariance.
+    pub p: Cov,
+    gravity: Vector3<f64>,
+    q_vel: f64,
+    q_att: f64,
+    q_ba: f64,
+    q_bg: f64,
+    r_zupt: f64,
+    r_zaru: f64,
+}
+
+impl Ekf {
+    /// A filter at rest at the origin with the given attitude and gyro bias.
+    pub fn new(
+        params: &EkfParams,
+        att: UnitQuaternion<f64>,
+        gyro_bias_rad_s: Vector3<f64>,
+        gravity_mps2: f64,
+    ) -> Self {
+        let mut p = Cov::zeros();
+        let set = |p: &mut Cov, off: usize, var: [f64; 3]| {
+            for (i, v) in var.iter().enumerate() {
+                p[(off + i, off + i)] = *v;
+            }
+        };
+        let t2 = params.init_tilt_sigma_rad.powi(2);
+        set(&mut p, POS, [0.0; 3]);
+        set(&mut p, VEL, [1e-4; 3]);
+        set(&mut p, ATT, [t2, t2, t2]);
+        let ba2 = params.init_accel_bias_sigma_mps2.powi(2);
+        set(&mut p, BA, [ba2; 3]);
+        let bg2 = params.init_gyro_bias_sigma_rad_s.powi(2);
+        set(&mut p, BG, [bg2; 3]);
+        Self {
+            x: NominalState {
+                pos_m: Vector3::zeros(),
+                vel_m_s: Vector3::zeros(),
+                att,
+                accel_bias_mps2: Vector3::zeros(),
+                gyro_bias_rad_s,
+            },
+            p,
+            gravity: Vector3::new(0.0, 0.0, gravity_mps2),
+            q_vel: params.accel_noise_mps2_rthz.powi(2),
+            q_att: params.gyro_noise_rad_s_rthz.powi(2),
+            q_ba: params.accel_bias_rw.powi(2),
+            q_bg: params.gyro_bias_rw.powi(2),
+            r_zupt: params.zupt_sigma_m_s.powi(2),
+            r_zaru: params.zaru_sigma_rad_s.powi(2),
+        }
+    }
+
+    /// Strapdown mechanisation and covariance propagation over `dt_s` with one sample.
+    /// Returns the transition used (for a smoother).
+    pub fn propagate(
+        &mut self,
+        accel: &Vector3<f64>,
+        gyro: &Vector3<f64>,
+        dt_s: f64,
+    ) -> Transition {
+        let w = gyro - self.x.gyro_bias_rad_s;
+        let f = accel - self.x.accel_bias_mps2;
+        let q_old = self.x.att;
+        self.x.att = q_old * UnitQuaternion::from_scaled_axis(w * dt_s);
+        // Specific force rotated with the mid-interval attitude.
+        let r_mid = q_old
+            .nlerp(&self.x.att, 0.5)
+            .to_rotation_matrix()
+            .into_inner();
+        let f_n = r_mid * f;
+        let a_n = f_n - self.gravity;
+        let v_old = self.x.vel_m_s;
+        self.x.vel_m_s += a_n * dt_s;
+        self.x.pos_m += (v_old + self.x.vel_m_s) * (0.5 * dt_s);
+
+        let tr = Transition {
+            dt_s,
+            f_va: skew(&f_n) * (-dt_s),
+            f_vb: r_mid * (-dt_s),
+        };
+        let fp = tr.apply_left::<N>(&self.p);
+        self.p = tr.apply_right_t(&fp);
+        for i in 0..3 {
+            self.p[(VEL + i, VEL + i)] += self.q_vel * dt_s;
+            self.p[(ATT + i, ATT + i)] += self.q_att * dt_s;
+            self.p[(BA + i, BA + i)] += self.q_ba * dt_s;
+            self.p[(BG + i, BG + i)] += self.q_bg * dt_s;
+        }
+        tr
+    }
+
+    /// A 3-dimensional measurement of the states at offset `off` (selection matrix `H`),
+    /// residual `r`, isotropic noise variance `var`. Joseph form:
+    /// `P = (I-KH) P (I-KH)^T + K R K^T`, written out as
+    /// `P - K Ph^T - Ph K^T + K (H P H^T + R) K^T` with `Ph = P H^T`.
+    fn update3(
+        &mut self,
+        off: usize,
+        r: Vector3<f64>,
+        var: f64,
+        stage: &'static str,
+        t_s: f64,
+    ) -> Result<(), NavError> {
+        let ph: SMatrix<f64, N, 3> = self.p.fixed_columns::<3>(off).into_owned();
+        let s = ph.fixed_rows::<3>(off).into_owned() + Matrix3::identity() * var;
+        let s_inv = s
+            .cholesky()
+            .map(|c| c.inverse())
+            .ok_or(NavError::Numerical { stage, t_s })?;
+        let k = ph * s_inv;
+        let dx = k * r;
+        if !dx.iter().all(|v| v.is_finite()) {
+            return Err(NavError::Numerical { stage, t_s });
+        }
+        let kpt = k * ph.transpose();
+        let p_new = self.p - kpt - kpt.transpose() + k * s * k.transpose();
+        self.p = (p_new + p_new.transpose()) * 0.5;
+        self.inject(&dx);
+        Ok(())
+    }
+
+    /// Scalar measurement of state `idx` (selection), residual `r`, variance `var`.
+    fn update1(
+        &mut self,
+        idx: usize,
+        r: f64,
+        var: f64,
+        stage: &'static str,
+        t_s: f64,
+    ) -> Result<(), NavError> {
+        let ph: SVector<f64, N> = self.p.column(idx).into_owned();
+        let s = ph[idx] + var;
+        if !(s > 0.0 && s.is_finite()) {
+            return Err(NavError::Numerical { stage, t_s });
+        }
+        let k = ph / s;
+        let dx = k * r;
+        let kpt = k * ph.transpose();
+        let p_new = self.p - kpt - kpt.transpose() + k * k.transpose() * s;
+        self.p = (p_new + p_new.transpose()) * 0.5;
+        self.inject(&dx);
+        Ok(())
+    }
+
+    fn inject(&mut self, dx: &ErrState) {
+        self.x.pos_m += dx.fixed_rows::<3>(POS);
+        self.x.vel_m_s += dx.fixed_rows::<3>(VEL);
+        let dth: Vector3<f64> = dx.fixed_rows::<3>(ATT).into_owned();
+        self.x.att = UnitQuaternion::from_scaled_axis(dth) * self.x.att;
+        self.x.accel_bias_mps2 += dx.fixed_rows::<3>(BA);
+        self.x.gyro_bias_rad_s += dx.fixed_rows::<3>(BG);
+    }
+
+    /// Zero-velocity pseudo-measurement (ZUPT).
+    pub fn zupt(&mut self, t_s: f64) -> Result<(), NavError> {
+        let r = -self.x.vel_m_s;
+        self.update3(VEL, r, self.r_zupt, "zero-velocity update", t_s)
+    }
+
+    /// Zero-angular-rate pseudo-measurement (ZARU): the gyro reads its bias.
+    pub fn zaru(&mut self, gyro: &Vector3<f64>, t_s: f64) -> Result<(), NavError> {
+        let r = gyro - self.x.gyro_bias_rad_s;
+        self.update3(BG, r, self.r_zaru, "zero-angular-rate update", t_s)
+    }
+
+    /// Heading pseudo-measurement (HDR): the yaw of the sensor x axis should be `yaw_ref_rad`.
+    pub fn heading_update(
+        &mut self,
+        yaw_ref_rad: f64,
+        sigma_rad: f64,
+        t_s: f64,
+    ) -> Result<(), NavError> {
+        let r = wrap_pi(yaw_ref_rad - self.yaw_rad());
+        self.update1(ATT + 2, r, sigma_rad * sigma_rad, "heading update", t_s)
+    }
+
+    /// Yaw of the attitude (rotation about navigation z), rad.
+    pub fn yaw_rad(&self) -> f64 {
+        self.x.att.euler_angles().2
+    }
+
+    /// Sets the velocity to zero with the given uncertainty (after a gap).
+    pub fn reset_velocity(&mut self, sigma_m_s: f64) {
+        self.x.vel_m_s = Vector3::zeros();
+        for i in 0..N {
+            for j in VEL..VEL + 3 {
+                self.p[(i, j)] = 0.0;
+                self.p[(j, i)] = 0.0;
+            }
+        }
+        for j in VEL..VEL + 3 {
+            self.p[(j, j)] = sigma_m_s * sigma_m_s;
+        }
+    }
+
+    /// True when the state and covariance are finite.
+    pub fn is_finite(&self) -> bool {
+        self.x.pos_m.iter().all(|v| v.is_finite())
+            && self.x.vel_m_s.iter().all(|v| v.is_finite())
+            && self.x.att.coords.iter().all(|v| v.is_finite())
+            && self.p.iter().all(|v| v.is_finite())
+    }
+}
+
+/// Wraps an angle into (-pi, pi].
+pub fn wrap_pi(a: f64) -> f64 {
+    let mut x = a % std::f64::consts::TAU;
+    if x > std::f64::consts::PI {
+        x -= std::f64::consts::TAU;
+    } else if x <= -std::f64::consts::PI {
+        x += std::f64::consts::TAU;
+    }
+    x
+}
+
+/// The attitude whose roll and pitch make `accel_mean` (a still accelerometer reading) point up;
+/// yaw is zero.
+pub fn attitude_from_gravity(roll_rad: f64, pitch_rad: f64) -> UnitQuaternion<f64> {
+    UnitQuaternion::from_euler_angles(roll_rad, pitch_rad, 0.0)
+}

@@ -1,0 +1,51 @@
+//! Typed navigation errors.
+
+/// What can go wrong while navigating.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum NavError {
+    /// A configuration value is out of its valid range.
+    #[error("invalid navigation config: {field} = {value} ({reason})")]
+    InvalidConfig {
+        /// The field name.
+        field: &'static str,
+        /// The value given.
+        value: f64,
+        /// Why it is rejected (the valid range).
+        reason: &'static str,
+    },
+    /// The method is not available in this build of the navigator.
+    #[error("navigation method {method} is not available: {reason}")]
+    MethodUnavailable {
+        /// The method's name.
+        method: &'static str,
+        /// Why.
+        reason: &'static str,
+    },
+    /// The Kalman filter's innovation covariance was not positive definite
+    /// (numerical failure); the filter state is left as it was before the update.
+    #[error("numerical failure in the {stage} of the error-state filter at t = {t_s} s")]
+    Numerical {
+        /// Which step failed (e.g. "zero-velocity update").
+        stage: &'static str,
+        /// Time of the sample, s.
+        t_s: f64,
+    },
+    /// A sample's time went backwards.
+    #[error("sample time went backwards: previous {previous_s} s, got {got_s} s")]
+    TimeWentBackwards {
+        /// Time of the previous accepted sample, s.
+        previous_s: f64,
+        /// Time of the offending sample, s.
+        got_s: f64,
+    },
+    /// The recording ended without any still period, so nothing could be calibrated.
+    #[error("no still period found to calibrate on ({samples} samples, {duration_s} s); the foot must rest for {needed_s} s")]
+    NoStillPeriod {
+        /// Samples seen.
+        samples: usize,
+        /// Duration seen, s.
+        duration_s: f64,
+        /// Still time needed, s.
+        needed_s: f64,
+    },
+}

@@ -1,0 +1,423 @@
+//! The streaming navigation engine: `Navigator::push(sample) -> events`. A batch replay
+//! ([`navigate`]) is the same code path.
+//!
+//! Sample handling (documented contract):
+//! - A sample with a NaN or infinite number is **skipped and counted**
+//!   ([`NavSummary::skipped_samples`]); it never reaches the filter.
+//! - A sample whose time does not advance (repeated timestamp) or goes backwards is skipped and
+//!   counted the same way.
+//! - A time step larger than `gap_factor` nominal periods (and at least `gap_min_s`) is a gap:
+//!   nothing is integrated across it, the state is held, the gap is added to
+//!   [`NavSummary::gap_s`], and navigation resumes at the next stance phase.
+//!
+//! Output frame: ENU from the start, the origin at the foot's position during the initial still
+//! period, and the horizontal axes rotated so that the first stride's horizontal displacement
+//! points along +east (the mounting yaw is unknown, so this defines "initial heading").
+
+use super::calib::{SetupCalibration, StillCalibrator};
+use super::config::NavConfig;
+use super::ekf::{attitude_from_gravity, wrap_pi, Ekf, POS};
+use super::error::NavError;
+use super::output::{Method, NavEvent, NavSummary, StrideRecord};
+use super::stance::StanceDetector;
+use crate::types::ImuSample;
+use nalgebra::{Matrix3, Vector3};
+
+/// The running filter and detector once calibrated.
+#[derive(Clone, Debug)]
+struct Running {
+    ekf: Ekf,
+    det: StanceDetector,
+    calib: SetupCalibration,
+    nominal_dt: f64,
+    last_t: f64,
+    /// After a gap: integration paused until the next stance.
+    waiting: bool,
+    /// Current (debounced) stance state.
+    in_stance: bool,
+    raw_stance: bool,
+    raw_stance_from: f64,
+    stance_qualified: bool,
+    last_stance_end_t: f64,
+    /// Position of the last stance phase (navigation frame), m.
+    last_stance_pos: Vector3<f64>,
+    /// Rotation of the output frame about up, rad (set at the first stride).
+    frame_rot: Option<f64>,
+    /// Yaw of the filter at the first stride, rad.
+    yaw0: f64,
+    /// Direction of the previous stride in the navigation frame (HDR reference), rad.
+    prev_stride_dir: Option<f64>,
+    next_position_t: f64,
+    recal: StillCalibrator,
+}
+
+/// The streaming navigator.
+#[derive(Clone, Debug)]
+pub struct Navigator {
+    cfg: NavConfig,
+    calibrator: StillCalibrator,
+    run: Option<Running>,
+    first_t: Option<f64>,
+    last_seen_t: Option<f64>,
+    samples_seen: usize,
+    skipped: u32,
+    gap_s: f64,
+    distance_m: f64,
+    strides: u32,
+    /// Track in the navigation frame (rotated on output).
+    track_nav: Vec<(f64, Vector3<f64>, f64, Matrix3<f64>)>,
+}
+
+fn rot_z(a: f64) -> Matrix3<f64> {
+    let (s, c) = a.sin_cos();
+    Matrix3::new(c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0)
+}
+
+impl Navigator {
+    /// A navigator with the given configuration.
+    pub fn new(cfg: NavConfig) -> Result<Navigator, NavError> {
+        cfg.validate()?;
+        match cfg.method {
+            Method::Ekf | Method::EkfSmoothed => {}
+            m => {
+                return Err(NavError::MethodUnavailable {
+                    method: m.name(),
+                    reason: "not wired into the navigator yet",
+                })
+            }
+        }
+        let calibrator = StillCalibrator::new(
+            cfg.calib.min_still_s,
+            cfg.calib.gyro_dev_rad_s,
+            cfg.calib.accel_dev_mps2,
+        );
+        Ok(Navigator {
+            cfg,
+            calibrator,
+            run: None,
+            first_t: None,
+            last_seen_t: None,
+            samples_seen: 0,
+            skipped: 0,
+            gap_s: 0.0,
+            distance_m: 0.0,
+            strides: 0,
+            track_nav: Vec::new(),
+        })
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &NavConfig {
+        &self.cfg
+    }
+
+    /// The set-up calibration, once measured.
+    pub fn calibration(&self) -> Option<&SetupCalibration> {
+        self.run.as_ref().map(|r| &r.calib)
+    }
+
+    fn start(&mut self, calib: SetupCalibration, out: &mut Vec<NavEvent>) {
+        let att = attitude_from_gravity(calib.roll_rad, calib.pitch_rad);
+        let ekf = Ekf::new(
+            &self.cfg.filter,
+            att,
+            Vector3::from(calib.gyro_bias_rad_s),
+            calib.gravity_mps2,
+        );
+        let det = StanceDetector::new(self.cfg.stance, &self.cfg.stance_params, &calib);
+        let nominal_dt = if calib.period_s() > 0.0 {
+            calib.period_s()
+        } else {
+            0.01
+        };
+        out.push(NavEvent::Calibrated(calib.clone()));
+        self.track_nav
+            .push((calib.still_to_s, Vector3::zeros(), 0.0, Matrix3::zeros()));
+        self.run = Some(Running {
+            ekf,
+            det,
+            last_t: calib.still_to_s,
+            nominal_dt,
+            waiting: false,
+            in_stance: true,
+            raw_stance: true,
+            raw_stance_from: calib.still_from_s,
+            stance_qualified: true,
+            last_stance_end_t: calib.still_to_s,
+            last_stance_pos: Vector3::zeros(),
+            frame_rot: None,
+            yaw0: 0.0,
+            prev_stride_dir: None,
+            next_position_t: calib.still_to_s,
+            recal: StillCalibrator::new(
+                self.cfg.calib.min_still_s * 2.0,
+                self.cfg.calib.gyro_dev_rad_s,
+                self.cfg.calib.accel_dev_mps2,
+            ),
+            calib,
+        });
+    }
+
+    /// Feeds one sample; events are appended to `out`.
+    pub fn push(&mut self, s: &ImuSample, out: &mut Vec<NavEvent>) -> Result<(), NavError> {
+        self.samples_seen += 1;
+        if !s.is_finite() {
+            self.skipped += 1;
+            return Ok(());
+        }
+        if let Some(t) = self.last_seen_t {
+            if s.t_s <= t {
+                self.skipped += 1;
+                return Ok(());
+            }
+        }
+        self.last_seen_t = Some(s.t_s);
+        if self.first_t.is_none() {
+            self.first_t = Some(s.t_s);
+        }
+        if self.run.is_none() {
+            if let Some(c) = self.calibrator.push(s) {
+                self.start(c, out);
+                // This sample broke the still period: navigate it.
+            } else {
+                return Ok(());
+            }
+        }
+        self.step(s, out)
+    }
+
+    fn step(&mut self, s: &ImuSample, out: &mut Vec<NavEvent>) -> Result<(), NavError> {
+        let cfg = &self.cfg;
+        let Some(run) = self.run.as_mut() else {
+            return Ok(());
+        };
+        let dt = s.t_s - run.last_t;
+        run.last_t = s.t_s;
+        let gap_limit = (cfg.filter.gap_factor * run.nominal_dt).max(cfg.filter.gap_min_s);
+        if dt > gap_limit {
+            self.gap_s += dt;
+            run.waiting = true;
+        } else if dt < 3.0 * run.nominal_dt {
+            run.nominal_dt += (dt - run.nominal_dt) * 0.01;
+        }
+        let still = run.det.push(s);
+        // Later still periods re-estimate the calibration.
+        if let Some(c) = run.recal.push(s) {
+            run.det.recalibrate(&c);
+            out.push(NavEvent::Calibrated(c));
+        }
+        if run.waiting {
+            if !still {
+                return Ok(());
+            }
+            run.waiting = false;
+            run.ekf.reset_velocity(cfg.filter.zupt_sigma_m_s);
+        } else {
+            let a = Vector3::from(s.accel_mps2);
+            let mut g = Vector3::from(s.gyro_rad_s);
+            if cfg.calib.deadband {
+                // Thesis dead band: readings within 3 sigma of R0 read as "no rotation".
+                for i in 0..3 {
+                    if (g[i] - run.calib.gyro_bias_rad_s[i]).abs()
+                        < run.calib.gyro_deadband_rad_s[i]
+                    {
+                        g[i] = run.ekf.x.gyro_bias_rad_s[i];
+                    }
+                }
+            }
+            run.ekf.propagate(&a, &g, dt.max(0.0));
+            if still {
+                run.ekf.zupt(s.t_s)?;
+                run.ekf.zaru(&g, s.t_s)?;
+            }
+        }
+        if !run.ekf.is_finite() {
+            return Err(NavError::Numerical {
+                stage: "propagation",
+                t_s: s.t_s,
+            });
+        }
+
+        // Stance phase bookkeeping (debounce: min stance duration, min swing to count a stride).
+        let sp = &cfg.stance_params;
+        if still && !run.raw_stance {
+            run.raw_stance = true;
+            run.raw_stance_from = s.t_s;
+            run.stance_qualified = false;
+        }
+        if still
+            && run.raw_stance
+            && !run.stance_qualified
+            && s.t_s - run.raw_stance_from >= sp.min_stance_s
+        {
+            run.stance_qualified = true;
+            let merged = run.raw_stance_from - run.last_stance_end_t < sp.min_swing_s;
+            if !merged {
+                run.in_stance = true;
+                out.push(NavEvent::StanceStart {
+                    t_s: run.raw_stance_from,
+                });
+            }
+        }
+        if !still && run.raw_stance {
+            run.raw_stance = false;
+            if run.stance_qualified {
+                run.last_stance_end_t = s.t_s;
+                let pos = run.ekf.x.pos_m;
+                let was_new = run.in_stance;
+                if was_new {
+                    out.push(NavEvent::StanceEnd { t_s: s.t_s });
+                }
+                let d = pos - run.last_stance_pos;
+                let dh = (d.x * d.x + d.y * d.y).sqrt();
+                let p_pos = run.ekf.p.fixed_view::<3, 3>(POS, POS).into_owned();
+                if was_new && !self.track_nav.is_empty() {
+                    // A new stride.
+                    self.strides += 1;
+                    self.distance_m += dh;
+                    let dir = d.y.atan2(d.x);
+                    if run.frame_rot.is_none() {
+                        run.frame_rot = Some(-dir);
+                        run.yaw0 = run.ekf.yaw_rad();
+                    }
+                    if cfg.filter.hdr {
+                        if let Some(prev) = run.prev_stride_dir {
+                            let diff = wrap_pi(prev - dir);
+                            if diff.abs() < cfg.filter.hdr_window_rad && dh > 0.2 {
+                                let yaw_ref = run.ekf.yaw_rad() + diff;
+                                run.ekf
+                                    .heading_update(yaw_ref, cfg.filter.hdr_sigma_rad, s.t_s)?;
+                            }
+                        }
+                    }
+                    run.prev_stride_dir = Some(dir);
+                    self.track_nav.push((s.t_s, pos, run.ekf.yaw_rad(), p_pos));
+                    let rec = record(run, self.track_nav.last());
+                    if let Some(rec) = rec {
+                        out.push(NavEvent::Stride(rec));
+                        out.push(NavEvent::Step {
+                            t_s: s.t_s,
+                            steps: 2 * self.strides,
+                        });
+                    }
+                } else if let Some(last) = self.track_nav.last_mut() {
+                    // A merged stance: the last stance position moves with it.
+                    self.distance_m += dh;
+                    *last = (s.t_s, pos, run.ekf.yaw_rad(), p_pos);
+                }
+                run.last_stance_pos = pos;
+                run.in_stance = false;
+            }
+        }
+        if let Some(rot) = run.frame_rot {
+            if s.t_s >= run.next_position_t {
+                run.next_position_t = s.t_s + cfg.position_every_s;
+                let r = rot_z(rot);
+                let p = r * run.ekf.x.pos_m;
+                let cov = r * run.ekf.p.fixed_view::<3, 3>(POS, POS) * r.transpose();
+                out.push(NavEvent::Position {
+                    t_s: s.t_s,
+                    position_m: [p.x, p.y, p.z],
+                    sigma_m: [
+                        cov[(0, 0)].max(0.0).sqrt(),
+                        cov[(1, 1)].max(0.0).sqrt(),
+                        cov[(2, 2)].max(0.0).sqrt(),
+                    ],
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// Ends the trip and returns its summary.
+    pub fn finish(mut self) -> Result<NavSummary, NavError> {
+        if self.run.is_none() {
+            match self.calibrator.current() {
+                Some(c) => {
+                    let mut sink = Vec::new();
+                    self.start(c, &mut sink);
+                }
+                None => {
+                    let dur = match (self.first_t, self.last_seen_t) {
+                        (Some(a), Some(b)) => b - a,
+                        _ => 0.0,
+                    };
+                    return Err(NavError::NoStillPeriod {
+                        samples: self.samples_seen,
+                        duration_s: dur,
+                        needed_s: self.cfg.calib.min_still_s,
+                    });
+                }
+            }
+        }
+        let rot = self.run.as_ref().and_then(|r| r.frame_rot).unwrap_or(0.0);
+        let yaw0 = self.run.as_ref().map_or(0.0, |r| r.yaw0);
+        let r = rot_z(rot);
+        let track: Vec<StrideRecord> = self
+            .track_nav
+            .iter()
+            .map(|(t, p, yaw, cov)| to_record(*t, p, *yaw, cov, &r, yaw0))
+            .collect();
+        let final_position_m = self.run.as_ref().map_or([0.0; 3], |run| {
+            let p = r * run.ekf.x.pos_m;
+            [p.x, p.y, p.z]
+        });
+        let duration_s = match (self.first_t, self.last_seen_t) {
+            (Some(a), Some(b)) => b - a,
+            _ => 0.0,
+        };
+        Ok(NavSummary {
+            method: self.cfg.method,
+            distance_m: self.distance_m,
+            strides: self.strides,
+            steps: 2 * self.strides,
+            duration_s,
+            final_position_m,
+            gap_s: self.gap_s,
+            skipped_samples: self.skipped,
+            track,
+        })
+    }
+}
+
+fn to_record(
+    t: f64,
+    p: &Vector3<f64>,
+    yaw: f64,
+    cov: &Matrix3<f64>,
+    r: &Matrix3<f64>,
+    yaw0: f64,
+) -> StrideRecord {
+    let q = r * p;
+    let c = r * cov * r.transpose();
+    StrideRecord {
+        t_s: t,
+        position_m: [q.x, q.y, q.z],
+        heading_rad: wrap_pi(yaw - yaw0),
+        sigma_m: [
+            c[(0, 0)].max(0.0).sqrt(),
+            c[(1, 1)].max(0.0).sqrt(),
+            c[(2, 2)].max(0.0).sqrt(),
+        ],
+    }
+}
+
+fn record(
+    run: &Running,
+    last: Option<&(f64, Vector3<f64>, f64, Matrix3<f64>)>,
+) -> Option<StrideRecord> {
+    let rot = run.frame_rot?;
+    let (t, p, yaw, cov) = last?;
+    Some(to_record(*t, p, *yaw, cov, &rot_z(rot), run.yaw0))
+}
+
+/// Navigates a whole recording: the same code path as streaming.
+pub fn navigate(cfg: &NavConfig, samples: &[ImuSample]) -> Result<NavSummary, NavError> {
+    let mut nav = Navigator::new(cfg.clone())?;
+    let mut events = Vec::with_capacity(64);
+    for s in samples {
+        nav.push(s, &mut events)?;
+        events.clear();
+    }
+    nav.finish()
+}

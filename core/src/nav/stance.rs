@@ -1,0 +1,280 @@
+//! Stance (zero-velocity) detectors: the thesis's (a) `accel` and (b) `fsr`, the SHOE
+//! generalised likelihood ratio test, and the default `adaptive` detector.
+//!
+//! Every detector is causal (it decides on the sample pushed, using the past only) and rate
+//! independent (windows are given in seconds and converted with the period measured during the
+//! still period).
+
+use super::calib::SetupCalibration;
+use super::config::{StanceKind, StanceParams};
+use crate::types::ImuSample;
+use std::collections::VecDeque;
+
+/// Health of the force sensors as the detector sees it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FsrHealth {
+    /// The samples carry no force sensor readings.
+    Absent,
+    /// The force sensors follow the gait.
+    Healthy,
+    /// The force sensors stopped following the gait (stuck, disconnected, saturated): ignored.
+    Failed,
+}
+
+/// One force sensor's adaptive press threshold and stuck detector.
+#[derive(Clone, Debug)]
+struct FsrChannel {
+    lo: f64,
+    hi: f64,
+    pressed: bool,
+    seen: bool,
+    /// IMU stance phases since this sensor last changed state.
+    stances_since_toggle: u32,
+}
+
+impl FsrChannel {
+    fn new() -> Self {
+        Self {
+            lo: f64::INFINITY,
+            hi: f64::NEG_INFINITY,
+            pressed: false,
+            seen: false,
+            stances_since_toggle: 0,
+        }
+    }
+    fn push(&mut self, v: f64, dt_s: f64) {
+        self.seen = true;
+        // Envelope with a slow (about 10 s) relaxation towards the value.
+        let relax = (dt_s / 10.0).clamp(0.0, 1.0);
+        if v < self.lo {
+            self.lo = v;
+        } else {
+            self.lo += (v - self.lo) * relax * 0.1;
+        }
+        if v > self.hi {
+            self.hi = v;
+        } else {
+            self.hi += (v - self.hi) * relax * 0.1;
+        }
+        let range = self.hi - self.lo;
+        let mid = self.lo + 0.5 * range;
+        // Hysteresis: 10% of the range around the middle.
+        let was = self.pressed;
+        if range > 0.0 {
+            if self.pressed && v < mid - 0.1 * range {
+                self.pressed = false;
+            } else if !self.pressed && v > mid + 0.1 * range {
+                self.pressed = true;
+            }
+        }
+        if was != self.pressed {
+            self.stances_since_toggle = 0;
+        }
+    }
+}
+
+/// The SHOE test statistic over a trailing window (Skog et al. 2010):
+/// `T = 1/W sum( |a - g a_mean/|a_mean||^2 / sa^2 + |w|^2 / sw^2 )`.
+#[derive(Clone, Debug)]
+struct ShoeWindow {
+    len: usize,
+    buf: VecDeque<([f64; 3], [f64; 3])>,
+    sum_a: [f64; 3],
+    inv_sa2: f64,
+    inv_sw2: f64,
+    gravity: f64,
+}
+
+impl ShoeWindow {
+    fn new(len: usize, sa: f64, sw: f64, gravity: f64) -> Self {
+        Self {
+            len: len.max(2),
+            buf: VecDeque::with_capacity(len.max(2) + 1),
+            sum_a: [0.0; 3],
+            inv_sa2: 1.0 / (sa * sa),
+            inv_sw2: 1.0 / (sw * sw),
+            gravity,
+        }
+    }
+    fn push(&mut self, a: [f64; 3], w: [f64; 3]) -> f64 {
+        self.buf.push_back((a, w));
+        for (s, v) in self.sum_a.iter_mut().zip(a) {
+            *s += v;
+        }
+        if self.buf.len() > self.len {
+            if let Some((old, _)) = self.buf.pop_front() {
+                for (s, v) in self.sum_a.iter_mut().zip(old) {
+                    *s -= v;
+                }
+            }
+        }
+        let n = self.buf.len() as f64;
+        let m = [self.sum_a[0] / n, self.sum_a[1] / n, self.sum_a[2] / n];
+        let mn = (m[0] * m[0] + m[1] * m[1] + m[2] * m[2]).sqrt().max(1e-9);
+        let u = [
+            self.gravity * m[0] / mn,
+            self.gravity * m[1] / mn,
+            self.gravity * m[2] / mn,
+        ];
+        let mut t = 0.0;
+        for (a, w) in &self.buf {
+            let da = (a[0] - u[0]).powi(2) + (a[1] - u[1]).powi(2) + (a[2] - u[2]).powi(2);
+            let dw = w[0] * w[0] + w[1] * w[1] + w[2] * w[2];
+            t += da * self.inv_sa2 + dw * self.inv_sw2;
+        }
+        t / n
+    }
+}
+
+/// A causal stance detector. Push every accepted sample; it answers whether the foot is at
+/// rest at that sample.
+#[derive(Clone, Debug)]
+pub struct StanceDetector {
+    kind: StanceKind,
+    p: StanceParams,
+    calib: SetupCalibration,
+    prev_accel_ok: bool,
+    shoe: ShoeWindow,
+    heel: FsrChannel,
+    toe: FsrChannel,
+    fsr_health: FsrHealth,
+    // Adaptive threshold state.
+    threshold: f64,
+    swing_peak: f64,
+    peak_ema: Option<f64>,
+    last_stat: f64,
+    imu_stance: bool,
+    last_t: Option<f64>,
+}
+
+impl StanceDetector {
+    /// A detector of the given kind, using the calibration's gyro zero rate, gravity and period.
+    pub fn new(kind: StanceKind, params: &StanceParams, calib: &SetupCalibration) -> Self {
+        let period = if calib.period_s() > 0.0 {
+            calib.period_s()
+        } else {
+            0.01
+        };
+        let len = (params.shoe_window_s / period).round() as usize;
+        Self {
+            kind,
+            p: params.clone(),
+            calib: calib.clone(),
+            prev_accel_ok: false,
+            shoe: ShoeWindow::new(
+                len,
+                params.shoe_sigma_accel_mps2,
+                params.shoe_sigma_gyro_rad_s,
+                calib.gravity_mps2,
+            ),
+            heel: FsrChannel::new(),
+            toe: FsrChannel::new(),
+            fsr_health: FsrHealth::Absent,
+            threshold: params.shoe_threshold,
+            swing_peak: 0.0,
+            peak_ema: None,
+            last_stat: 0.0,
+            imu_stance: true,
+            last_t: None,
+        }
+    }
+
+    /// The detector kind.
+    pub fn kind(&self) -> StanceKind {
+        self.kind
+    }
+
+    /// The force sensors' health.
+    pub fn fsr_health(&self) -> FsrHealth {
+        self.fsr_health
+    }
+
+    /// The last test statistic (SHOE scale, dimensionless).
+    pub fn statistic(&self) -> f64 {
+        self.last_stat
+    }
+
+    /// The current threshold on the statistic (adaptive or fixed).
+    pub fn threshold(&self) -> f64 {
+        self.threshold
+    }
+
+    /// Updates the zero-rate output and gravity after a later still period.
+    pub fn recalibrate(&mut self, calib: &SetupCalibration) {
+        self.calib.gyro_bias_rad_s = calib.gyro_bias_rad_s;
+        self.calib.gravity_mps2 = calib.gravity_mps2;
+        self.shoe.gravity = calib.gravity_mps2;
+    }
+
+    fn fsr_pressed(&mut self, s: &ImuSample, dt: f64) -> Option<bool> {
+        if let Some(v) = s.fsr_heel {
+            self.heel.push(v, dt);
+        }
+        if let Some(v) = s.fsr_toe {
+            self.toe.push(v, dt);
+        }
+        let any_seen = self.heel.seen || self.toe.seen;
+        if !any_seen {
+            self.fsr_health = FsrHealth::Absent;
+            return None;
+        }
+        // Failed if every present channel has missed the last 4 IMU stance phases.
+        let stuck = |c: &FsrChannel| !c.seen || c.stances_since_toggle > 4;
+        if stuck(&self.heel) && stuck(&self.toe) {
+            self.fsr_health = FsrHealth::Failed;
+            return None;
+        }
+        self.fsr_health = FsrHealth::Healthy;
+        let ok = |c: &FsrChannel| c.seen && c.stances_since_toggle <= 4;
+        Some((ok(&self.heel) && self.heel.pressed) || (ok(&self.toe) && self.toe.pressed))
+    }
+
+    /// Feeds one sample; true when the foot is at rest.
+    pub fn push(&mut self, s: &ImuSample) -> bool {
+        let dt = self.last_t.map_or(0.0, |t| (s.t_s - t).max(0.0));
+        self.last_t = Some(s.t_s);
+        let w = self.calib.correct_gyro(s.gyro_rad_s, false);
+        let a = s.accel_mps2;
+        let an = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
+        let wn = (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]).sqrt();
+        let accel_ok = (an - self.calib.gravity_mps2).abs() < self.p.accel_threshold_mps2
+            && wn < self.p.accel_gyro_threshold_rad_s;
+        let thesis_a = accel_ok && self.prev_accel_ok;
+        self.prev_accel_ok = accel_ok;
+        let stat = self.shoe.push(a, w);
+        self.last_stat = stat;
+        let pressed = self.fsr_pressed(s, dt);
+
+        let still = match self.kind {
+            StanceKind::Accel => thesis_a,
+            StanceKind::Fsr => thesis_a && pressed.unwrap_or(true),
+            StanceKind::Shoe => stat < self.p.shoe_threshold,
+            StanceKind::Adaptive => {
+                let imu = stat < self.threshold;
+                if !imu {
+                    self.swing_peak = self.swing_peak.max(stat);
+                }
+                imu && pressed.unwrap_or(true)
+            }
+        };
+        // Stance phase transitions drive the adaptive threshold and the FSR stuck detector.
+        if still && !self.imu_stance {
+            if self.swing_peak > 0.0 {
+                let e = match self.peak_ema {
+                    None => self.swing_peak,
+                    Some(e) => 0.7 * e + 0.3 * self.swing_peak,
+                };
+                self.peak_ema = Some(e);
+                if self.kind == StanceKind::Adaptive {
+                    self.threshold = (self.p.adaptive_ratio * e)
+                        .clamp(self.p.adaptive_min_threshold, self.p.adaptive_max_threshold);
+                }
+            }
+            self.swing_peak = 0.0;
+            self.heel.stances_since_toggle += 1;
+            self.toe.stances_since_toggle += 1;
+        }
+        self.imu_stance = still;
+        still
+    }
+}
