@@ -114,12 +114,15 @@ pub struct StanceParams {
     pub shoe_sigma_gyro_rad_s: f64,
     /// SHOE threshold on the test statistic (dimensionless).
     pub shoe_threshold: f64,
-    /// Adaptive: the threshold is this fraction of the squared swing-peak statistic... see docs.
+    /// Adaptive: the detector works on `C = shoe_sigma_gyro_rad_s * sqrt(T)` (T the SHOE
+    /// statistic), an angular rate; the threshold on C is this fraction of C's running median.
     pub adaptive_ratio: f64,
-    /// Adaptive: lower bound of the threshold (dimensionless, same scale as `shoe_threshold`).
-    pub adaptive_min_threshold: f64,
-    /// Adaptive: upper bound of the threshold.
-    pub adaptive_max_threshold: f64,
+    /// Adaptive: lower bound of the threshold on C, rad/s.
+    pub adaptive_min_rad_s: f64,
+    /// Adaptive: upper bound of the threshold on C, rad/s.
+    pub adaptive_max_rad_s: f64,
+    /// Adaptive: time constant of the running median, s.
+    pub adaptive_tau_s: f64,
     /// A stance phase shorter than this is ignored, s.
     pub min_stance_s: f64,
     /// Two stance phases separated by less swing than this are merged, s.
@@ -134,12 +137,13 @@ impl Default for StanceParams {
             shoe_window_s: 0.04,
             shoe_sigma_accel_mps2: 0.4,
             shoe_sigma_gyro_rad_s: 0.2,
-            shoe_threshold: 1.0,
-            adaptive_ratio: 0.004,
-            adaptive_min_threshold: 0.5,
-            adaptive_max_threshold: 40.0,
-            min_stance_s: 0.03,
-            min_swing_s: 0.2,
+            shoe_threshold: 25.0,
+            adaptive_ratio: 0.5,
+            adaptive_min_rad_s: 0.6,
+            adaptive_max_rad_s: 3.0,
+            adaptive_tau_s: 2.0,
+            min_stance_s: 0.02,
+            min_swing_s: 0.3,
         }
     }
 }
@@ -159,6 +163,8 @@ pub struct EkfParams {
     pub gyro_bias_rw: f64,
     /// Zero-velocity pseudo-measurement noise, m/s (1 sigma).
     pub zupt_sigma_m_s: f64,
+    /// The zero-velocity noise grows by this lever arm times the angular rate, m.
+    pub zupt_lever_m: f64,
     /// Zero-angular-rate pseudo-measurement noise, rad/s (1 sigma).
     pub zaru_sigma_rad_s: f64,
     /// Initial accelerometer bias uncertainty, m/s^2 (1 sigma).
@@ -188,7 +194,8 @@ impl Default for EkfParams {
             accel_bias_rw: 1e-3,
             gyro_bias_rw: 1e-4,
             zupt_sigma_m_s: 0.01,
-            zaru_sigma_rad_s: 0.01,
+            zupt_lever_m: 0.05,
+            zaru_sigma_rad_s: 0.02,
             init_accel_bias_sigma_mps2: 0.05,
             init_gyro_bias_sigma_rad_s: 0.002,
             init_tilt_sigma_rad: 0.01,
@@ -284,6 +291,7 @@ impl NavConfig {
         positive("filter.gyro_bias_rw", f.gyro_bias_rw)?;
         positive("filter.zupt_sigma_m_s", f.zupt_sigma_m_s)?;
         positive("filter.zaru_sigma_rad_s", f.zaru_sigma_rad_s)?;
+        positive("filter.zupt_lever_m", f.zupt_lever_m)?;
         positive(
             "filter.init_accel_bias_sigma_mps2",
             f.init_accel_bias_sigma_mps2,
@@ -314,14 +322,9 @@ impl NavConfig {
         )?;
         positive("stance_params.shoe_threshold", s.shoe_threshold)?;
         positive("stance_params.adaptive_ratio", s.adaptive_ratio)?;
-        positive(
-            "stance_params.adaptive_min_threshold",
-            s.adaptive_min_threshold,
-        )?;
-        positive(
-            "stance_params.adaptive_max_threshold",
-            s.adaptive_max_threshold,
-        )?;
+        positive("stance_params.adaptive_min_rad_s", s.adaptive_min_rad_s)?;
+        positive("stance_params.adaptive_max_rad_s", s.adaptive_max_rad_s)?;
+        positive("stance_params.adaptive_tau_s", s.adaptive_tau_s)?;
         positive("stance_params.min_stance_s", s.min_stance_s)?;
         positive("stance_params.min_swing_s", s.min_swing_s)?;
         positive("calib.min_still_s", self.calib.min_still_s)?;

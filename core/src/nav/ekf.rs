@@ -112,6 +112,7 @@ pub struct Ekf {
     q_bg: f64,
     r_zupt: f64,
     r_zaru: f64,
+    zupt_lever_m: f64,
 }
 
 impl Ekf {
@@ -152,6 +153,7 @@ impl Ekf {
             q_bg: params.gyro_bias_rw.powi(2),
             r_zupt: params.zupt_sigma_m_s.powi(2),
             r_zaru: params.zaru_sigma_rad_s.powi(2),
+            zupt_lever_m: params.zupt_lever_m,
         }
     }
 
@@ -165,13 +167,9 @@ impl Ekf {
     ) -> Transition {
         let w = gyro - self.x.gyro_bias_rad_s;
         let f = accel - self.x.accel_bias_mps2;
-        let q_old = self.x.att;
-        self.x.att = q_old * UnitQuaternion::from_scaled_axis(w * dt_s);
-        // Specific force rotated with the mid-interval attitude.
-        let r_mid = q_old
-            .nlerp(&self.x.att, 0.5)
-            .to_rotation_matrix()
-            .into_inner();
+        self.x.att *= UnitQuaternion::from_scaled_axis(w * dt_s);
+        // The sample's specific force belongs to the attitude at its own time (end of the step).
+        let r_mid = self.x.att.to_rotation_matrix().into_inner();
         let f_n = r_mid * f;
         let a_n = f_n - self.gravity;
         let v_old = self.x.vel_m_s;
@@ -256,16 +254,30 @@ impl Ekf {
         self.x.gyro_bias_rad_s += dx.fixed_rows::<3>(BG);
     }
 
-    /// Zero-velocity pseudo-measurement (ZUPT).
-    pub fn zupt(&mut self, t_s: f64) -> Result<(), NavError> {
+    /// Zero-velocity pseudo-measurement (ZUPT). The noise grows with the angular rate
+    /// (a foot rolling over at `w` moves the sensor at about `lever_m * |w|`).
+    pub fn zupt(&mut self, gyro: &Vector3<f64>, t_s: f64) -> Result<(), NavError> {
         let r = -self.x.vel_m_s;
-        self.update3(VEL, r, self.r_zupt, "zero-velocity update", t_s)
+        let w = (gyro - self.x.gyro_bias_rad_s).norm();
+        let var = self.r_zupt + (self.zupt_lever_m * w).powi(2);
+        self.update3(VEL, r, var, "zero-velocity update", t_s)
     }
 
-    /// Zero-angular-rate pseudo-measurement (ZARU): the gyro reads its bias.
-    pub fn zaru(&mut self, gyro: &Vector3<f64>, t_s: f64) -> Result<(), NavError> {
+    /// Zero-angular-rate pseudo-measurement (ZARU): the gyro reads its bias. Gated: it is only
+    /// applied when the residual passes a chi-square test (99.9 %, 3 dof), so that a foot
+    /// pivoting on the ground during a turn is not mistaken for gyro bias. Returns whether it
+    /// was applied.
+    pub fn zaru(&mut self, gyro: &Vector3<f64>, t_s: f64) -> Result<bool, NavError> {
         let r = gyro - self.x.gyro_bias_rad_s;
-        self.update3(BG, r, self.r_zaru, "zero-angular-rate update", t_s)
+        let s_diag = self.r_zaru
+            + self.p[(BG, BG)]
+                .max(self.p[(BG + 1, BG + 1)])
+                .max(self.p[(BG + 2, BG + 2)]);
+        if r.norm_squared() / s_diag > 16.27 {
+            return Ok(false);
+        }
+        self.update3(BG, r, self.r_zaru, "zero-angular-rate update", t_s)?;
+        Ok(true)
     }
 
     /// Heading pseudo-measurement (HDR): the yaw of the sensor x axis should be `yaw_ref_rad`.
@@ -322,4 +334,37 @@ pub fn wrap_pi(a: f64) -> f64 {
 /// yaw is zero.
 pub fn attitude_from_gravity(roll_rad: f64, pitch_rad: f64) -> UnitQuaternion<f64> {
     UnitQuaternion::from_euler_angles(roll_rad, pitch_rad, 0.0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A sensor rotating in place (no translation) must not gain velocity: checks the
+    /// mechanisation's rotation conventions and gravity sign.
+    #[test]
+    fn rotation_in_place_does_not_translate() {
+        let p = EkfParams::default();
+        let q0 = UnitQuaternion::from_euler_angles(0.3, -0.5, 1.0);
+        let w = Vector3::new(2.0, -1.0, 3.0);
+        let mut ekf = Ekf::new(&p, q0, Vector3::zeros(), 9.81);
+        let dt = 0.005;
+        let mut q = q0;
+        for _ in 0..200 {
+            q *= UnitQuaternion::from_scaled_axis(w * dt);
+            let f = q.inverse() * Vector3::new(0.0, 0.0, 9.81);
+            ekf.propagate(&f, &w, dt);
+        }
+        assert!(ekf.x.vel_m_s.norm() < 0.02, "velocity {}", ekf.x.vel_m_s);
+        assert!(ekf.x.att.angle_to(&q) < 1e-6);
+    }
+
+    #[test]
+    fn gravity_attitude_levels_the_reading() {
+        let a: Vector3<f64> = Vector3::new(5.3, 1.8, -8.05);
+        let roll = a.y.atan2(a.z);
+        let pitch = (-a.x).atan2((a.y * a.y + a.z * a.z).sqrt());
+        let up = attitude_from_gravity(roll, pitch) * a;
+        assert!((up.x.abs() + up.y.abs()) < 1e-9 && up.z > 0.0, "{up}");
+    }
 }

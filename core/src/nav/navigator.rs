@@ -48,6 +48,8 @@ struct Running {
     /// Direction of the previous stride in the navigation frame (HDR reference), rad.
     prev_stride_dir: Option<f64>,
     next_position_t: f64,
+    /// The stance phase that continues the initial still period has ended.
+    initial_done: bool,
     recal: StillCalibrator,
 }
 
@@ -149,6 +151,7 @@ impl Navigator {
             yaw0: 0.0,
             prev_stride_dir: None,
             next_position_t: calib.still_to_s,
+            initial_done: false,
             recal: StillCalibrator::new(
                 self.cfg.calib.min_still_s * 2.0,
                 self.cfg.calib.gyro_dev_rad_s,
@@ -227,7 +230,7 @@ impl Navigator {
             }
             run.ekf.propagate(&a, &g, dt.max(0.0));
             if still {
-                run.ekf.zupt(s.t_s)?;
+                run.ekf.zupt(&g, s.t_s)?;
                 run.ekf.zaru(&g, s.t_s)?;
             }
         }
@@ -260,54 +263,15 @@ impl Navigator {
             }
         }
         if !still && run.raw_stance {
-            run.raw_stance = false;
-            if run.stance_qualified {
-                run.last_stance_end_t = s.t_s;
-                let pos = run.ekf.x.pos_m;
-                let was_new = run.in_stance;
-                if was_new {
-                    out.push(NavEvent::StanceEnd { t_s: s.t_s });
-                }
-                let d = pos - run.last_stance_pos;
-                let dh = (d.x * d.x + d.y * d.y).sqrt();
-                let p_pos = run.ekf.p.fixed_view::<3, 3>(POS, POS).into_owned();
-                if was_new && !self.track_nav.is_empty() {
-                    // A new stride.
-                    self.strides += 1;
-                    self.distance_m += dh;
-                    let dir = d.y.atan2(d.x);
-                    if run.frame_rot.is_none() {
-                        run.frame_rot = Some(-dir);
-                        run.yaw0 = run.ekf.yaw_rad();
-                    }
-                    if cfg.filter.hdr {
-                        if let Some(prev) = run.prev_stride_dir {
-                            let diff = wrap_pi(prev - dir);
-                            if diff.abs() < cfg.filter.hdr_window_rad && dh > 0.2 {
-                                let yaw_ref = run.ekf.yaw_rad() + diff;
-                                run.ekf
-                                    .heading_update(yaw_ref, cfg.filter.hdr_sigma_rad, s.t_s)?;
-                            }
-                        }
-                    }
-                    run.prev_stride_dir = Some(dir);
-                    self.track_nav.push((s.t_s, pos, run.ekf.yaw_rad(), p_pos));
-                    let rec = record(run, self.track_nav.last());
-                    if let Some(rec) = rec {
-                        out.push(NavEvent::Stride(rec));
-                        out.push(NavEvent::Step {
-                            t_s: s.t_s,
-                            steps: 2 * self.strides,
-                        });
-                    }
-                } else if let Some(last) = self.track_nav.last_mut() {
-                    // A merged stance: the last stance position moves with it.
-                    self.distance_m += dh;
-                    *last = (s.t_s, pos, run.ekf.yaw_rad(), p_pos);
-                }
-                run.last_stance_pos = pos;
-                run.in_stance = false;
-            }
+            Self::end_stance(
+                cfg,
+                run,
+                s.t_s,
+                &mut self.track_nav,
+                &mut self.strides,
+                &mut self.distance_m,
+                out,
+            )?;
         }
         if let Some(rot) = run.frame_rot {
             if s.t_s >= run.next_position_t {
@@ -325,6 +289,69 @@ impl Navigator {
                     ],
                 });
             }
+        }
+        Ok(())
+    }
+
+    /// Closes the current stance phase at `t_s`: a stride if it is a new one.
+    fn end_stance(
+        cfg: &NavConfig,
+        run: &mut Running,
+        t_s: f64,
+        track_nav: &mut Vec<(f64, Vector3<f64>, f64, Matrix3<f64>)>,
+        strides: &mut u32,
+        distance_m: &mut f64,
+        out: &mut Vec<NavEvent>,
+    ) -> Result<(), NavError> {
+        run.raw_stance = false;
+        if run.stance_qualified {
+            run.last_stance_end_t = t_s;
+            let pos = run.ekf.x.pos_m;
+            // The stance that continues the calibration's still period is not a stride.
+            let was_new = run.in_stance && run.initial_done;
+            run.initial_done = true;
+            if was_new {
+                out.push(NavEvent::StanceEnd { t_s: t_s });
+            }
+            let d = pos - run.last_stance_pos;
+            let dh = (d.x * d.x + d.y * d.y).sqrt();
+            let p_pos = run.ekf.p.fixed_view::<3, 3>(POS, POS).into_owned();
+            if was_new && !track_nav.is_empty() {
+                // A new stride.
+                *strides += 1;
+                *distance_m += dh;
+                let dir = d.y.atan2(d.x);
+                if run.frame_rot.is_none() {
+                    run.frame_rot = Some(-dir);
+                    run.yaw0 = run.ekf.yaw_rad();
+                }
+                if cfg.filter.hdr {
+                    if let Some(prev) = run.prev_stride_dir {
+                        let diff = wrap_pi(prev - dir);
+                        if diff.abs() < cfg.filter.hdr_window_rad && dh > 0.2 {
+                            let yaw_ref = run.ekf.yaw_rad() + diff;
+                            run.ekf
+                                .heading_update(yaw_ref, cfg.filter.hdr_sigma_rad, t_s)?;
+                        }
+                    }
+                }
+                run.prev_stride_dir = Some(dir);
+                track_nav.push((t_s, pos, run.ekf.yaw_rad(), p_pos));
+                let rec = record(run, track_nav.last());
+                if let Some(rec) = rec {
+                    out.push(NavEvent::Stride(rec));
+                    out.push(NavEvent::Step {
+                        t_s: t_s,
+                        steps: 2 * *strides,
+                    });
+                }
+            } else if let Some(last) = track_nav.last_mut() {
+                // A merged stance: the last stance position moves with it.
+                *distance_m += dh;
+                *last = (t_s, pos, run.ekf.yaw_rad(), p_pos);
+            }
+            run.last_stance_pos = pos;
+            run.in_stance = false;
         }
         Ok(())
     }
@@ -348,6 +375,22 @@ impl Navigator {
                         needed_s: self.cfg.calib.min_still_s,
                     });
                 }
+            }
+        }
+        // A trip that ends standing still closes its last stance phase.
+        if let Some(run) = self.run.as_mut() {
+            if run.raw_stance {
+                let t = run.last_t;
+                let mut sink = Vec::new();
+                Self::end_stance(
+                    &self.cfg,
+                    run,
+                    t,
+                    &mut self.track_nav,
+                    &mut self.strides,
+                    &mut self.distance_m,
+                    &mut sink,
+                )?;
             }
         }
         let rot = self.run.as_ref().and_then(|r| r.frame_rot).unwrap_or(0.0);

@@ -140,8 +140,7 @@ pub struct StanceDetector {
     fsr_health: FsrHealth,
     // Adaptive threshold state.
     threshold: f64,
-    swing_peak: f64,
-    peak_ema: Option<f64>,
+    median: f64,
     last_stat: f64,
     imu_stance: bool,
     last_t: Option<f64>,
@@ -170,9 +169,8 @@ impl StanceDetector {
             heel: FsrChannel::new(),
             toe: FsrChannel::new(),
             fsr_health: FsrHealth::Absent,
-            threshold: params.shoe_threshold,
-            swing_peak: 0.0,
-            peak_ema: None,
+            threshold: params.adaptive_min_rad_s,
+            median: 1.0,
             last_stat: 0.0,
             imu_stance: true,
             last_t: None,
@@ -189,12 +187,12 @@ impl StanceDetector {
         self.fsr_health
     }
 
-    /// The last test statistic (SHOE scale, dimensionless).
+    /// The last SHOE test statistic T (dimensionless).
     pub fn statistic(&self) -> f64 {
         self.last_stat
     }
 
-    /// The current threshold on the statistic (adaptive or fixed).
+    /// The adaptive detector's current threshold on `C = shoe_sigma_gyro * sqrt(T)`, rad/s.
     pub fn threshold(&self) -> f64 {
         self.threshold
     }
@@ -245,36 +243,30 @@ impl StanceDetector {
         self.last_stat = stat;
         let pressed = self.fsr_pressed(s, dt);
 
-        let still = match self.kind {
-            StanceKind::Accel => thesis_a,
-            StanceKind::Fsr => thesis_a && pressed.unwrap_or(true),
+        // Combined statistic in rad/s-equivalent units: C = sigma_w * sqrt(T).
+        let c = self.p.shoe_sigma_gyro_rad_s * stat.max(0.0).sqrt();
+        if self.kind == StanceKind::Adaptive {
+            // Sign-based running median of C (time constant adaptive_tau_s), scale invariant.
+            let step = (dt / self.p.adaptive_tau_s).min(1.0) * self.median.max(0.5);
+            self.median += step * (c - self.median).signum();
+            self.threshold = (self.p.adaptive_ratio * self.median)
+                .clamp(self.p.adaptive_min_rad_s, self.p.adaptive_max_rad_s);
+        }
+        let imu_still = match self.kind {
+            StanceKind::Accel | StanceKind::Fsr => thesis_a,
             StanceKind::Shoe => stat < self.p.shoe_threshold,
-            StanceKind::Adaptive => {
-                let imu = stat < self.threshold;
-                if !imu {
-                    self.swing_peak = self.swing_peak.max(stat);
-                }
-                imu && pressed.unwrap_or(true)
-            }
+            StanceKind::Adaptive => c < self.threshold,
         };
-        // Stance phase transitions drive the adaptive threshold and the FSR stuck detector.
-        if still && !self.imu_stance {
-            if self.swing_peak > 0.0 {
-                let e = match self.peak_ema {
-                    None => self.swing_peak,
-                    Some(e) => 0.7 * e + 0.3 * self.swing_peak,
-                };
-                self.peak_ema = Some(e);
-                if self.kind == StanceKind::Adaptive {
-                    self.threshold = (self.p.adaptive_ratio * e)
-                        .clamp(self.p.adaptive_min_threshold, self.p.adaptive_max_threshold);
-                }
-            }
-            self.swing_peak = 0.0;
+        let still = match self.kind {
+            StanceKind::Fsr | StanceKind::Adaptive => imu_still && pressed.unwrap_or(true),
+            _ => imu_still,
+        };
+        // IMU stance phase starts drive the FSR stuck detector.
+        if imu_still && !self.imu_stance {
             self.heel.stances_since_toggle += 1;
             self.toe.stances_since_toggle += 1;
         }
-        self.imu_stance = still;
+        self.imu_stance = imu_still;
         still
     }
 }
