@@ -311,7 +311,7 @@ impl Navigator {
             let was_new = run.in_stance && run.initial_done;
             run.initial_done = true;
             if was_new {
-                out.push(NavEvent::StanceEnd { t_s: t_s });
+                out.push(NavEvent::StanceEnd { t_s });
             }
             let d = pos - run.last_stance_pos;
             let dh = (d.x * d.x + d.y * d.y).sqrt();
@@ -341,7 +341,7 @@ impl Navigator {
                 if let Some(rec) = rec {
                     out.push(NavEvent::Stride(rec));
                     out.push(NavEvent::Step {
-                        t_s: t_s,
+                        t_s,
                         steps: 2 * *strides,
                     });
                 }
