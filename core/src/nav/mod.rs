@@ -5,3 +5,7 @@
 pub mod calib;
 pub mod output;
 pub use output::{Method, NavEvent, NavSummary, StrideRecord};
+pub mod steps;
+pub mod thesis;
+pub mod tilt;
+pub mod wiener;
