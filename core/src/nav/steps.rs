@@ -62,6 +62,10 @@ pub struct StepDetectorConfig {
     pub peak_weight: f64,
     /// Shortest time between two counted strides, s.
     pub min_stride_s: f64,
+    /// The state also resets after the signal has stayed within `reset_margin_mps2` of rest
+    /// for this long, s (a foot-flat phase; our addition for gaits whose swing dip is too
+    /// brief to fall below rest after the low-pass filter).
+    pub rest_rearm_s: f64,
     /// A force sensor counts as pressed above this fraction of the highest value it has read
     /// ("Threshold_Forca": values near zero are set to zero).
     pub fsr_pressed_fraction: f64,
@@ -85,6 +89,7 @@ impl Default for StepDetectorConfig {
             reset_margin_mps2: 0.5,
             peak_weight: 0.3,
             min_stride_s: 0.5,
+            rest_rearm_s: 0.1,
             fsr_pressed_fraction: 0.2,
             fsr_min_counts: 1.0,
         }
@@ -117,6 +122,7 @@ pub struct StepDetector {
     recent_peak: Option<f64>,
     last_stride_s: Option<f64>,
     fsr_max: [f64; 2],
+    near_rest_since_s: Option<f64>,
     strides: u32,
 }
 
@@ -143,6 +149,7 @@ impl StepDetector {
             recent_peak: None,
             last_stride_s: None,
             fsr_max: [0.0; 2],
+            near_rest_since_s: None,
             strides: 0,
         }
     }
@@ -270,12 +277,22 @@ impl StepDetector {
             self.armed = true;
             self.above = false;
         }
+        if (a - rest).abs() <= self.cfg.reset_margin_mps2 {
+            let since = *self.near_rest_since_s.get_or_insert(s.t_s);
+            if s.t_s - since >= self.cfg.rest_rearm_s {
+                self.armed = true;
+            }
+        } else {
+            self.near_rest_since_s = None;
+        }
         let threshold = self
             .threshold_mps2()
             .unwrap_or(rest + self.cfg.min_rise_mps2);
         self.cycle_peak = self.cycle_peak.max(a);
         let mut out = None;
-        if a > threshold && !self.above {
+        if a <= threshold {
+            self.above = false;
+        } else if !self.above {
             self.above = true;
             let refractory_ok = self
                 .last_stride_s
@@ -389,9 +406,9 @@ impl StepLengthModel {
 /// Distance from steps in fixed windows (thesis 7.1.2): steps are binned into windows of
 /// `window_s` starting at the first step; each window adds `steps x step_length(count)`.
 ///
-/// A count in the last (partial) window is scaled to the window length before the table
-/// lookup if the partial window is at least half a window long; otherwise the previous full
-/// window's cadence is used (a short tail would otherwise look like a sprint).
+/// The steps of the last, partial window are given the step length of the previous full
+/// window's count (the trip ended mid-window, the cadence did not change); a trip shorter than
+/// one window is scaled to the window (at least half a window long).
 #[derive(Clone, Debug)]
 pub struct StepDistance {
     model: StepLengthModel,
@@ -400,10 +417,17 @@ pub struct StepDistance {
     in_window: u32,
     last_full_count: Option<u32>,
     last_stride_s: Option<f64>,
+    last_interval_s: Option<f64>,
     distance_m: f64,
     steps: u32,
     finished: bool,
 }
+
+/// Longest stride interval still counted as continuous walking, s.
+const MAX_STRIDE_INTERVAL_S: f64 = 2.5;
+/// Half a typical stride, s: where the other foot's closing step goes when a walking bout had
+/// a single stride (no interval measured).
+const DEFAULT_HALF_STRIDE_S: f64 = 0.55;
 
 impl StepDistance {
     /// A distance estimator with this step-length model and window length (s; the thesis uses
@@ -421,6 +445,7 @@ impl StepDistance {
             in_window: 0,
             last_full_count: None,
             last_stride_s: None,
+            last_interval_s: None,
             distance_m: 0.0,
             steps: 0,
             finished: false,
@@ -463,20 +488,37 @@ impl StepDistance {
         self.steps += 1;
     }
 
-    /// One stride of the instrumented foot at `t_s`: two body steps, the other foot's placed
-    /// half-way since the previous stride (or at `t_s` after a pause longer than 2.5 s).
+    /// One stride of the instrumented foot at `t_s` (as [`StepDetector::push`] reports them):
+    /// two body steps. Within a walking bout the other foot's step is placed half-way since
+    /// the previous stride; the first stride of a bout gives one step and the other foot's
+    /// closing step is added half a stride after the last stride of the bout (when the next
+    /// bout starts or at [`StepDistance::finish`]), so a bout of N strides gives 2N steps.
     pub fn push_stride(&mut self, t_s: f64) {
-        if !t_s.is_finite() {
+        if !t_s.is_finite() || self.finished {
             return;
         }
         match self.last_stride_s {
-            Some(prev) if t_s > prev && t_s - prev <= 2.5 => {
+            Some(prev) if t_s <= prev => return,
+            Some(prev) if t_s - prev <= MAX_STRIDE_INTERVAL_S => {
                 self.push_step(0.5 * (prev + t_s));
+                self.last_interval_s = Some(t_s - prev);
             }
-            _ => self.push_step(t_s),
+            Some(prev) => {
+                self.close_bout(prev, t_s);
+                self.last_interval_s = None;
+            }
+            None => {}
         }
         self.push_step(t_s);
         self.last_stride_s = Some(t_s);
+    }
+
+    /// The other foot's closing step of the bout whose last stride was at `last_s`.
+    fn close_bout(&mut self, last_s: f64, before_s: f64) {
+        let half = self
+            .last_interval_s
+            .map_or(DEFAULT_HALF_STRIDE_S, |i| 0.5 * i);
+        self.push_step((last_s + half).min(before_s));
     }
 
     /// End of the trip at `t_end_s`: the last (partial) window is added.
@@ -489,18 +531,23 @@ impl StepDistance {
         } else {
             f64::NEG_INFINITY
         };
+        if let Some(last) = self.last_stride_s.take() {
+            self.close_bout(last, t_end.max(last));
+        }
         self.close_full_windows_before(t_end);
         if let Some(start) = self.window_start_s {
             let n = self.in_window;
             if n > 0 {
                 let d = (t_end - start).clamp(0.0, self.window_s);
-                let len = if d >= 0.5 * self.window_s {
-                    self.model.length_for(n, d, self.window_s)
-                } else if let Some(full) = self.last_full_count.filter(|&c| c > 0) {
-                    self.model.length_for(full, self.window_s, self.window_s)
-                } else {
-                    self.model
-                        .length_for(n, d.max(0.5 * self.window_s), self.window_s)
+                let len = match self.last_full_count.filter(|&c| c > 0) {
+                    // The trip ended inside a window: the steps in it are taken at the cadence
+                    // of the previous window (scaling a short tail would look like a sprint or
+                    // a crawl depending on where the end falls).
+                    Some(full) => self.model.length_for(full, self.window_s, self.window_s),
+                    // A trip shorter than one window: scale to the window.
+                    None => self
+                        .model
+                        .length_for(n, d.max(0.5 * self.window_s), self.window_s),
                 };
                 self.distance_m += f64::from(n) * len;
             }
