@@ -62,10 +62,25 @@ pub struct StepDetectorConfig {
     pub peak_weight: f64,
     /// Shortest time between two counted strides, s.
     pub min_stride_s: f64,
-    /// The state also resets after the signal has stayed within `reset_margin_mps2` of rest
-    /// for this long, s (a foot-flat phase; our addition for gaits whose swing dip is too
-    /// brief to fall below rest after the low-pass filter).
+    /// The state also resets after the signal has stayed within `rest_band_mps2` of rest for
+    /// this long, s (a foot-flat phase; our addition: on fast walks the swing dip is too brief
+    /// to fall below rest after the low-pass filter, and the thesis notes its reset "does not
+    /// hold when running").
     pub rest_rearm_s: f64,
+    /// The signal counts as foot-flat for `rest_rearm_s` while below
+    /// `rest + max(rest_band_mps2, rest_band_fraction x (threshold - rest))`, m/s^2 ...
+    pub rest_band_mps2: f64,
+    /// ... (fraction of the threshold's height above rest).
+    pub rest_band_fraction: f64,
+    /// The shortest time between strides also grows to this fraction of the recent stride
+    /// interval (a foot's swing lasts 35-45% of its stride; its peaks must count once) ...
+    pub refractory_fraction: f64,
+    /// ... up to this many seconds.
+    pub max_refractory_s: f64,
+    /// The state also resets this fraction of the recent stride interval after the last
+    /// stride (`max_refractory_s` while no interval is known), so that a gait with neither a
+    /// dip below rest nor a foot-flat phase (running) cannot stall the detector.
+    pub rearm_timeout_fraction: f64,
     /// A force sensor counts as pressed above this fraction of the highest value it has read
     /// ("Threshold_Forca": values near zero are set to zero).
     pub fsr_pressed_fraction: f64,
@@ -89,7 +104,12 @@ impl Default for StepDetectorConfig {
             reset_margin_mps2: 0.5,
             peak_weight: 0.3,
             min_stride_s: 0.5,
-            rest_rearm_s: 0.1,
+            rest_rearm_s: 0.06,
+            rest_band_mps2: 2.0,
+            rest_band_fraction: 0.4,
+            refractory_fraction: 0.65,
+            max_refractory_s: 0.8,
+            rearm_timeout_fraction: 0.9,
             fsr_pressed_fraction: 0.2,
             fsr_min_counts: 1.0,
         }
@@ -123,6 +143,7 @@ pub struct StepDetector {
     last_stride_s: Option<f64>,
     fsr_max: [f64; 2],
     near_rest_since_s: Option<f64>,
+    stride_interval_s: Option<f64>,
     strides: u32,
 }
 
@@ -150,6 +171,7 @@ impl StepDetector {
             last_stride_s: None,
             fsr_max: [0.0; 2],
             near_rest_since_s: None,
+            stride_interval_s: None,
             strides: 0,
         }
     }
@@ -277,7 +299,15 @@ impl StepDetector {
             self.armed = true;
             self.above = false;
         }
-        if (a - rest).abs() <= self.cfg.reset_margin_mps2 {
+        let threshold = self
+            .threshold_mps2()
+            .unwrap_or(rest + self.cfg.min_rise_mps2);
+        let flat_level = rest
+            + self
+                .cfg
+                .rest_band_mps2
+                .max(self.cfg.rest_band_fraction * (threshold - rest));
+        if a <= flat_level {
             let since = *self.near_rest_since_s.get_or_insert(s.t_s);
             if s.t_s - since >= self.cfg.rest_rearm_s {
                 self.armed = true;
@@ -285,19 +315,35 @@ impl StepDetector {
         } else {
             self.near_rest_since_s = None;
         }
-        let threshold = self
-            .threshold_mps2()
-            .unwrap_or(rest + self.cfg.min_rise_mps2);
+        if let Some(last) = self.last_stride_s {
+            let timeout = self
+                .stride_interval_s
+                .map_or(self.cfg.max_refractory_s, |i| {
+                    self.cfg.rearm_timeout_fraction * i
+                })
+                .max(self.refractory_s());
+            if s.t_s - last >= timeout {
+                self.armed = true;
+            }
+        }
         self.cycle_peak = self.cycle_peak.max(a);
         let mut out = None;
         if a <= threshold {
             self.above = false;
         } else if !self.above {
             self.above = true;
-            let refractory_ok = self
-                .last_stride_s
-                .is_none_or(|t| s.t_s - t >= self.cfg.min_stride_s);
+            let refractory = self.refractory_s();
+            let refractory_ok = self.last_stride_s.is_none_or(|t| s.t_s - t >= refractory);
             if self.armed && refractory_ok {
+                if let Some(last) = self.last_stride_s {
+                    let dt = s.t_s - last;
+                    if dt <= 2.5 {
+                        self.stride_interval_s = Some(match self.stride_interval_s {
+                            Some(i) => i + 0.3 * (dt - i),
+                            None => dt,
+                        });
+                    }
+                }
                 self.close_cycle();
                 self.cycle_peak = a;
                 self.armed = false;
@@ -307,6 +353,15 @@ impl StepDetector {
             }
         }
         out
+    }
+
+    /// The current shortest time between two strides, s.
+    fn refractory_s(&self) -> f64 {
+        let adaptive = self
+            .stride_interval_s
+            .map_or(0.0, |i| self.cfg.refractory_fraction * i)
+            .min(self.cfg.max_refractory_s);
+        adaptive.max(self.cfg.min_stride_s)
     }
 
     /// Fold the peak of the cycle just ended into the recent peak.
