@@ -1,7 +1,7 @@
 //! The thesis's step detector on real recordings nobody tuned it on (bonus check).
 //! Skips with a message when `../shared/datasets` is absent.
 
-use plasys_core::nav::steps::{StepDetector, StepDetectorConfig};
+use plasys_core::nav::steps::{StepDetector, StepDetectorConfig, StepLengthModel, StepNav};
 use plasys_core::recording::csv_import::{import_csv, AccelUnit, GyroUnit, ImportOptions};
 use plasys_core::ImuSample;
 use std::path::PathBuf;
@@ -38,6 +38,21 @@ fn count(samples: &[ImuSample]) -> u32 {
     samples.iter().filter_map(|s| d.push(s)).count() as u32
 }
 
+/// Distance (m) from the steps methods with a 1.80 m user (the walkers' heights are unknown).
+fn step_distances(samples: &[ImuSample]) -> [f64; 2] {
+    [
+        StepLengthModel::Zhao { height_m: 1.8 },
+        StepLengthModel::Thesis { height_m: 1.8 },
+    ]
+    .map(|m| {
+        let mut nav = StepNav::new(m, StepDetectorConfig::default());
+        for s in samples {
+            nav.push(s);
+        }
+        nav.finish().distance_m
+    })
+}
+
 #[test]
 fn gdins_stride_counts() {
     let Some(d) = datasets() else { return };
@@ -70,7 +85,14 @@ fn gdins_stride_counts() {
         let opts = if exp >= 43 { &format_b } else { &format_a };
         let samples = load(&root.join(format!("raw/SensorConnectData_{exp}.csv")), opts);
         let n = count(&samples);
-        println!("gdins exp {exp}: counted {n} strides, true {truth}");
+        let poly: f64 = f[5].parse().expect("polyline length");
+        let [dz, dt] = step_distances(&samples);
+        println!(
+            "gdins exp {exp}: counted {n} strides, true {truth}; footprint path {poly:.1} m, \
+             steps-zhao {dz:.1} m ({:+.0}%), steps-thesis {dt:.1} m ({:+.0}%) for a 1.80 m user",
+            100.0 * (dz - poly) / poly,
+            100.0 * (dt - poly) / poly
+        );
         total_true += truth;
         total_abs_err += n.abs_diff(truth);
         assert!(

@@ -187,3 +187,27 @@ fn detector_and_thesis_table_on_a_synthetic_walk() {
     let err = (d.distance_m() - g.distance_m()).abs() / g.distance_m();
     assert!(err < 0.15, "{} m vs {} m", d.distance_m(), g.distance_m());
 }
+
+#[test]
+fn step_nav_summary() {
+    use plasys_core::nav::steps::StepNav;
+    use plasys_core::nav::Method;
+    let g = Gait::normal(200.0, 12);
+    let walk = generate(&g);
+    let mut nav = StepNav::new(
+        StepLengthModel::Thesis { height_m: 1.8 },
+        StepDetectorConfig::default(),
+    );
+    let mut events = 0;
+    for s in &walk.samples {
+        events += nav.push(s).len();
+    }
+    assert_eq!(events, 24);
+    let sum = nav.finish();
+    assert_eq!(sum.method, Method::StepsThesis);
+    assert_eq!(sum.strides, 12);
+    assert_eq!(sum.steps, 24);
+    assert!((sum.duration_s - g.duration_s()).abs() < 0.01);
+    let err = (sum.distance_m - g.distance_m()).abs() / g.distance_m();
+    assert!(err < 0.15, "{} vs {}", sum.distance_m, g.distance_m());
+}

@@ -623,6 +623,90 @@ impl StepDistance {
     }
 }
 
+/// The `steps-*` methods end to end: [`StepDetector`] feeding [`StepDistance`], with the
+/// summary the other methods hand out.
+#[derive(Clone, Debug)]
+pub struct StepNav {
+    model: StepLengthModel,
+    detector: StepDetector,
+    distance: StepDistance,
+    first_t_s: Option<f64>,
+    last_t_s: f64,
+    stride_times_s: Vec<f64>,
+}
+
+impl StepNav {
+    /// The detector with `cfg`, distance in 2 s windows with `model`.
+    pub fn new(model: StepLengthModel, cfg: StepDetectorConfig) -> Self {
+        Self {
+            model,
+            detector: StepDetector::new(cfg),
+            distance: StepDistance::new(model, 2.0),
+            first_t_s: None,
+            last_t_s: 0.0,
+            stride_times_s: Vec::new(),
+        }
+    }
+
+    /// The navigation [`Method`](crate::nav::output::Method) this model implements.
+    pub fn method(&self) -> crate::nav::output::Method {
+        use crate::nav::output::Method;
+        match self.model {
+            StepLengthModel::Zhao { .. } => Method::StepsZhao,
+            StepLengthModel::Thesis { .. } => Method::StepsThesis,
+            StepLengthModel::Calibrated { .. } => Method::StepsCalibrated,
+        }
+    }
+
+    /// Feed one sample; returns a [`NavEvent::Step`](crate::nav::output::NavEvent::Step) for
+    /// each body step when a stride is detected (two per stride).
+    pub fn push(&mut self, s: &ImuSample) -> Vec<crate::nav::output::NavEvent> {
+        if s.t_s.is_finite() {
+            self.first_t_s.get_or_insert(s.t_s);
+            self.last_t_s = self.last_t_s.max(s.t_s);
+        }
+        let Some(t) = self.detector.push(s) else {
+            return Vec::new();
+        };
+        self.distance.push_stride(t);
+        self.stride_times_s.push(t);
+        let steps = self.detector.body_steps();
+        vec![
+            crate::nav::output::NavEvent::Step {
+                t_s: t,
+                steps: steps.saturating_sub(1),
+            },
+            crate::nav::output::NavEvent::Step { t_s: t, steps },
+        ]
+    }
+
+    /// Distance so far (complete windows), m.
+    pub fn distance_m(&self) -> f64 {
+        self.distance.distance_m()
+    }
+
+    /// Times of the detected strides, s.
+    pub fn stride_times_s(&self) -> &[f64] {
+        &self.stride_times_s
+    }
+
+    /// End of the trip: the summary. Steps methods have no position: the final position and
+    /// the track are empty/zero, the distance is the step-length sum.
+    pub fn finish(mut self) -> crate::nav::output::NavSummary {
+        self.distance.finish(self.last_t_s);
+        crate::nav::output::NavSummary {
+            method: self.method(),
+            distance_m: self.distance.distance_m(),
+            strides: self.detector.strides(),
+            steps: self.distance.steps(),
+            duration_s: self.last_t_s - self.first_t_s.unwrap_or(self.last_t_s),
+            final_position_m: [0.0; 3],
+            gap_s: 0.0,
+            track: Vec::new(),
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

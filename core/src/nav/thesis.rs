@@ -38,7 +38,7 @@
 use nalgebra::{Rotation3, Vector3};
 
 use crate::nav::calib::SetupCalibration;
-use crate::nav::output::{Method, StrideRecord};
+use crate::nav::output::{Method, NavSummary, StrideRecord};
 use crate::nav::tilt::{accel_roll_pitch_rad, ComplementaryFilter, TiltKalman, TiltKalmanConfig};
 use crate::nav::wiener::{WienerAxis, WienerModel, DIS, VEL};
 use crate::types::ImuSample;
@@ -215,6 +215,7 @@ pub struct ThesisIns {
     gap_s: f64,
     samples: u64,
     skipped: u64,
+    first_t_s: Option<f64>,
     track: Vec<StrideRecord>,
 }
 
@@ -318,6 +319,7 @@ impl ThesisIns {
             gap_s: 0.0,
             samples: 0,
             skipped: 0,
+            first_t_s: None,
             track: Vec::new(),
         }
     }
@@ -430,6 +432,7 @@ impl ThesisIns {
             });
             self.was_stationary = stationary;
             self.samples += 1;
+            self.first_t_s = Some(s.t_s);
             return;
         };
         let dt = s.t_s - prev.t_s;
@@ -593,6 +596,25 @@ impl ThesisIns {
     /// Time not integrated across because of gaps, s.
     pub fn gap_s(&self) -> f64 {
         self.gap_s
+    }
+
+    /// The trip so far as a summary (distance as [`ThesisIns::distance_m`], body steps two
+    /// per stride).
+    pub fn summary(&self) -> NavSummary {
+        let duration_s = match (self.first_t_s, self.prev) {
+            (Some(a), Some(p)) => p.t_s - a,
+            _ => 0.0,
+        };
+        NavSummary {
+            method: self.method.method(),
+            distance_m: self.distance_m(),
+            strides: self.strides,
+            steps: self.strides.saturating_mul(2),
+            duration_s,
+            final_position_m: self.position_m(),
+            gap_s: self.gap_s,
+            track: self.track.clone(),
+        }
     }
 
     /// Samples accepted / skipped (non-finite or not advancing in time).
