@@ -182,3 +182,61 @@ fn gaps_are_not_integrated() {
     // The lost swing is missing, nothing exploded.
     assert!(ins.distance_m() < g.distance_m() + 0.1);
 }
+
+mod no_panic {
+    use plasys_core::nav::steps::{
+        StepDetector, StepDetectorConfig, StepDistance, StepLengthModel,
+    };
+    use plasys_core::nav::thesis::{ThesisIns, ThesisMethod};
+    use plasys_core::ImuSample;
+    use proptest::prelude::*;
+
+    fn any_f64() -> impl Strategy<Value = f64> {
+        prop_oneof![
+            -20.0..20.0f64,
+            any::<f64>(),
+            Just(f64::NAN),
+            Just(f64::INFINITY),
+            Just(0.0)
+        ]
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(64))]
+        #[test]
+        fn any_input_is_survived(
+            rows in prop::collection::vec(
+                (any_f64(), prop::array::uniform3(any_f64()), prop::array::uniform3(any_f64()),
+                 prop::option::of(any_f64()), any::<bool>()),
+                0..200),
+            calib_vals in prop::array::uniform3(any_f64()),
+        ) {
+            let calib = super::thesis_common::calib_from_still(&[], 1.0);
+            let mut calib = calib;
+            calib.accel_mean_mps2 = calib_vals;
+            calib.gyro_bias_rad_s = calib_vals;
+            calib.accel_std_mps2 = calib_vals;
+            calib.gravity_mps2 = calib_vals[0];
+            let mut ins: Vec<ThesisIns> =
+                ThesisMethod::ALL.iter().map(|&m| ThesisIns::new(m, &calib)).collect();
+            let mut det = StepDetector::new(StepDetectorConfig::default());
+            let mut dist = StepDistance::new(StepLengthModel::Thesis { height_m: 1.8 }, 2.0);
+            for (k, (t, a, g, fsr, st)) in rows.iter().enumerate() {
+                let mut s = ImuSample::new(*t + k as f64 * 0.01, *a, *g);
+                s.fsr_heel = *fsr;
+                for x in ins.iter_mut() {
+                    x.push(&s, *st);
+                }
+                if let Some(t) = det.push(&s) {
+                    dist.push_stride(t);
+                }
+                dist.push_step(*t);
+            }
+            dist.finish(f64::NAN);
+            for x in &ins {
+                let _ = (x.position_m(), x.heading_rad(), x.distance_m(), x.summary());
+            }
+            prop_assert!(dist.distance_m() >= 0.0 || dist.distance_m().is_nan());
+        }
+    }
+}

@@ -43,6 +43,17 @@ use crate::nav::tilt::{accel_roll_pitch_rad, ComplementaryFilter, TiltKalman, Ti
 use crate::nav::wiener::{WienerAxis, WienerModel, DIS, VEL};
 use crate::types::ImuSample;
 
+/// Largest specific force accepted, m/s^2 (200 g; MEMS foot modules saturate far below).
+const MAX_ACCEL_MPS2: f64 = 2000.0;
+/// Largest angular rate accepted, rad/s (about 11,000 deg/s).
+const MAX_GYRO_RAD_S: f64 = 200.0;
+
+/// A sample no real module can produce is skipped rather than integrated into overflow.
+fn plausible(s: &ImuSample) -> bool {
+    s.accel_mps2.iter().all(|v| v.abs() <= MAX_ACCEL_MPS2)
+        && s.gyro_rad_s.iter().all(|v| v.abs() <= MAX_GYRO_RAD_S)
+}
+
 /// One rung of the thesis's ladder (Table 15), numbered as in the thesis.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum ThesisMethod {
@@ -405,10 +416,10 @@ impl ThesisIns {
     }
 
     /// Feed one sample with the stance flag for it. The time step comes from successive
-    /// `t_s`; the first sample only initialises. Non-finite samples and samples that do not
-    /// advance in time are skipped.
+    /// `t_s`; the first sample only initialises. Non-finite or implausible samples (beyond
+    /// 2000 m/s^2 or 200 rad/s) and samples that do not advance in time are skipped.
     pub fn push(&mut self, s: &ImuSample, stationary: bool) {
-        if !s.is_finite() {
+        if !s.is_finite() || !plausible(s) {
             self.skipped += 1;
             return;
         }
@@ -682,7 +693,7 @@ mod tests {
             false,
         );
         ins.push(&ImuSample::new(10.0, [0.0, 0.0, 9.81], [0.0; 3]), true);
-        assert_eq!(ins.sample_counts(), (3, 2));
+        assert_eq!(ins.sample_counts(), (2, 3));
         assert!(ins.gap_s() > 9.0);
     }
 }

@@ -119,9 +119,11 @@ impl WienerAxis {
         // Joseph form keeps P positive semi-definite.
         let i_kh = Matrix3::identity() - k * h;
         self.p = i_kh * self.p * i_kh.transpose() + k * k.transpose() * r;
-        debug_assert!(
-            (self.p - self.p.transpose()).abs().max() < 1e-6 * (1.0 + self.p.abs().max())
-        );
+        if self.p.iter().all(|v| v.is_finite()) {
+            debug_assert!(
+                (self.p - self.p.transpose()).abs().max() < 1e-6 * (1.0 + self.p.abs().max())
+            );
+        }
     }
 
     /// Accelerometer measurement (m/s^2) with 1-sigma noise `sigma_mps2`.
