@@ -209,6 +209,7 @@ pub struct FrameLogReader<R: Read> {
     offset: u64,
     device_info: DeviceInfo,
     device_info_bytes: Vec<u8>,
+    records: u64,
     done: bool,
 }
 
@@ -260,6 +261,7 @@ impl<R: Read> FrameLogReader<R> {
             offset: (FRAMELOG_HEADER_LEN + len) as u64,
             device_info,
             device_info_bytes: info,
+            records: 0,
             done: false,
         })
     }
@@ -272,6 +274,11 @@ impl<R: Read> FrameLogReader<R> {
     /// The device info characteristic value exactly as stored.
     pub fn device_info_bytes(&self) -> &[u8] {
         &self.device_info_bytes
+    }
+
+    /// Complete records read so far.
+    pub fn records_read(&self) -> u64 {
+        self.records
     }
 
     /// Byte offset of the next record.
@@ -320,6 +327,7 @@ impl<R: Read> FrameLogReader<R> {
             });
         }
         self.offset += (RECORD_HEADER_LEN + len) as u64;
+        self.records += 1;
         Ok(Some(LogRecord { arrival_us, bytes }))
     }
 
@@ -379,6 +387,11 @@ pub fn replay<R: Read>(
         }
     }
     Ok(summary)
+}
+
+/// True when `prefix` (the first bytes of a file, at least 8) starts with [`FRAMELOG_MAGIC`].
+pub fn is_frame_log(prefix: &[u8]) -> bool {
+    prefix.starts_with(&FRAMELOG_MAGIC)
 }
 
 #[cfg(test)]
