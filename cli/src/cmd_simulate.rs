@@ -102,8 +102,8 @@ pub fn notifications(walk: &SimWalk) -> Vec<(u64, Vec<u8>)> {
 
 /// Writes the walk's notifications as a raw frame log.
 pub fn write_frame_log(path: &Path, walk: &SimWalk) -> anyhow::Result<()> {
-    let file = std::fs::File::create(path)
-        .with_context(|| format!("cannot create {}", path.display()))?;
+    let file =
+        std::fs::File::create(path).with_context(|| format!("cannot create {}", path.display()))?;
     let mut log = FrameLogWriter::new(std::io::BufWriter::new(file), &walk.device_info)?;
     for (arrival_us, bytes) in notifications(walk) {
         log.write_record(arrival_us, &bytes)?;

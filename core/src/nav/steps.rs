@@ -702,6 +702,7 @@ impl StepNav {
             duration_s: self.last_t_s - self.first_t_s.unwrap_or(self.last_t_s),
             final_position_m: [0.0; 3],
             gap_s: 0.0,
+            skipped_samples: 0,
             track: Vec::new(),
         }
     }

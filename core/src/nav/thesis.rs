@@ -624,6 +624,7 @@ impl ThesisIns {
             duration_s,
             final_position_m: self.position_m(),
             gap_s: self.gap_s,
+            skipped_samples: u32::try_from(self.skipped).unwrap_or(u32::MAX),
             track: self.track.clone(),
         }
     }
