@@ -59,10 +59,10 @@ pub(crate) fn params(gait: Gait, height_m: f64) -> GaitParams {
     let froude = (1.75 / height_m).sqrt();
     let (stride_per_h, cadence, flat, heel_off, swing, loading, to_deg, hs_deg, lift, impact_g) =
         match gait {
-            Gait::Slow => (0.65, 90.0, 0.36, 0.20, 0.36, 0.08, 45.0, 15.0, 0.08, 4.0),
-            Gait::Normal => (0.83, 110.0, 0.28, 0.22, 0.40, 0.10, 55.0, 22.0, 0.10, 7.0),
-            Gait::Fast => (0.95, 125.0, 0.22, 0.22, 0.44, 0.12, 60.0, 25.0, 0.12, 9.0),
-            Gait::Run => (1.30, 160.0, 0.10, 0.20, 0.58, 0.12, 50.0, 20.0, 0.18, 12.0),
+            Gait::Slow => (0.65, 90.0, 0.28, 0.24, 0.37, 0.11, 55.0, 15.0, 0.08, 4.0),
+            Gait::Normal => (0.83, 110.0, 0.20, 0.27, 0.40, 0.13, 70.0, 22.0, 0.10, 7.0),
+            Gait::Fast => (0.95, 125.0, 0.16, 0.25, 0.44, 0.15, 75.0, 25.0, 0.12, 9.0),
+            Gait::Run => (1.30, 160.0, 0.10, 0.20, 0.58, 0.12, 60.0, 20.0, 0.18, 12.0),
         };
     GaitParams {
         stride_length_m: stride_per_h * height_m,

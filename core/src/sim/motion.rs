@@ -86,10 +86,16 @@ pub(crate) struct Kinematics {
     pub toe_load: f64,
 }
 
-/// Peak pitch comes this fraction of the swing after toe-off.
-const PITCH_PEAK_AFTER_TOE_OFF: f64 = 0.08;
+/// The toe-down rise ends this fraction of the swing after toe-off.
+const RISE_AFTER_TOE_OFF: f64 = 0.12;
+/// The toe-up fall starts this fraction of the heel-off before toe-off.
+const FALL_BEFORE_TOE_OFF: f64 = 0.12;
+/// The toe-up fall ends this fraction of the swing before heel strike.
+const FALL_END_BEFORE_STRIKE: f64 = 0.0;
+/// The heel rocker (toe-down after heel strike) starts this fraction of the swing before it.
+const ROCKER_BEFORE_STRIKE: f64 = 0.10;
 /// Time warp of the heel-off rotation (1 = symmetric smooth step; larger = rate peaks later).
-const HEEL_OFF_WARP: f64 = 1.6;
+const HEEL_OFF_WARP: f64 = 1.3;
 
 /// Load levels while standing still.
 const HEEL_STAND: f64 = 0.6;
@@ -140,14 +146,21 @@ impl Motion {
         let swing_s = s.t_heel_strike - s.t_toe_off;
         let yaw = Jet::c(s.from.heading_rad)
             + step(t, s.t_heel_off, move_s) * (s.to.heading_rad - s.from.heading_rad);
-        // Toe-down rotation accelerating through heel-off (rate peaks near toe-off), peak pitch
-        // just after toe-off, then toe up through swing and down again about the heel.
-        let p1 = s.t_toe_off + PITCH_PEAK_AFTER_TOE_OFF * swing_s;
-        let p2 = s.t_heel_strike - 0.1 * swing_s;
-        let rise = step_late(t, s.t_heel_off, p1 - s.t_heel_off, HEEL_OFF_WARP);
-        let fall = step(t, p1, s.t_heel_strike - p1);
-        let pitch = (rise - fall) * s.pitch_toe_off_rad
-            - pulse(t, s.t_toe_off, p2, s.t_foot_flat) * s.pitch_heel_strike_rad;
+        // Pitch = toe-down rise (accelerating through heel-off) - toe-up fall (swing) + the
+        // heel rocker after heel strike. The steps overlap around toe-off and heel strike so
+        // that the rate reverses sharply there, as a real foot's does; the fall ends before
+        // heel strike so that pitch <= 0 while the heel is pinned, and starts so late that
+        // pitch >= 0 while the ball is pinned.
+        let roll_off_s = s.t_toe_off - s.t_heel_off;
+        let rise_end = s.t_toe_off + RISE_AFTER_TOE_OFF * swing_s;
+        let fall_start = s.t_toe_off - FALL_BEFORE_TOE_OFF * roll_off_s;
+        let fall_end = s.t_heel_strike - FALL_END_BEFORE_STRIKE * swing_s;
+        let rocker_start = s.t_heel_strike - ROCKER_BEFORE_STRIKE * swing_s;
+        let a1 = s.pitch_toe_off_rad;
+        let a3 = s.pitch_heel_strike_rad;
+        let pitch = step_late(t, s.t_heel_off, rise_end - s.t_heel_off, HEEL_OFF_WARP) * a1
+            - step(t, fall_start, fall_end - fall_start) * (a1 + a3)
+            + step(t, rocker_start, s.t_foot_flat - rocker_start) * a3;
         let roll = pulse(t, s.t_toe_off, s.t_toe_off + 0.5 * swing_s, s.t_heel_strike) * s.roll_rad;
         let sigma = step(t, s.t_toe_off, swing_s);
         let lift = pulse(t, s.t_toe_off, s.t_toe_off + 0.4 * swing_s, s.t_heel_strike) * s.lift_m;
