@@ -154,9 +154,10 @@ pub const DUPLICATE_WINDOW: usize = 16;
 
 /// The push decoder. See the module docs.
 ///
-/// Memory: the decoder keeps at most the bytes of one incomplete frame
-/// ([`MAX_FRAME_LEN`](super::frame::MAX_FRAME_LEN)) between calls, plus whatever was pushed and not yet polled: call
-/// [`Decoder::poll`] until `None` after every [`Decoder::push`].
+/// Memory: between calls the decoder holds at most the bytes of one incomplete frame (less
+/// than [`MAX_FRAME_LEN`](super::frame::MAX_FRAME_LEN)), plus whatever was pushed and not yet
+/// polled: call [`Decoder::poll`] until `None` after every [`Decoder::push`]. Its buffer's
+/// capacity is that of the largest push plus one frame.
 #[derive(Clone, Debug, Default)]
 pub struct Decoder {
     buf: Vec<u8>,
@@ -213,8 +214,8 @@ impl Decoder {
         self.stats
     }
 
-    /// Bytes held, waiting for the rest of a frame (at most [`MAX_FRAME_LEN`](super::frame::MAX_FRAME_LEN) - 1 once
-    /// [`Decoder::poll`] returned `None`).
+    /// Bytes held, waiting for the rest of a frame (less than
+    /// [`MAX_FRAME_LEN`](super::frame::MAX_FRAME_LEN) once [`Decoder::poll`] returned `None`).
     pub fn buffered_len(&self) -> usize {
         self.buf.len() - self.pos
     }
