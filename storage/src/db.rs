@@ -1,0 +1,870 @@
+//! Opening the database (with the checks that keep a foreign or newer file untouched), the
+//! `write(|tx| ..)` helper, and the queries for review.
+
+use crate::error::{Error, Result, StorageResult};
+use crate::model::*;
+use crate::schema;
+use crate::writer::{self, TripWriter};
+use plasys_core::nav::{NavSummary, StrideRecord};
+use plasys_core::protocol::DeviceInfo;
+use plasys_core::GpsFix;
+use rusqlite::{params, Connection, OpenFlags, OptionalExtension, Row, Transaction};
+use std::io::Read;
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+/// How long a statement waits for another connection's write lock.
+const BUSY_TIMEOUT: Duration = Duration::from_secs(5);
+
+/// The 16-byte header every SQLite 3 database file starts with.
+const SQLITE_MAGIC: &[u8; 16] = b"SQLite format 3\0";
+
+/// A PLASYS database. One value per connection; open several (threads, processes) to read while
+/// a [`TripWriter`] records: the file is in WAL mode, readers see every committed batch.
+pub struct Database {
+    conn: Connection,
+    path: PathBuf,
+}
+
+/// What a file's first bytes say.
+enum FileKind {
+    /// No file, or an empty one: a new database.
+    New,
+    /// A SQLite database (header fields as found; the WAL may hold newer values).
+    Sqlite { application_id: i32 },
+}
+
+fn inspect_file(path: &Path) -> Result<FileKind> {
+    let mut f = match std::fs::File::open(path) {
+        Ok(f) => f,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(FileKind::New),
+        Err(source) => {
+            return Err(Error::Io {
+                path: path.to_owned(),
+                source,
+            })
+        }
+    };
+    let mut header = Vec::with_capacity(100);
+    f.by_ref()
+        .take(100)
+        .read_to_end(&mut header)
+        .map_err(|source| Error::Io {
+            path: path.to_owned(),
+            source,
+        })?;
+    if header.is_empty() {
+        return Ok(FileKind::New);
+    }
+    if header.len() < 100 || &header[..16] != SQLITE_MAGIC {
+        header.truncate(16);
+        return Err(Error::NotSqlite {
+            path: path.to_owned(),
+            header,
+        });
+    }
+    let application_id = i32::from_be_bytes([header[68], header[69], header[70], header[71]]);
+    Ok(FileKind::Sqlite { application_id })
+}
+
+fn sql_to_open_error(path: &Path, e: rusqlite::Error) -> Error {
+    match e.sqlite_error_code() {
+        Some(rusqlite::ErrorCode::NotADatabase) | Some(rusqlite::ErrorCode::DatabaseCorrupt) => {
+            Error::Corrupt {
+                path: path.to_owned(),
+                detail: e.to_string(),
+            }
+        }
+        _ => Error::Sql(e),
+    }
+}
+
+/// Opens a connection with the settings every PLASYS connection uses.
+pub(crate) fn connect(path: &Path) -> Result<Connection> {
+    let conn = Connection::open_with_flags(
+        path,
+        OpenFlags::SQLITE_OPEN_READ_WRITE | OpenFlags::SQLITE_OPEN_NO_MUTEX,
+    )?;
+    configure(&conn)?;
+    Ok(conn)
+}
+
+fn configure(conn: &Connection) -> Result<()> {
+    conn.busy_timeout(BUSY_TIMEOUT)?;
+    conn.pragma_update(None, "foreign_keys", true)?;
+    // WAL + FULL: a commit is on disk when it returns (survives power loss, not only a kill).
+    // One commit per second of recording makes the fsync cost negligible.
+    conn.pragma_update(None, "synchronous", "FULL")?;
+    Ok(())
+}
+
+impl Database {
+    /// Opens (or creates) the PLASYS database at `path`.
+    ///
+    /// Refused, and left byte-for-byte untouched: a file that is not SQLite, a SQLite file of
+    /// another application (`application_id`, or no id but tables of its own), a database of a
+    /// newer schema version. An older schema is migrated forward. Trips left `recording` by a
+    /// writer that is no longer alive are marked `interrupted` (their frames stay readable).
+    pub fn open(path: impl AsRef<Path>) -> StorageResult<Self> {
+        Ok(Self::open_inner(path.as_ref())?)
+    }
+
+    fn open_inner(path: &Path) -> Result<Self> {
+        let kind = inspect_file(path)?;
+        if let FileKind::Sqlite { application_id } = kind {
+            if application_id != 0 && application_id != schema::APPLICATION_ID {
+                return Err(Error::ForeignDatabase {
+                    path: path.to_owned(),
+                    found: application_id,
+                    expected: schema::APPLICATION_ID,
+                });
+            }
+        }
+        if matches!(kind, FileKind::New) {
+            if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+                std::fs::create_dir_all(dir).map_err(|source| Error::Io {
+                    path: dir.to_owned(),
+                    source,
+                })?;
+            }
+        }
+        let flags = OpenFlags::SQLITE_OPEN_READ_WRITE
+            | OpenFlags::SQLITE_OPEN_CREATE
+            | OpenFlags::SQLITE_OPEN_NO_MUTEX;
+        let mut conn =
+            Connection::open_with_flags(path, flags).map_err(|e| sql_to_open_error(path, e))?;
+        conn.busy_timeout(BUSY_TIMEOUT)?;
+
+        // Authoritative values (the WAL, if any, is read now).
+        let read_ids = |c: &Connection| -> rusqlite::Result<(i32, u32, i64)> {
+            let app: i32 = c.pragma_query_value(None, "application_id", |r| r.get(0))?;
+            let ver: u32 = c.pragma_query_value(None, "user_version", |r| r.get(0))?;
+            let objects: i64 =
+                c.query_row("SELECT count(*) FROM sqlite_master", [], |r| r.get(0))?;
+            Ok((app, ver, objects))
+        };
+        let (app, version, objects) = read_ids(&conn).map_err(|e| sql_to_open_error(path, e))?;
+        let fresh = app == 0 && version == 0 && objects == 0;
+        if !fresh && app != schema::APPLICATION_ID {
+            return Err(Error::ForeignDatabase {
+                path: path.to_owned(),
+                found: app,
+                expected: schema::APPLICATION_ID,
+            });
+        }
+        if version > schema::VERSION {
+            return Err(Error::NewerSchema {
+                path: path.to_owned(),
+                found: version,
+                supported: schema::VERSION,
+            });
+        }
+        if !fresh && version == 0 {
+            return Err(Error::Corrupt {
+                path: path.to_owned(),
+                detail: "PLASYS application id but no schema version".to_owned(),
+            });
+        }
+        configure(&conn)?;
+        if fresh {
+            // Stamp id and version in rollback-journal mode, so that the file header carries them
+            // before WAL mode starts.
+            let tx = conn.transaction()?;
+            schema::init(&tx)?;
+            tx.commit()?;
+            tracing::info!(version = schema::VERSION, "created new database");
+        } else if version < schema::VERSION {
+            let tx = conn.transaction()?;
+            schema::upgrade_from(&tx, version)?;
+            tx.commit()?;
+            tracing::info!(from = version, to = schema::VERSION, "upgraded database");
+        }
+        let mode: String = conn.pragma_update_and_check(None, "journal_mode", "WAL", |r| r.get(0))?;
+        if !mode.eq_ignore_ascii_case("wal") {
+            tracing::warn!(mode = %mode, "database not in WAL mode");
+        }
+        let mut db = Database {
+            conn,
+            path: path.to_owned(),
+        };
+        let n = db.recover_abandoned()?;
+        if n > 0 {
+            tracing::info!(trips = n, "marked abandoned recordings as interrupted");
+        }
+        Ok(db)
+    }
+
+    /// The file this database lives in.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// Runs `f` in a transaction that is committed only if `f` returns `Ok` (rolled back
+    /// otherwise, also on panic).
+    pub fn write<T, E>(&mut self, f: impl FnOnce(&Transaction<'_>) -> Result<T, E>) -> Result<T, E>
+    where
+        E: From<rusqlite::Error>,
+    {
+        let tx = self
+            .conn
+            .transaction_with_behavior(rusqlite::TransactionBehavior::Immediate)?;
+        let value = f(&tx)?;
+        tx.commit()?;
+        Ok(value)
+    }
+
+    /// Runs `f` in a read transaction: one consistent snapshot, even while a writer commits.
+    fn read<T>(&mut self, f: impl FnOnce(&Transaction<'_>) -> Result<T>) -> Result<T> {
+        let tx = self.conn.transaction()?;
+        let value = f(&tx)?;
+        tx.commit()?;
+        Ok(value)
+    }
+
+    /// `PRAGMA integrity_check` (and `foreign_key_check`): `Ok` when SQLite finds nothing wrong.
+    pub fn integrity_check(&self) -> StorageResult<()> {
+        let check = || -> Result<()> {
+            let mut stmt = self.conn.prepare("PRAGMA integrity_check")?;
+            let msgs: Vec<String> = stmt
+                .query_map([], |r| r.get(0))?
+                .collect::<rusqlite::Result<_>>()?;
+            if msgs != ["ok"] {
+                return Err(Error::Corrupt {
+                    path: self.path.clone(),
+                    detail: msgs.join("; "),
+                });
+            }
+            let mut stmt = self.conn.prepare("PRAGMA foreign_key_check")?;
+            let bad = stmt.query_map([], |r| r.get::<_, String>(0))?.count();
+            if bad > 0 {
+                return Err(Error::Corrupt {
+                    path: self.path.clone(),
+                    detail: format!("{bad} rows violate foreign keys"),
+                });
+            }
+            Ok(())
+        };
+        Ok(check()?)
+    }
+
+    /// Marks trips left `recording` by a writer that is no longer alive as `interrupted`.
+    /// Returns how many. Runs on every open; safe while live writers record (theirs are kept).
+    pub fn recover_abandoned(&mut self) -> Result<usize> {
+        let candidates: Vec<(i64, Option<String>)> = {
+            let mut stmt = self
+                .conn
+                .prepare("SELECT id, writer_lock FROM trips WHERE state = 'recording'")?;
+            let rows = stmt
+                .query_map([], |r| Ok((r.get(0)?, r.get(1)?)))?
+                .collect::<rusqlite::Result<_>>()?;
+            rows
+        };
+        let mut n = 0;
+        for (id, lock) in candidates {
+            // Holding the probe keeps a new writer from claiming the same lock meanwhile
+            // (lock names are unique anyway).
+            let probe = match &lock {
+                Some(name) => match writer::WriterLock::try_acquire(&writer::lock_path(
+                    &self.path, name,
+                ))? {
+                    Some(p) => Some(p),
+                    None => continue, // a live writer holds it
+                },
+                None => None,
+            };
+            let changed = self.write(|tx| -> Result<usize> {
+                Ok(tx.execute(
+                    "UPDATE trips SET state = 'interrupted', writer_lock = NULL
+                     WHERE id = ?1 AND state = 'recording'",
+                    [id],
+                )?)
+            })?;
+            if let Some(p) = probe {
+                p.release_and_remove();
+            }
+            n += changed;
+            tracing::info!(trip = id, "recording abandoned by its writer: interrupted");
+        }
+        Ok(n)
+    }
+
+    /// Starts recording a trip: inserts the trip (state `recording`) and returns its writer,
+    /// which has its own connection and may move to another thread.
+    pub fn start_trip(&mut self, new: &NewTrip) -> StorageResult<TripWriter> {
+        Ok(TripWriter::start(self, new)?)
+    }
+
+    /// Inserts or updates a paired shoe module (keyed by its device id). Returns its row id.
+    pub fn upsert_device(
+        &mut self,
+        info: &DeviceInfo,
+        name: &str,
+        last_seen_unix_s: f64,
+    ) -> StorageResult<i64> {
+        Ok(self.write(|tx| upsert_device_tx(tx, info, name, last_seen_unix_s))?)
+    }
+
+    /// Every paired module, most recently seen first.
+    pub fn devices(&self) -> StorageResult<Vec<Device>> {
+        let run = || -> Result<Vec<Device>> {
+            let mut stmt = self.conn.prepare(
+                "SELECT id, device_id, name, info_json, last_seen_at FROM devices
+                 ORDER BY last_seen_at DESC, id DESC",
+            )?;
+            let rows: Vec<(i64, String, String, String, f64)> = stmt
+                .query_map([], |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?, r.get(3)?, r.get(4)?)))?
+                .collect::<rusqlite::Result<_>>()?;
+            rows.into_iter()
+                .map(|(id, device_id, name, json, last_seen_at)| {
+                    Ok(Device {
+                        id,
+                        device_id,
+                        name,
+                        info: parse_json("devices", "info_json", id, &json)?,
+                        last_seen_at,
+                    })
+                })
+                .collect()
+        };
+        Ok(run()?)
+    }
+
+    /// Adds a user profile. Returns its id.
+    pub fn add_user(
+        &mut self,
+        name: &str,
+        height_m: Option<f64>,
+        created_at_unix_s: f64,
+    ) -> StorageResult<i64> {
+        if name.trim().is_empty() {
+            return Err(Error::InvalidInput("user name is empty".to_owned()).into());
+        }
+        if let Some(h) = height_m {
+            if !(0.3..=3.0).contains(&h) {
+                return Err(Error::InvalidInput(format!(
+                    "height {h} m outside 0.3..3.0 m"
+                ))
+                .into());
+            }
+        }
+        Ok(self.write(|tx| -> Result<i64> {
+            tx.execute(
+                "INSERT INTO users (name, height_m, created_at) VALUES (?1, ?2, ?3)",
+                params![name, height_m, created_at_unix_s],
+            )?;
+            Ok(tx.last_insert_rowid())
+        })?)
+    }
+
+    /// Stores the user's calibrated step-length model and learned corrections (JSON).
+    pub fn set_user_model(&mut self, user: i64, model: &serde_json::Value) -> StorageResult<()> {
+        let json = serde_json::to_string(model).map_err(Error::from)?;
+        Ok(self.write(|tx| -> Result<()> {
+            let n = tx.execute(
+                "UPDATE users SET model_json = ?2 WHERE id = ?1",
+                params![user, json],
+            )?;
+            if n == 0 {
+                return Err(Error::NotFound {
+                    what: "user",
+                    id: user,
+                });
+            }
+            Ok(())
+        })?)
+    }
+
+    /// Every user, by name.
+    pub fn users(&self) -> StorageResult<Vec<User>> {
+        let run = || -> Result<Vec<User>> {
+            let mut stmt = self.conn.prepare(
+                "SELECT id, name, height_m, model_json, created_at FROM users ORDER BY name",
+            )?;
+            let rows: Vec<(i64, String, Option<f64>, Option<String>, f64)> = stmt
+                .query_map([], |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?, r.get(3)?, r.get(4)?)))?
+                .collect::<rusqlite::Result<_>>()?;
+            rows.into_iter()
+                .map(|(id, name, height_m, model, created_at)| {
+                    Ok(User {
+                        id,
+                        name,
+                        height_m,
+                        model: model
+                            .map(|m| parse_json("users", "model_json", id, &m))
+                            .transpose()?,
+                        created_at,
+                    })
+                })
+                .collect()
+        };
+        Ok(run()?)
+    }
+
+    /// Records a calibration walk. Returns its id.
+    pub fn add_calibration_walk(
+        &mut self,
+        user: i64,
+        trip: Option<TripId>,
+        walked_at_unix_s: f64,
+        true_distance_m: f64,
+        measured_distance_m: Option<f64>,
+        result: Option<&serde_json::Value>,
+    ) -> StorageResult<i64> {
+        if !(true_distance_m.is_finite() && true_distance_m > 0.0) {
+            return Err(Error::InvalidInput("true distance must be > 0 m".to_owned()).into());
+        }
+        let result = result
+            .map(serde_json::to_string)
+            .transpose()
+            .map_err(Error::from)?;
+        Ok(self.write(|tx| -> Result<i64> {
+            tx.execute(
+                "INSERT INTO calibration_walks
+                 (user_ref, trip_ref, walked_at, true_distance_m, measured_distance_m, result_json)
+                 VALUES (?1, ?2, ?3, ?4, ?5, ?6)",
+                params![
+                    user,
+                    trip,
+                    walked_at_unix_s,
+                    true_distance_m,
+                    measured_distance_m,
+                    result
+                ],
+            )?;
+            Ok(tx.last_insert_rowid())
+        })?)
+    }
+
+    /// The user's calibration walks, oldest first.
+    pub fn calibration_walks(&self, user: i64) -> StorageResult<Vec<CalibrationWalk>> {
+        let run = || -> Result<Vec<CalibrationWalk>> {
+            let mut stmt = self.conn.prepare(
+                "SELECT id, user_ref, trip_ref, walked_at, true_distance_m, measured_distance_m,
+                        result_json
+                 FROM calibration_walks WHERE user_ref = ?1 ORDER BY walked_at, id",
+            )?;
+            let rows: Vec<_> = stmt
+                .query_map([user], |r| {
+                    Ok((
+                        r.get::<_, i64>(0)?,
+                        r.get(1)?,
+                        r.get(2)?,
+                        r.get(3)?,
+                        r.get(4)?,
+                        r.get(5)?,
+                        r.get::<_, Option<String>>(6)?,
+                    ))
+                })?
+                .collect::<rusqlite::Result<_>>()?;
+            rows.into_iter()
+                .map(|(id, user, trip, walked_at, t, m, res)| {
+                    Ok(CalibrationWalk {
+                        id,
+                        user,
+                        trip,
+                        walked_at,
+                        true_distance_m: t,
+                        measured_distance_m: m,
+                        result: res
+                            .map(|s| parse_json("calibration_walks", "result_json", id, &s))
+                            .transpose()?,
+                    })
+                })
+                .collect()
+        };
+        Ok(run()?)
+    }
+
+    /// Trips, newest first: `limit` rows after skipping `offset`.
+    pub fn list_trips(&self, limit: u32, offset: u64) -> StorageResult<Vec<TripRow>> {
+        let run = || -> Result<Vec<TripRow>> {
+            let mut stmt = self.conn.prepare_cached(&format!(
+                "{TRIP_SELECT} ORDER BY t.started_at DESC, t.id DESC LIMIT ?1 OFFSET ?2"
+            ))?;
+            let offset = i64::try_from(offset).unwrap_or(i64::MAX);
+            let rows = stmt
+                .query_map(params![limit, offset], trip_row)?
+                .collect::<rusqlite::Result<Vec<_>>>()?;
+            rows.into_iter().collect()
+        };
+        Ok(run()?)
+    }
+
+    /// Number of trips stored.
+    pub fn count_trips(&self) -> StorageResult<u64> {
+        let n: i64 = self
+            .conn
+            .query_row("SELECT count(*) FROM trips", [], |r| r.get(0))
+            .map_err(Error::from)?;
+        Ok(u64::try_from(n).unwrap_or(0))
+    }
+
+    /// One trip's row.
+    pub fn trip_row(&self, id: TripId) -> StorageResult<TripRow> {
+        Ok(trip_row_conn(&self.conn, id)?)
+    }
+
+    /// One trip with its counts and tracks.
+    pub fn trip(&mut self, id: TripId) -> StorageResult<TripDetail> {
+        Ok(self.read(|tx| {
+            let trip = trip_row_conn(tx, id)?;
+            let info: Option<String> = tx.query_row(
+                "SELECT device_info FROM trips WHERE id = ?1",
+                [id],
+                |r| r.get(0),
+            )?;
+            let device_info = info
+                .map(|s| parse_json("trips", "device_info", id, &s))
+                .transpose()?;
+            let (frames, frame_bytes, last_frame_s): (i64, i64, Option<f64>) = tx.query_row(
+                "SELECT count(*), coalesce(sum(length(data)), 0), max(arrival_s)
+                 FROM frames WHERE trip_id = ?1",
+                [id],
+                |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?)),
+            )?;
+            let mut stmt = tx.prepare(
+                "SELECT kind, count(*) FROM decoder_events WHERE trip_id = ?1
+                 GROUP BY kind ORDER BY kind",
+            )?;
+            let events = stmt
+                .query_map([id], |r| {
+                    Ok((r.get::<_, String>(0)?, r.get::<_, i64>(1)?.max(0) as u64))
+                })?
+                .collect::<rusqlite::Result<_>>()?;
+            let gps_fixes: i64 = tx.query_row(
+                "SELECT count(*) FROM gps_fixes WHERE trip_id = ?1",
+                [id],
+                |r| r.get(0),
+            )?;
+            let tracks = tracks_tx(tx, id)?;
+            Ok(TripDetail {
+                trip,
+                device_info,
+                frames: frames.max(0) as u64,
+                frame_bytes: frame_bytes.max(0) as u64,
+                last_frame_s,
+                events,
+                gps_fixes: gps_fixes.max(0) as u64,
+                tracks,
+            })
+        })?)
+    }
+
+    /// Deletes a trip and everything that belongs to it (frames, events, GPS fixes, tracks and
+    /// their points; calibration walks keep their numbers but lose the link).
+    pub fn delete_trip(&mut self, id: TripId) -> StorageResult<()> {
+        Ok(self.write(|tx| -> Result<()> {
+            let state: Option<String> = tx
+                .query_row("SELECT state FROM trips WHERE id = ?1", [id], |r| r.get(0))
+                .optional()?;
+            match state.as_deref() {
+                None => Err(Error::NotFound { what: "trip", id }),
+                Some("recording") => Err(Error::WrongState {
+                    id,
+                    state: "recording",
+                    needed: "stop the recording before deleting it",
+                }),
+                Some(_) => {
+                    tx.execute("DELETE FROM trips WHERE id = ?1", [id])?;
+                    Ok(())
+                }
+            }
+        })?)
+    }
+
+    /// The trip's raw frames in arrival order.
+    pub fn frames(&mut self, id: TripId) -> StorageResult<Vec<StoredFrame>> {
+        let mut out = Vec::new();
+        self.for_each_frame(id, |f| {
+            out.push(f);
+            Ok(())
+        })?;
+        Ok(out)
+    }
+
+    /// Calls `f` with each raw frame in arrival order (without loading them all).
+    pub fn for_each_frame(
+        &mut self,
+        id: TripId,
+        mut f: impl FnMut(StoredFrame) -> StorageResult<()>,
+    ) -> StorageResult<()> {
+        let tx = self.conn.transaction().map_err(Error::from)?;
+        exists_tx(&tx, id)?;
+        {
+            let mut stmt = tx
+                .prepare("SELECT arrival_s, data FROM frames WHERE trip_id = ?1 ORDER BY id")
+                .map_err(Error::from)?;
+            let mut rows = stmt.query([id]).map_err(Error::from)?;
+            while let Some(r) = rows.next().map_err(Error::from)? {
+                f(StoredFrame {
+                    arrival_s: r.get(0).map_err(Error::from)?,
+                    data: r.get(1).map_err(Error::from)?,
+                })?;
+            }
+        }
+        tx.commit().map_err(Error::from)?;
+        Ok(())
+    }
+
+    /// The trip's decoder events in time order.
+    pub fn decoder_events(&self, id: TripId) -> StorageResult<Vec<DecoderEvent>> {
+        let run = || -> Result<Vec<DecoderEvent>> {
+            exists_tx(&self.conn, id)?;
+            let mut stmt = self.conn.prepare(
+                "SELECT id, t_s, kind, value, detail FROM decoder_events WHERE trip_id = ?1
+                 ORDER BY t_s, id",
+            )?;
+            let rows: Vec<(i64, f64, String, Option<f64>, String)> = stmt
+                .query_map([id], |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?, r.get(3)?, r.get(4)?)))?
+                .collect::<rusqlite::Result<_>>()?;
+            rows.into_iter()
+                .map(|(row, t_s, kind, value, detail)| {
+                    Ok(DecoderEvent {
+                        t_s,
+                        kind: DecoderEventKind::from_name(&kind).ok_or_else(|| {
+                            Error::BadStoredValue {
+                                table: "decoder_events",
+                                column: "kind",
+                                row,
+                                detail: format!("unknown kind {kind:?}"),
+                            }
+                        })?,
+                        value,
+                        detail,
+                    })
+                })
+                .collect()
+        };
+        Ok(run()?)
+    }
+
+    /// The trip's GPS fixes in time order.
+    pub fn gps_fixes(&self, id: TripId) -> StorageResult<Vec<GpsFix>> {
+        Ok(gps_fixes_conn(&self.conn, id)?)
+    }
+
+    /// Adds GPS fixes to a trip after the fact (e.g. from an imported recording).
+    pub fn add_gps_fixes(&mut self, id: TripId, fixes: &[GpsFix]) -> StorageResult<()> {
+        Ok(self.write(|tx| -> Result<()> {
+            exists_tx(tx, id)?;
+            writer::insert_gps(tx, id, fixes)
+        })?)
+    }
+
+    /// The trip's tracks (navigation runs), oldest first, without points.
+    pub fn tracks(&self, id: TripId) -> StorageResult<Vec<TrackInfo>> {
+        let run = || -> Result<Vec<TrackInfo>> {
+            exists_tx(&self.conn, id)?;
+            tracks_tx(&self.conn, id)
+        };
+        Ok(run()?)
+    }
+
+    /// One track with its points.
+    pub fn track(&mut self, track: TrackId) -> StorageResult<Track> {
+        Ok(self.read(|tx| load_track(tx, track))?)
+    }
+
+    /// The trip's newest track (the latest reprocessing, else the live one), if any.
+    pub fn latest_track(&mut self, id: TripId) -> StorageResult<Option<Track>> {
+        Ok(self.read(|tx| {
+            exists_tx(tx, id)?;
+            let t: Option<i64> = tx
+                .query_row(
+                    "SELECT id FROM tracks WHERE trip_id = ?1 ORDER BY id DESC LIMIT 1",
+                    [id],
+                    |r| r.get(0),
+                )
+                .optional()?;
+            t.map(|t| load_track(tx, t)).transpose()
+        })?)
+    }
+
+    /// Stores a navigation result over a stored trip as a new track (earlier tracks are kept).
+    /// Returns the new track's id.
+    pub fn add_track(
+        &mut self,
+        id: TripId,
+        summary: &NavSummary,
+        created_at_unix_s: f64,
+    ) -> StorageResult<TrackId> {
+        Ok(self.write(|tx| {
+            exists_tx(tx, id)?;
+            writer::insert_track(tx, id, summary, "reprocess", created_at_unix_s)
+        })?)
+    }
+
+    /// The connection, for crate-internal modules.
+    #[allow(dead_code)]
+    pub(crate) fn conn(&self) -> &Connection {
+        &self.conn
+    }
+}
+
+pub(crate) fn upsert_device_tx(
+    tx: &Transaction<'_>,
+    info: &DeviceInfo,
+    name: &str,
+    last_seen_unix_s: f64,
+) -> Result<i64> {
+    let json = serde_json::to_string(info)?;
+    let hex = info.device_id_hex();
+    tx.execute(
+        "INSERT INTO devices (device_id, name, info_json, last_seen_at) VALUES (?1, ?2, ?3, ?4)
+         ON CONFLICT(device_id) DO UPDATE SET
+            name = excluded.name, info_json = excluded.info_json,
+            last_seen_at = max(devices.last_seen_at, excluded.last_seen_at)",
+        params![hex, name, json, last_seen_unix_s],
+    )?;
+    Ok(tx.query_row(
+        "SELECT id FROM devices WHERE device_id = ?1",
+        [hex],
+        |r| r.get(0),
+    )?)
+}
+
+const TRIP_SELECT: &str = "SELECT t.id, t.state, t.started_at, t.ended_at, t.method, t.distance_m,
+        t.strides, t.steps, t.duration_s, t.final_e_m, t.final_n_m, t.final_u_m, t.gap_s,
+        d.device_id, t.user_ref
+    FROM trips t LEFT JOIN devices d ON d.id = t.device_ref";
+
+/// Maps a row of [`TRIP_SELECT`]; the outer `Result` is SQLite's, the inner ours.
+fn trip_row(r: &Row<'_>) -> rusqlite::Result<Result<TripRow>> {
+    let id: i64 = r.get(0)?;
+    let state: String = r.get(1)?;
+    let state = match state.parse::<TripState>() {
+        Ok(s) => s,
+        Err(detail) => {
+            return Ok(Err(Error::BadStoredValue {
+                table: "trips",
+                column: "state",
+                row: id,
+                detail,
+            }))
+        }
+    };
+    let fe: Option<f64> = r.get(9)?;
+    let fnn: Option<f64> = r.get(10)?;
+    let fu: Option<f64> = r.get(11)?;
+    let count = |v: Option<i64>| v.map(|n| u32::try_from(n.max(0)).unwrap_or(u32::MAX));
+    Ok(Ok(TripRow {
+        id,
+        state,
+        started_at: r.get(2)?,
+        ended_at: r.get(3)?,
+        method: r.get(4)?,
+        distance_m: r.get(5)?,
+        strides: count(r.get(6)?),
+        steps: count(r.get(7)?),
+        duration_s: r.get(8)?,
+        final_position_m: match (fe, fnn, fu) {
+            (Some(e), Some(n), Some(u)) => Some([e, n, u]),
+            _ => None,
+        },
+        gap_s: r.get(12)?,
+        device_id: r.get(13)?,
+        user: r.get(14)?,
+    }))
+}
+
+fn trip_row_conn(conn: &Connection, id: TripId) -> Result<TripRow> {
+    conn.query_row(&format!("{TRIP_SELECT} WHERE t.id = ?1"), [id], trip_row)
+        .optional()?
+        .ok_or(Error::NotFound { what: "trip", id })?
+}
+
+pub(crate) fn exists_tx(conn: &Connection, id: TripId) -> Result<()> {
+    let found: Option<i64> = conn
+        .query_row("SELECT id FROM trips WHERE id = ?1", [id], |r| r.get(0))
+        .optional()?;
+    found
+        .map(|_| ())
+        .ok_or(Error::NotFound { what: "trip", id })
+}
+
+pub(crate) fn gps_fixes_conn(conn: &Connection, id: TripId) -> Result<Vec<GpsFix>> {
+    exists_tx(conn, id)?;
+    let mut stmt = conn.prepare(
+        "SELECT t_s, lat_deg, lon_deg, alt_m, h_acc_m FROM gps_fixes WHERE trip_id = ?1
+         ORDER BY t_s, id",
+    )?;
+    let rows = stmt
+        .query_map([id], |r| {
+            Ok(GpsFix {
+                t_s: r.get(0)?,
+                lat_deg: r.get(1)?,
+                lon_deg: r.get(2)?,
+                alt_m: r.get(3)?,
+                h_acc_m: r.get(4)?,
+            })
+        })?
+        .collect::<rusqlite::Result<_>>()?;
+    Ok(rows)
+}
+
+const TRACK_SELECT: &str = "SELECT id, trip_id, method, source, created_at, distance_m, strides,
+        steps, duration_s, final_e_m, final_n_m, final_u_m, gap_s FROM tracks";
+
+fn track_info(r: &Row<'_>) -> rusqlite::Result<TrackInfo> {
+    let count = |v: i64| u32::try_from(v.max(0)).unwrap_or(u32::MAX);
+    Ok(TrackInfo {
+        id: r.get(0)?,
+        trip_id: r.get(1)?,
+        method: r.get(2)?,
+        source: r.get(3)?,
+        created_at: r.get(4)?,
+        distance_m: r.get(5)?,
+        strides: count(r.get(6)?),
+        steps: count(r.get(7)?),
+        duration_s: r.get(8)?,
+        final_position_m: [r.get(9)?, r.get(10)?, r.get(11)?],
+        gap_s: r.get(12)?,
+    })
+}
+
+fn tracks_tx(conn: &Connection, id: TripId) -> Result<Vec<TrackInfo>> {
+    let mut stmt = conn.prepare(&format!("{TRACK_SELECT} WHERE trip_id = ?1 ORDER BY id"))?;
+    let rows = stmt
+        .query_map([id], track_info)?
+        .collect::<rusqlite::Result<_>>()?;
+    Ok(rows)
+}
+
+pub(crate) fn load_track(conn: &Connection, track: TrackId) -> Result<Track> {
+    let info = conn
+        .query_row(&format!("{TRACK_SELECT} WHERE id = ?1"), [track], track_info)
+        .optional()?
+        .ok_or(Error::NotFound {
+            what: "track",
+            id: track,
+        })?;
+    let mut stmt = conn.prepare(
+        "SELECT t_s, e_m, n_m, u_m, heading_rad, sigma_e_m, sigma_n_m, sigma_u_m
+         FROM track_points WHERE track_id = ?1 ORDER BY idx",
+    )?;
+    let points = stmt
+        .query_map([track], |r| {
+            Ok(StrideRecord {
+                t_s: r.get(0)?,
+                position_m: [r.get(1)?, r.get(2)?, r.get(3)?],
+                heading_rad: r.get(4)?,
+                sigma_m: [r.get(5)?, r.get(6)?, r.get(7)?],
+            })
+        })?
+        .collect::<rusqlite::Result<_>>()?;
+    Ok(Track { info, points })
+}
+
+fn parse_json<T: serde::de::DeserializeOwned>(
+    table: &'static str,
+    column: &'static str,
+    row: i64,
+    s: &str,
+) -> Result<T> {
+    serde_json::from_str(s).map_err(|e| Error::BadStoredValue {
+        table,
+        column,
+        row,
+        detail: e.to_string(),
+    })
+}
