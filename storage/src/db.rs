@@ -695,7 +695,6 @@ impl Database {
     }
 
     /// The connection, for crate-internal modules.
-    #[allow(dead_code)]
     pub(crate) fn conn(&self) -> &Connection {
         &self.conn
     }
