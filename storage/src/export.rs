@@ -268,6 +268,23 @@ fn time_of(started_at: f64, t_s: f64) -> Result<time::OffsetDateTime> {
         .map_err(|e| Error::Export(format!("time out of range: {e}")))
 }
 
+/// A Unix time (s) as RFC 3339 in UTC with seconds, e.g. `2026-12-12T07:02:56Z`
+/// (`-` when out of range).
+pub fn utc_rfc3339(unix_s: f64) -> String {
+    let Ok(t) = time_of(unix_s.round(), 0.0) else {
+        return "-".to_owned();
+    };
+    format!(
+        "{:04}-{:02}-{:02}T{:02}:{:02}:{:02}Z",
+        t.year(),
+        u8::from(t.month()),
+        t.day(),
+        t.hour(),
+        t.minute(),
+        t.second()
+    )
+}
+
 /// What an export needs: the trip row, the chosen track and the GPS fixes.
 pub struct ExportInput {
     /// The trip.
@@ -647,5 +664,11 @@ mod tests {
     #[test]
     fn no_anchor_no_placement() {
         assert!(Placement::resolve(&[], &[], &ExportOptions::default()).is_none());
+    }
+
+    #[test]
+    fn formats_utc() {
+        assert_eq!(utc_rfc3339(1_700_000_000.0), "2023-11-14T22:13:20Z");
+        assert_eq!(utc_rfc3339(f64::NAN), "-");
     }
 }
