@@ -216,8 +216,7 @@ fn run_to(args: Args, out: &mut dyn Write) -> anyhow::Result<()> {
                         export::utc_rfc3339(r.started_at),
                         opt_num(r.distance_m, 1),
                         r.strides.map_or("-".to_owned(), |s| s.to_string()),
-                        r.duration_s
-                            .map_or("-".to_owned(), |s| format!("{s:.0} s")),
+                        r.duration_s.map_or("-".to_owned(), |s| format!("{s:.0} s")),
                         r.method
                     )?;
                 }
@@ -319,7 +318,7 @@ fn run_to(args: Args, out: &mut dyn Write) -> anyhow::Result<()> {
                     export::write_csv_samples(&samples.samples, &mut buf)?;
                 }
                 _ => {
-                    let input = plasys_storage::reprocess::load_input_or_navigate(&mut db, id, &opts)?;
+                    let input = export::load_input(&mut db, id, opts.track)?;
                     match format {
                         ExportFormat::Gpx => export::write_gpx(&input, &opts, &mut buf)?,
                         ExportFormat::GeoJson => export::write_geojson(&input, &opts, &mut buf)?,
@@ -346,7 +345,7 @@ fn run_to(args: Args, out: &mut dyn Write) -> anyhow::Result<()> {
                 track,
                 ..Default::default()
             };
-            let input = plasys_storage::reprocess::load_input_or_navigate(&mut db, id, &opts)?;
+            let input = export::load_input(&mut db, id, opts.track)?;
             plot::plot_to_file(&input.track, &out_file)?;
             writeln!(out, "wrote {}", out_file.display())?;
         }
@@ -356,34 +355,12 @@ fn run_to(args: Args, out: &mut dyn Write) -> anyhow::Result<()> {
             writeln!(out, "deleted trip {id}")?;
         }
         TripsCommand::Reprocess { id, method } => {
-            let mut db = open(args.db)?;
-            let cfg = plasys_core::nav::NavConfig {
-                method,
-                ..Default::default()
-            };
-            let r = plasys_storage::reprocess::reprocess(&mut db, id, &cfg, now_unix_s())?;
-            writeln!(
-                out,
-                "trip {id}: track #{} with {}: {:.2} m, {} strides, {} steps ({} samples from {} frames, {} refused)",
-                r.track_id,
-                method,
-                r.summary.distance_m,
-                r.summary.strides,
-                r.summary.steps,
-                r.samples,
-                r.frames,
-                r.frame_errors
-            )?;
+            // Wired to plasys_core::nav::navigate once navigation is on main.
+            let _ = (id, method);
+            bail!("reprocess needs plasys_core::nav::navigate, which is not on main yet");
         }
     }
     Ok(())
-}
-
-fn now_unix_s() -> f64 {
-    std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map(|d| d.as_secs_f64())
-        .unwrap_or(0.0)
 }
 
 #[cfg(test)]
@@ -445,8 +422,11 @@ mod tests {
                 .expect("start");
             w.push_frame(0.0, &[1, 2, 3]).expect("frame");
             if finish {
-                w.finish(&summary(10 + k as usize), 1.7e9 + 1000.0 * f64::from(k) + 30.0)
-                    .expect("finish");
+                w.finish(
+                    &summary(10 + k as usize),
+                    1.7e9 + 1000.0 * f64::from(k) + 30.0,
+                )
+                .expect("finish");
             }
         }
         (dir, path)
@@ -469,11 +449,15 @@ mod tests {
         assert_eq!(arr[2]["started_at"], "2023-11-14T22:13:20Z");
         assert!(arr[1]["distance_m"].is_null());
         // Paging.
-        let page = run_args(&db, &["list", "--json", "--limit", "1", "--offset", "1"]).expect("page");
+        let page =
+            run_args(&db, &["list", "--json", "--limit", "1", "--offset", "1"]).expect("page");
         let v: serde_json::Value = serde_json::from_str(&page).expect("json");
         assert_eq!(v[0]["id"], 2);
         let table = run_args(&db, &["list", "--limit", "2"]).expect("table");
-        assert!(table.contains("interrupted") && table.contains("--offset 2"), "{table}");
+        assert!(
+            table.contains("interrupted") && table.contains("--offset 2"),
+            "{table}"
+        );
     }
 
     #[test]
@@ -485,17 +469,30 @@ mod tests {
         assert_eq!(v["frames"], 1);
         assert_eq!(v["tracks"].as_array().expect("tracks").len(), 1);
         let text = run_args(&db, &["show", "1"]).expect("show text");
-        assert!(text.contains("finished") && text.contains("13.00 m"), "{text}");
+        assert!(
+            text.contains("finished") && text.contains("13.00 m"),
+            "{text}"
+        );
 
         // No GPS fix: GPX needs an origin, and says so.
         let err = run_args(&db, &["export", "1", "--format", "gpx"]).expect_err("no anchor");
         assert!(format!("{err:#}").contains("origin"), "{err:#}");
         let gpx = run_args(
             &db,
-            &["export", "1", "--format", "gpx", "--origin", "-33.9,18.4,10"],
+            &[
+                "export",
+                "1",
+                "--format",
+                "gpx",
+                "--origin",
+                "-33.9,18.4,10",
+            ],
         )
         .expect("gpx");
-        assert!(gpx.contains("<gpx") && gpx.matches("<trkpt").count() == 11, "{gpx}");
+        assert!(
+            gpx.contains("<gpx") && gpx.matches("<trkpt").count() == 11,
+            "{gpx}"
+        );
         let geo = run_args(
             &db,
             &["export", "1", "--format", "geojson", "--origin", "10,20"],
@@ -506,7 +503,14 @@ mod tests {
         let csv_file = dir.path().join("t.csv");
         let note = run_args(
             &db,
-            &["export", "1", "--format", "csv", "--out", csv_file.to_str().expect("p")],
+            &[
+                "export",
+                "1",
+                "--format",
+                "csv",
+                "--out",
+                csv_file.to_str().expect("p"),
+            ],
         )
         .expect("csv");
         assert!(note.is_empty());
@@ -515,10 +519,15 @@ mod tests {
 
         let svg = dir.path().join("t.svg");
         run_args(&db, &["plot", "1", "--out", svg.to_str().expect("p")]).expect("plot");
-        assert!(std::fs::read_to_string(&svg).expect("svg").starts_with("<svg"));
+        assert!(std::fs::read_to_string(&svg)
+            .expect("svg")
+            .starts_with("<svg"));
         assert!(run_args(&db, &["plot", "1", "--out", "x.gif"]).is_err());
 
-        assert_eq!(run_args(&db, &["delete", "1"]).expect("delete"), "deleted trip 1\n");
+        assert_eq!(
+            run_args(&db, &["delete", "1"]).expect("delete"),
+            "deleted trip 1\n"
+        );
         let err = run_args(&db, &["show", "1"]).expect_err("gone");
         assert!(format!("{err:#}").contains("trip 1 not found"), "{err:#}");
     }
@@ -537,7 +546,10 @@ mod tests {
     #[test]
     fn default_db_is_in_the_data_directory() {
         if let Ok(p) = default_db_path() {
-            assert!(p.ends_with("plasys/plasys.db") || p.ends_with("plasys.db"), "{p:?}");
+            assert!(
+                p.ends_with("plasys/plasys.db") || p.ends_with("plasys.db"),
+                "{p:?}"
+            );
         }
     }
 

@@ -4,16 +4,14 @@
 //! `cargo bench -p plasys-storage` (criterion prints time per iteration and throughput).
 
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion, Throughput};
-use plasys_core::nav::{Method, NavSummary};
-use plasys_core::protocol::DeviceInfo;
+use plasys_core::nav::Method;
+use plasys_core::protocol::{DeviceInfo, Encoder, RawSample};
 use plasys_storage::{Database, NewTrip};
 use std::hint::black_box;
 use std::time::Duration;
 
 /// Samples per frame, as the shoe module sends them (10 samples per BLE notification).
 const SAMPLES_PER_FRAME: usize = 10;
-/// Bytes of a frame of 10 samples: 10 x 16 bytes of sample plus header and CRC.
-const FRAME_BYTES: usize = 10 * 16 + 8;
 /// Frames pushed per measured iteration.
 const FRAMES_PER_ITER: usize = 2_000;
 
@@ -30,9 +28,26 @@ fn ingest(c: &mut Criterion) {
     let dir = tempfile::tempdir().expect("tempdir");
     let mut db = Database::open(dir.path().join("bench.db")).expect("open");
     let mut g = c.benchmark_group("ingest");
-    g.throughput(Throughput::Elements((FRAMES_PER_ITER * SAMPLES_PER_FRAME) as u64));
+    g.throughput(Throughput::Elements(
+        (FRAMES_PER_ITER * SAMPLES_PER_FRAME) as u64,
+    ));
     g.measurement_time(Duration::from_secs(8));
-    let frame: Vec<u8> = (0..FRAME_BYTES).map(|i| (i * 37) as u8).collect();
+    // A real wire frame of 10 samples (173 bytes) from the protocol encoder.
+    let samples: Vec<RawSample> = (0..SAMPLES_PER_FRAME)
+        .map(|i| RawSample {
+            accel: [i as i16, -3, 256],
+            gyro: [7, i as i16 * 11, -2],
+            fsr_heel: 500,
+            fsr_toe: 20,
+        })
+        .collect();
+    let frame = Encoder::new(100.0)
+        .with_samples_per_frame(SAMPLES_PER_FRAME)
+        .encode(0, &samples);
+    assert_eq!(
+        frame.len(),
+        plasys_core::protocol::frame_len(SAMPLES_PER_FRAME)
+    );
     // Arrival times as at 100 Hz: one frame of 10 samples every 0.1 s of data time, so the
     // writer commits every 10 frames (its one-second rule), the worst case for throughput.
     let mut w = db.start_trip(&new_trip()).expect("start");
@@ -73,7 +88,6 @@ fn list(c: &mut Criterion) {
         Ok(())
     })
     .expect("fill");
-    let _ = NavSummary::clone; // the rows above are what TripWriter::finish stores
     let mut g = c.benchmark_group("list");
     g.bench_function("all_10000_trips", |b| {
         b.iter(|| {

@@ -179,7 +179,8 @@ impl Database {
             tx.commit()?;
             tracing::info!(from = version, to = schema::VERSION, "upgraded database");
         }
-        let mode: String = conn.pragma_update_and_check(None, "journal_mode", "WAL", |r| r.get(0))?;
+        let mode: String =
+            conn.pragma_update_and_check(None, "journal_mode", "WAL", |r| r.get(0))?;
         if !mode.eq_ignore_ascii_case("wal") {
             tracing::warn!(mode = %mode, "database not in WAL mode");
         }
@@ -264,12 +265,12 @@ impl Database {
             // Holding the probe keeps a new writer from claiming the same lock meanwhile
             // (lock names are unique anyway).
             let probe = match &lock {
-                Some(name) => match writer::WriterLock::try_acquire(&writer::lock_path(
-                    &self.path, name,
-                ))? {
-                    Some(p) => Some(p),
-                    None => continue, // a live writer holds it
-                },
+                Some(name) => {
+                    match writer::WriterLock::try_acquire(&writer::lock_path(&self.path, name))? {
+                        Some(p) => Some(p),
+                        None => continue, // a live writer holds it
+                    }
+                }
                 None => None,
             };
             let changed = self.write(|tx| -> Result<usize> {
@@ -312,7 +313,9 @@ impl Database {
                  ORDER BY last_seen_at DESC, id DESC",
             )?;
             let rows: Vec<(i64, String, String, String, f64)> = stmt
-                .query_map([], |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?, r.get(3)?, r.get(4)?)))?
+                .query_map([], |r| {
+                    Ok((r.get(0)?, r.get(1)?, r.get(2)?, r.get(3)?, r.get(4)?))
+                })?
                 .collect::<rusqlite::Result<_>>()?;
             rows.into_iter()
                 .map(|(id, device_id, name, json, last_seen_at)| {
@@ -341,10 +344,7 @@ impl Database {
         }
         if let Some(h) = height_m {
             if !(0.3..=3.0).contains(&h) {
-                return Err(Error::InvalidInput(format!(
-                    "height {h} m outside 0.3..3.0 m"
-                ))
-                .into());
+                return Err(Error::InvalidInput(format!("height {h} m outside 0.3..3.0 m")).into());
             }
         }
         Ok(self.write(|tx| -> Result<i64> {
@@ -380,8 +380,10 @@ impl Database {
             let mut stmt = self.conn.prepare(
                 "SELECT id, name, height_m, model_json, created_at FROM users ORDER BY name",
             )?;
-            let rows: Vec<(i64, String, Option<f64>, Option<String>, f64)> = stmt
-                .query_map([], |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?, r.get(3)?, r.get(4)?)))?
+            let rows: Vec<UserRow> = stmt
+                .query_map([], |r| {
+                    Ok((r.get(0)?, r.get(1)?, r.get(2)?, r.get(3)?, r.get(4)?))
+                })?
                 .collect::<rusqlite::Result<_>>()?;
             rows.into_iter()
                 .map(|(id, name, height_m, model, created_at)| {
@@ -508,11 +510,10 @@ impl Database {
     pub fn trip(&mut self, id: TripId) -> StorageResult<TripDetail> {
         Ok(self.read(|tx| {
             let trip = trip_row_conn(tx, id)?;
-            let info: Option<String> = tx.query_row(
-                "SELECT device_info FROM trips WHERE id = ?1",
-                [id],
-                |r| r.get(0),
-            )?;
+            let info: Option<String> =
+                tx.query_row("SELECT device_info FROM trips WHERE id = ?1", [id], |r| {
+                    r.get(0)
+                })?;
             let device_info = info
                 .map(|s| parse_json("trips", "device_info", id, &s))
                 .transpose()?;
@@ -615,7 +616,9 @@ impl Database {
                  ORDER BY t_s, id",
             )?;
             let rows: Vec<(i64, f64, String, Option<f64>, String)> = stmt
-                .query_map([id], |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?, r.get(3)?, r.get(4)?)))?
+                .query_map([id], |r| {
+                    Ok((r.get(0)?, r.get(1)?, r.get(2)?, r.get(3)?, r.get(4)?))
+                })?
                 .collect::<rusqlite::Result<_>>()?;
             rows.into_iter()
                 .map(|(row, t_s, kind, value, detail)| {
@@ -715,12 +718,15 @@ pub(crate) fn upsert_device_tx(
             last_seen_at = max(devices.last_seen_at, excluded.last_seen_at)",
         params![hex, name, json, last_seen_unix_s],
     )?;
-    Ok(tx.query_row(
-        "SELECT id FROM devices WHERE device_id = ?1",
-        [hex],
-        |r| r.get(0),
-    )?)
+    Ok(
+        tx.query_row("SELECT id FROM devices WHERE device_id = ?1", [hex], |r| {
+            r.get(0)
+        })?,
+    )
 }
+
+/// id, name, height_m, model_json, created_at.
+type UserRow = (i64, String, Option<f64>, Option<String>, f64);
 
 const TRIP_SELECT: &str = "SELECT t.id, t.state, t.started_at, t.ended_at, t.method, t.distance_m,
         t.strides, t.steps, t.duration_s, t.final_e_m, t.final_n_m, t.final_u_m, t.gap_s,
@@ -831,7 +837,11 @@ fn tracks_tx(conn: &Connection, id: TripId) -> Result<Vec<TrackInfo>> {
 
 pub(crate) fn load_track(conn: &Connection, track: TrackId) -> Result<Track> {
     let info = conn
-        .query_row(&format!("{TRACK_SELECT} WHERE id = ?1"), [track], track_info)
+        .query_row(
+            &format!("{TRACK_SELECT} WHERE id = ?1"),
+            [track],
+            track_info,
+        )
         .optional()?
         .ok_or(Error::NotFound {
             what: "track",

@@ -235,8 +235,8 @@ impl Placement {
         let [e, n] = self.to_map_m(p);
         let (m, nr) = radii(self.anchor.lat_deg);
         let lat = self.anchor.lat_deg + (n / m).to_degrees();
-        let lon = self.anchor.lon_deg
-            + (e / (nr * self.anchor.lat_deg.to_radians().cos())).to_degrees();
+        let lon =
+            self.anchor.lon_deg + (e / (nr * self.anchor.lat_deg.to_radians().cos())).to_degrees();
         (lat, lon, self.anchor.alt_m + p[2])
     }
 }
@@ -244,9 +244,10 @@ impl Placement {
 /// The points of a path: the start (t = 0, origin) followed by the stride records.
 pub fn path_points(track: &Track) -> Vec<StrideRecord> {
     let mut out = Vec::with_capacity(track.points.len() + 1);
-    let starts_at_origin = track.points.first().is_some_and(|p| {
-        p.position_m[0].hypot(p.position_m[1]) < 0.01 && p.t_s <= 0.0
-    });
+    let starts_at_origin = track
+        .points
+        .first()
+        .is_some_and(|p| p.position_m[0].hypot(p.position_m[1]) < 0.01 && p.t_s <= 0.0);
     if !starts_at_origin {
         out.push(StrideRecord {
             t_s: 0.0,
@@ -296,7 +297,11 @@ pub struct ExportInput {
 }
 
 /// Loads the trip, the chosen track (default the newest) and GPS fixes.
-pub fn load_input(db: &mut Database, trip: TripId, track: Option<TrackId>) -> StorageResult<ExportInput> {
+pub fn load_input(
+    db: &mut Database,
+    trip: TripId,
+    track: Option<TrackId>,
+) -> StorageResult<ExportInput> {
     let row = db.trip_row(trip)?;
     let track = match track {
         Some(t) => {
@@ -384,10 +389,7 @@ fn write_gpx_inner(input: &ExportInput, opts: &ExportOptions, out: impl Write) -
 }
 
 fn props(pairs: Vec<(&str, serde_json::Value)>) -> geojson::JsonObject {
-    pairs
-        .into_iter()
-        .map(|(k, v)| (k.to_owned(), v))
-        .collect()
+    pairs.into_iter().map(|(k, v)| (k.to_owned(), v)).collect()
 }
 
 /// Writes a GeoJSON FeatureCollection: the path as a LineString (with the trip summary as
@@ -437,7 +439,7 @@ pub fn write_geojson(
         for (i, p) in input.track.points.iter().enumerate() {
             features.push(geojson::Feature {
                 geometry: Some(geojson::Geometry::new(geojson::Value::Point(pos(
-                    p.position_m,
+                    p.position_m
                 )))),
                 properties: Some(props(vec![
                     ("kind", json!("stride")),
@@ -601,7 +603,10 @@ mod tests {
         // 100 m along the initial heading = 100 m north.
         let (lat, lon, alt) = p.to_geo([100.0, 0.0, 2.0]);
         let back = geo_to_local(&p.anchor, lat, lon);
-        assert!((back[0]).abs() < 1e-6 && (back[1] - 100.0).abs() < 1e-6, "{back:?}");
+        assert!(
+            (back[0]).abs() < 1e-6 && (back[1] - 100.0).abs() < 1e-6,
+            "{back:?}"
+        );
         assert!((lat - 45.0 - 100.0 / 111_132.0).abs() < 1e-6);
         assert_eq!(alt, 102.0);
     }
@@ -616,7 +621,9 @@ mod tests {
             alt_m: 40.0,
         };
         let truth_rot = (90.0_f64 - 315.0).to_radians();
-        let pts: Vec<StrideRecord> = (1..=60).map(|i| rec(i as f64, 1.2 * i as f64, 0.0)).collect();
+        let pts: Vec<StrideRecord> = (1..=60)
+            .map(|i| rec(i as f64, 1.2 * i as f64, 0.0))
+            .collect();
         let place_true = Placement {
             anchor,
             anchor_track_m: [0.0, 0.0],
@@ -653,7 +660,8 @@ mod tests {
         );
         let p = Placement::resolve(&pts, &gps, &ExportOptions::default()).expect("placed");
         assert_eq!(p.anchor_source, AnchorSource::Gps);
-        let d = (p.rotation_rad - truth_rot).sin().abs() + (1.0 - (p.rotation_rad - truth_rot).cos());
+        let d =
+            (p.rotation_rad - truth_rot).sin().abs() + (1.0 - (p.rotation_rad - truth_rot).cos());
         assert!(d < 1e-9, "{} vs {truth_rot}", p.rotation_rad);
         let (lat, lon, _) = p.to_geo(pts[39].position_m);
         let err = geo_to_local(&anchor, lat, lon);

@@ -6,6 +6,7 @@
 //! - [`db`]: [`Database::open`] (refuses foreign, damaged and newer files without touching
 //!   them; WAL mode, foreign keys on), `write(|tx| ..)`, review queries, delete, tracks.
 //! - [`writer`]: [`TripWriter`], the crash-safe live recorder (commits at least once a second).
+//! - [`reprocess`]: stored raw frames through the decoder (and a navigator) again.
 //! - [`export`]: GPX 1.1, GeoJSON and CSV.
 //! - [`plot`]: the track as SVG or PNG.
 //! - [`error`]: the internal [`Error`] and the public [`StorageError`].
@@ -18,6 +19,7 @@ pub mod error;
 pub mod export;
 pub mod model;
 pub mod plot;
+pub mod reprocess;
 pub mod schema;
 pub mod writer;
 

@@ -193,6 +193,8 @@ pub enum DecoderEventKind {
     Disconnect,
     /// The link came back.
     Reconnect,
+    /// The module restarted its stream (time lost unknown).
+    Restart,
     /// Anything else.
     Other,
 }
@@ -206,6 +208,7 @@ impl DecoderEventKind {
             DecoderEventKind::Resync => "resync",
             DecoderEventKind::Disconnect => "disconnect",
             DecoderEventKind::Reconnect => "reconnect",
+            DecoderEventKind::Restart => "restart",
             DecoderEventKind::Other => "other",
         }
     }
@@ -218,6 +221,7 @@ impl DecoderEventKind {
             DecoderEventKind::Resync,
             DecoderEventKind::Disconnect,
             DecoderEventKind::Reconnect,
+            DecoderEventKind::Restart,
             DecoderEventKind::Other,
         ]
         .into_iter()
@@ -236,6 +240,31 @@ pub struct DecoderEvent {
     pub value: Option<f64>,
     /// Free text for people (never coordinates).
     pub detail: String,
+}
+
+impl DecoderEvent {
+    /// The event for something the protocol decoder reported, seen at `t_s` (arrival time of
+    /// the notification that revealed it). Gaps carry the estimated lost samples as `value`;
+    /// corrupt frames their stream byte offset.
+    pub fn from_frame_error(t_s: f64, e: &plasys_core::protocol::FrameError) -> Self {
+        use plasys_core::protocol::FrameError as F;
+        let (kind, value) = match e {
+            F::CrcMismatch { offset, .. } => (DecoderEventKind::CrcError, Some(*offset as f64)),
+            F::UnsupportedVersion { offset, .. } | F::SampleCountOutOfRange { offset, .. } => {
+                (DecoderEventKind::Resync, Some(*offset as f64))
+            }
+            F::SequenceGap { lost_samples, .. } => {
+                (DecoderEventKind::Gap, Some(*lost_samples as f64))
+            }
+            F::StreamRestart { .. } => (DecoderEventKind::Restart, None),
+        };
+        DecoderEvent {
+            t_s,
+            kind,
+            value,
+            detail: e.to_string(),
+        }
+    }
 }
 
 /// A paired shoe module.

@@ -191,7 +191,11 @@ fn draw<DB: DrawingBackend>(
         let (ex, ey) = (end.position_m[0], end.position_m[1]);
         let red = RGBColor(200, 30, 30);
         chart
-            .draw_series(std::iter::once(Cross::new((ex, ey), 8, red.stroke_width(3))))?
+            .draw_series(std::iter::once(Cross::new(
+                (ex, ey),
+                8,
+                red.stroke_width(3),
+            )))?
             .label("end")
             .legend(move |(x, y)| Cross::new((x + 10, y), 6, red.stroke_width(3)));
     }

@@ -5,9 +5,9 @@
 //! as a new track and the earlier tracks are kept.
 
 use crate::db::Database;
-use crate::error::{Error, Result, StorageResult};
-use crate::model::{Track, TrackId, TrackInfo, TripId};
-use plasys_core::nav::{self, NavConfig, NavSummary};
+use crate::error::{Error, StorageResult};
+use crate::model::DecoderEvent;
+use crate::model::TripId;
 use plasys_core::protocol::{Decoder, DeviceInfo, SampleConverter};
 use plasys_core::ImuSample;
 
@@ -22,21 +22,9 @@ pub struct DecodedTrip {
     pub frames: usize,
     /// Frames the decoder refused (bad CRC, malformed); skipped.
     pub frame_errors: usize,
-}
-
-/// The result of [`reprocess`].
-#[derive(Clone, Debug)]
-pub struct Reprocessed {
-    /// The new track.
-    pub track_id: TrackId,
-    /// Its summary.
-    pub summary: NavSummary,
-    /// Samples navigated.
-    pub samples: usize,
-    /// Stored frames read.
-    pub frames: usize,
-    /// Frames the decoder refused.
-    pub frame_errors: usize,
+    /// What the decoder noticed (corrupt frames, sequence gaps, restarts), with the arrival
+    /// time of the stored frame that revealed it.
+    pub events: Vec<DecoderEvent>,
 }
 
 /// Decodes a stored trip's raw frames with the device info stored with it.
@@ -47,9 +35,11 @@ pub fn decode_trip(db: &mut Database, trip: TripId) -> StorageResult<DecodedTrip
         state: detail.trip.state.name(),
         needed: "but has no stored device info to decode its frames with",
     })?;
-    let mut decoder = Decoder::new();
-    let mut converter = SampleConverter::new(&device_info);
+    let mut converter = SampleConverter::new(&device_info)
+        .map_err(|e| Error::Reprocess(format!("stored device info unusable: {e}")))?;
+    let mut decoder = Decoder::for_device(&device_info);
     let mut samples = Vec::new();
+    let mut events = Vec::new();
     let (mut frames, mut frame_errors) = (0usize, 0usize);
     db.for_each_frame(trip, |f| {
         frames += 1;
@@ -58,8 +48,10 @@ pub fn decode_trip(db: &mut Database, trip: TripId) -> StorageResult<DecodedTrip
             match r {
                 Ok(frame) => converter.convert(&frame, &mut samples),
                 Err(e) => {
-                    frame_errors += 1;
-                    tracing::debug!(trip, error = %e, "stored frame refused by the decoder");
+                    if e.is_corruption() {
+                        frame_errors += 1;
+                    }
+                    events.push(DecoderEvent::from_frame_error(f.arrival_s, &e));
                 }
             }
         }
@@ -70,85 +62,6 @@ pub fn decode_trip(db: &mut Database, trip: TripId) -> StorageResult<DecodedTrip
         samples,
         frames,
         frame_errors,
-    })
-}
-
-fn navigate(cfg: &NavConfig, samples: &[ImuSample]) -> Result<NavSummary> {
-    if samples.is_empty() {
-        return Err(Error::Reprocess("the trip has no decodable samples".to_owned()));
-    }
-    nav::navigate(cfg, samples).map_err(|e| Error::Reprocess(e.to_string()))
-}
-
-/// Navigates a stored trip again with `cfg` and stores the result as a new track.
-pub fn reprocess(
-    db: &mut Database,
-    trip: TripId,
-    cfg: &NavConfig,
-    created_at_unix_s: f64,
-) -> StorageResult<Reprocessed> {
-    let decoded = decode_trip(db, trip)?;
-    let summary = navigate(cfg, &decoded.samples)?;
-    let track_id = db.add_track(trip, &summary, created_at_unix_s)?;
-    tracing::info!(trip, track_id, method = %cfg.method, "trip reprocessed");
-    Ok(Reprocessed {
-        track_id,
-        summary,
-        samples: decoded.samples.len(),
-        frames: decoded.frames,
-        frame_errors: decoded.frame_errors,
-    })
-}
-
-/// Navigates a stored trip with `cfg` without storing anything (for exporting or plotting a
-/// trip that has no track, e.g. an interrupted one). The track's id is 0, its source `unsaved`.
-pub fn navigate_unsaved(db: &mut Database, trip: TripId, cfg: &NavConfig) -> StorageResult<Track> {
-    let decoded = decode_trip(db, trip)?;
-    let summary = navigate(cfg, &decoded.samples)?;
-    Ok(Track {
-        info: TrackInfo {
-            id: 0,
-            trip_id: trip,
-            method: summary.method.name().to_owned(),
-            source: "unsaved".to_owned(),
-            created_at: 0.0,
-            distance_m: summary.distance_m,
-            strides: summary.strides,
-            steps: summary.steps,
-            duration_s: summary.duration_s,
-            final_position_m: summary.final_position_m,
-            gap_s: summary.gap_s,
-        },
-        points: summary.track,
-    })
-}
-
-/// What export and plot need: the chosen or newest stored track; for a trip without one (an
-/// interrupted recording) its frames navigated now with the trip's live method (not stored).
-pub fn load_input_or_navigate(
-    db: &mut Database,
-    trip: TripId,
-    opts: &crate::export::ExportOptions,
-) -> StorageResult<crate::export::ExportInput> {
-    if opts.track.is_some() || !db.tracks(trip)?.is_empty() {
-        return crate::export::load_input(db, trip, opts.track);
-    }
-    let row = db.trip_row(trip)?;
-    let method = row.method.parse().map_err(|_| Error::BadStoredValue {
-        table: "trips",
-        column: "method",
-        row: trip,
-        detail: format!("unknown method {:?}", row.method),
-    })?;
-    let cfg = NavConfig {
-        method,
-        ..Default::default()
-    };
-    let track = navigate_unsaved(db, trip, &cfg)?;
-    let gps = db.gps_fixes(trip)?;
-    Ok(crate::export::ExportInput {
-        trip: row,
-        track,
-        gps,
+        events,
     })
 }

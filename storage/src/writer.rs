@@ -116,11 +116,7 @@ impl TripWriter {
             Error::InvalidInput(format!("lock file {} is held", lock_file.display()))
         })?;
         let conn = db::connect(&db_path)?;
-        let device_json = new
-            .device
-            .as_ref()
-            .map(serde_json::to_string)
-            .transpose()?;
+        let device_json = new.device.as_ref().map(serde_json::to_string).transpose()?;
         let trip = db.write(|tx| -> Result<TripId> {
             let device_ref = match &new.device {
                 Some(info) => Some(db::upsert_device_tx(
@@ -392,7 +388,9 @@ pub(crate) fn insert_gps(tx: &Transaction<'_>, trip: TripId, fixes: &[GpsFix]) -
          VALUES (?1, ?2, ?3, ?4, ?5, ?6)",
     )?;
     for f in fixes {
-        stmt.execute(params![trip, f.t_s, f.lat_deg, f.lon_deg, f.alt_m, f.h_acc_m])?;
+        stmt.execute(params![
+            trip, f.t_s, f.lat_deg, f.lon_deg, f.alt_m, f.h_acc_m
+        ])?;
     }
     Ok(())
 }

@@ -81,9 +81,12 @@ fn csv_per_stride_and_origin_when_no_gps() {
     let input = export::load_input(&mut db, id, None).expect("input");
 
     // No GPS and no origin: GPX is refused with a request for an origin.
-    let err = export::write_gpx(&input, &ExportOptions::default(), Vec::new())
-        .expect_err("no anchor");
-    assert!(matches!(err, StorageError::InvalidRequest(ref m) if m.contains("origin")), "{err}");
+    let err =
+        export::write_gpx(&input, &ExportOptions::default(), Vec::new()).expect_err("no anchor");
+    assert!(
+        matches!(err, StorageError::InvalidRequest(ref m) if m.contains("origin")),
+        "{err}"
+    );
     // CSV still works, with empty geo columns.
     let mut buf = Vec::new();
     export::write_csv_strides(&input, &ExportOptions::default(), &mut buf).expect("csv");
@@ -123,7 +126,9 @@ fn trip_without_track_asks_for_reprocessing() {
     let id = w.trip_id();
     w.push_frame(0.0, &[1]).expect("frame");
     w.interrupt().expect("interrupt");
-    let err = export::load_input(&mut db, id, None).err().expect("no track");
+    let err = export::load_input(&mut db, id, None)
+        .err()
+        .expect("no track");
     assert!(err.to_string().contains("reprocess"), "{err}");
 }
 
@@ -133,7 +138,10 @@ fn plots_svg_and_png() {
     let track = db.latest_track(id).expect("t").expect("track");
     let svg = plot::plot_svg_string(&track).expect("svg");
     assert!(svg.starts_with("<svg"));
-    assert!(svg.contains("<polyline") || svg.contains("<path"), "path drawn");
+    assert!(
+        svg.contains("<polyline") || svg.contains("<path"),
+        "path drawn"
+    );
     assert!(svg.contains("1-sigma") && svg.contains("start") && svg.contains("end"));
     // Scale bar label for a ~25 m wide track.
     assert!(svg.contains("\n5 m\n"), "scale bar label");

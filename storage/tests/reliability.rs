@@ -28,7 +28,8 @@ fn crash_child() {
     let mut last = 0;
     let mut i = 0u64;
     loop {
-        w.push_frame(i as f64 * 0.01, &frame_bytes(i)).expect("push");
+        w.push_frame(i as f64 * 0.01, &frame_bytes(i))
+            .expect("push");
         i += 1;
         if w.frames_committed() != last {
             last = w.frames_committed();
@@ -52,7 +53,13 @@ fn killed_recorder_loses_at_most_the_last_second() {
     drop(Database::open(&path).expect("create"));
     let exe = std::env::current_exe().expect("current exe");
     let mut child = Command::new(exe)
-        .args(["--exact", "crash_child", "--ignored", "--nocapture", "--test-threads=1"])
+        .args([
+            "--exact",
+            "crash_child",
+            "--ignored",
+            "--nocapture",
+            "--test-threads=1",
+        ])
         .env(CHILD_ENV, &path)
         .stdout(Stdio::piped())
         .stderr(Stdio::null())
@@ -95,7 +102,10 @@ fn killed_recorder_loses_at_most_the_last_second() {
     assert_eq!(row.state, TripState::Interrupted);
     let frames = db.frames(trip).expect("frames");
     let n = frames.len() as u64;
-    assert!(n >= committed, "stored {n} < reported committed {committed}");
+    assert!(
+        n >= committed,
+        "stored {n} < reported committed {committed}"
+    );
     // Exactly the frames pushed, in order, none torn.
     for (i, f) in frames.iter().enumerate() {
         assert_eq!(f.data, frame_bytes(i as u64), "frame {i}");
@@ -128,7 +138,8 @@ fn writer_commits_at_least_once_per_second_of_data() {
     let mut reader = reader;
     // 100 frames per second of data time.
     for i in 0..1000u64 {
-        w.push_frame(i as f64 * 0.01, &frame_bytes(i)).expect("push");
+        w.push_frame(i as f64 * 0.01, &frame_bytes(i))
+            .expect("push");
         let stored = reader.frames(w.trip_id()).expect("frames").len() as u64;
         let pushed = i + 1;
         // At most the frames of the last second (100) plus the current one are uncommitted.
@@ -148,7 +159,8 @@ fn dropped_writer_marks_trip_interrupted_and_keeps_frames() {
     let mut w = db.start_trip(&new_trip(1.7e9)).expect("start");
     let id = w.trip_id();
     for i in 0..10 {
-        w.push_frame(i as f64 * 0.01, &frame_bytes(i)).expect("push");
+        w.push_frame(i as f64 * 0.01, &frame_bytes(i))
+            .expect("push");
     }
     drop(w);
     assert_eq!(db.trip_row(id).expect("row").state, TripState::Interrupted);
@@ -178,7 +190,11 @@ fn finish_is_atomic_and_stores_summary_and_track() {
     let err = w.finish(&bad, 1.7e9 + 200.0).expect_err("NaN refused");
     assert!(matches!(err, StorageError::InvalidRequest(_)));
     let row = db.trip_row(id2).expect("row");
-    assert_eq!(row.state, TripState::Interrupted, "dropped writer after failed finish");
+    assert_eq!(
+        row.state,
+        TripState::Interrupted,
+        "dropped writer after failed finish"
+    );
     assert!(db.tracks(id2).expect("tracks").is_empty());
     assert_eq!(row.distance_m, None);
 }
@@ -192,9 +208,11 @@ fn concurrent_reader_and_writer() {
     let id = w.trip_id();
     let writer = std::thread::spawn(move || {
         for i in 0..20_000u64 {
-            w.push_frame(i as f64 * 0.001, &frame_bytes(i)).expect("push");
+            w.push_frame(i as f64 * 0.001, &frame_bytes(i))
+                .expect("push");
         }
-        w.finish(&summary(Method::Ekf, 5), 1.7e9 + 20.0).expect("finish");
+        w.finish(&summary(Method::Ekf, 5), 1.7e9 + 20.0)
+            .expect("finish");
     });
     let mut reader = Database::open(&path).expect("reader");
     let mut seen = 0;
@@ -235,11 +253,19 @@ fn delete_removes_every_row_of_the_trip() {
         let c = rusqlite::Connection::open(db.path()).expect("raw");
         c.query_row(sql, [], |r| r.get(0)).expect("count")
     };
-    assert!(count(&db, &format!("SELECT count(*) FROM frames WHERE trip_id = {gone}")) > 0);
+    assert!(
+        count(
+            &db,
+            &format!("SELECT count(*) FROM frames WHERE trip_id = {gone}")
+        ) > 0
+    );
     db.delete_trip(gone).expect("delete");
     for table in ["frames", "decoder_events", "gps_fixes", "tracks"] {
         assert_eq!(
-            count(&db, &format!("SELECT count(*) FROM {table} WHERE trip_id = {gone}")),
+            count(
+                &db,
+                &format!("SELECT count(*) FROM {table} WHERE trip_id = {gone}")
+            ),
             0,
             "{table}"
         );
@@ -253,7 +279,10 @@ fn delete_removes_every_row_of_the_trip() {
     );
     // The other trip is whole; the calibration walk stays, unlinked.
     assert_eq!(db.frames(keep).expect("frames").len(), 30);
-    assert_eq!(db.latest_track(keep).expect("t").expect("t").points.len(), 4);
+    assert_eq!(
+        db.latest_track(keep).expect("t").expect("t").points.len(),
+        4
+    );
     let walks = db.calibration_walks(user).expect("walks");
     assert_eq!(walks.len(), 1);
     assert_eq!(walks[0].trip, None);
@@ -273,11 +302,17 @@ fn foreign_file_is_refused_and_untouched() {
     let dir = tempfile::tempdir().expect("tempdir");
     // Not SQLite at all.
     let text = dir.path().join("notes.txt");
-    std::fs::write(&text, b"shopping list: milk, bread, and a long enough line of text. ".repeat(4))
-        .expect("write");
+    std::fs::write(
+        &text,
+        b"shopping list: milk, bread, and a long enough line of text. ".repeat(4),
+    )
+    .expect("write");
     let before = file_bytes(&text);
     let err = Database::open(&text).err().expect("refused");
-    assert!(matches!(err, StorageError::NotAPlasysDatabase(_)), "{err:?}");
+    assert!(
+        matches!(err, StorageError::NotAPlasysDatabase(_)),
+        "{err:?}"
+    );
     assert!(err.to_string().contains("not a SQLite database"), "{err}");
     assert_eq!(file_bytes(&text), before);
 
@@ -295,13 +330,18 @@ fn foreign_file_is_refused_and_untouched() {
         let other = dir.path().join(format!("other-{app_id}.db"));
         {
             let c = rusqlite::Connection::open(&other).expect("raw");
-            c.execute_batch("CREATE TABLE contacts (name TEXT); INSERT INTO contacts VALUES ('a');")
-                .expect("sql");
+            c.execute_batch(
+                "CREATE TABLE contacts (name TEXT); INSERT INTO contacts VALUES ('a');",
+            )
+            .expect("sql");
             c.pragma_update(None, "application_id", app_id).expect("id");
         }
         let before = file_bytes(&other);
         let err = Database::open(&other).err().expect("refused");
-        assert!(matches!(err, StorageError::NotAPlasysDatabase(_)), "{err:?}");
+        assert!(
+            matches!(err, StorageError::NotAPlasysDatabase(_)),
+            "{err:?}"
+        );
         assert!(err.to_string().contains("another application"), "{err}");
         assert_eq!(file_bytes(&other), before);
         assert!(!other.with_extension("db-wal").exists());
@@ -316,7 +356,8 @@ fn foreign_file_is_refused_and_untouched() {
     // Fold the WAL in, then ruin everything after the first page.
     {
         let c = rusqlite::Connection::open(&damaged).expect("raw");
-        c.pragma_update(None, "journal_mode", "DELETE").expect("checkpoint");
+        c.pragma_update(None, "journal_mode", "DELETE")
+            .expect("checkpoint");
     }
     let mut bytes = file_bytes(&damaged);
     for b in bytes.iter_mut().skip(4096) {
@@ -326,7 +367,10 @@ fn foreign_file_is_refused_and_untouched() {
     let result = Database::open(&damaged).and_then(|db| db.integrity_check().map(|_| db));
     let err = result.err().expect("damage detected");
     assert!(
-        matches!(err, StorageError::Corrupt(_) | StorageError::NotAPlasysDatabase(_)),
+        matches!(
+            err,
+            StorageError::Corrupt(_) | StorageError::NotAPlasysDatabase(_)
+        ),
         "{err:?}"
     );
 }
@@ -338,8 +382,10 @@ fn newer_schema_is_refused_and_untouched() {
     drop(Database::open(&path).expect("create"));
     {
         let c = rusqlite::Connection::open(&path).expect("raw");
-        c.pragma_update(None, "user_version", schema::VERSION + 1).expect("bump");
-        c.pragma_update(None, "journal_mode", "DELETE").expect("checkpoint");
+        c.pragma_update(None, "user_version", schema::VERSION + 1)
+            .expect("bump");
+        c.pragma_update(None, "journal_mode", "DELETE")
+            .expect("checkpoint");
     }
     let before = file_bytes(&path);
     let err = Database::open(&path).err().expect("refused");

@@ -102,7 +102,8 @@ fn every_old_version_upgrades_to_the_new_schema() {
             c.execute_batch(&history(version)).expect("old schema");
             c.pragma_update(None, "application_id", schema::APPLICATION_ID)
                 .expect("id");
-            c.pragma_update(None, "user_version", version).expect("version");
+            c.pragma_update(None, "user_version", version)
+                .expect("version");
         }
         drop(Database::open(&old).expect("upgrade"));
         let got = describe(&old);
@@ -164,6 +165,12 @@ fn new_database_is_stamped_and_in_wal_mode() {
         err.sqlite_error_code(),
         Some(rusqlite::ErrorCode::ConstraintViolation)
     );
-    let err = db.trip_row(42).err().expect("no trip");
-    assert!(matches!(err, StorageError::NotFound { what: "trip", id: 42 }));
+    let err = db.trip_row(42).expect_err("no trip");
+    assert!(matches!(
+        err,
+        StorageError::NotFound {
+            what: "trip",
+            id: 42
+        }
+    ));
 }

@@ -54,7 +54,8 @@ pub fn new_trip(started_at: f64) -> NewTrip {
 pub fn finished_trip(db: &mut Database, started_at: f64, frames: u64, strides: usize) -> i64 {
     let mut w = db.start_trip(&new_trip(started_at)).expect("start");
     for i in 0..frames {
-        w.push_frame(i as f64 * 0.1, &frame_bytes(i)).expect("frame");
+        w.push_frame(i as f64 * 0.1, &frame_bytes(i))
+            .expect("frame");
     }
     w.push_gps(plasys_core::GpsFix {
         t_s: 0.5,

@@ -51,7 +51,7 @@ CREATE TABLE decoder_events (
     id            INTEGER PRIMARY KEY,
     trip_id       INTEGER NOT NULL REFERENCES trips(id) ON DELETE CASCADE,
     t_s           REAL NOT NULL,
-    kind          TEXT NOT NULL CHECK (kind IN ('gap', 'crc_error', 'resync', 'disconnect', 'reconnect', 'other')),
+    kind          TEXT NOT NULL CHECK (kind IN ('gap', 'crc_error', 'resync', 'disconnect', 'reconnect', 'restart', 'other')),
     value         REAL,                          -- gap length s, bytes skipped, ...
     detail        TEXT NOT NULL
 );
