@@ -402,6 +402,7 @@ mod tests {
             duration_s: n as f64 + 2.0,
             final_position_m: track.last().map_or([0.0; 3], |r| r.position_m),
             gap_s: 0.0,
+            skipped_samples: 0,
             track,
         }
     }

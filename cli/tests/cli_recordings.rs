@@ -99,7 +99,10 @@ fn decoded_frames_equal_the_csv_and_inspect_agrees() {
     }
     assert!((from_csv["rate_hz"].as_f64().expect("rate") - 100.0).abs() < 0.01);
     assert_eq!(from_log["frame_log"]["decoder"]["crc_errors"], 0);
-    assert!(from_csv["still_periods"].as_array().expect("still").len() >= 1);
+    assert!(!from_csv["still_periods"]
+        .as_array()
+        .expect("still")
+        .is_empty());
 }
 
 #[test]

@@ -30,6 +30,7 @@ pub fn summary(method: Method, n: usize) -> NavSummary {
         duration_s: 3.0 + 1.1 * n as f64,
         final_position_m: track.last().map(|r| r.position_m).unwrap_or([0.0; 3]),
         gap_s: 0.0,
+        skipped_samples: 0,
         track,
     }
 }
