@@ -198,7 +198,9 @@ fn stride_count_matches_the_still_phases_of_the_ideal_signals() {
             .collect();
         let phases = still.windows(2).filter(|p| p[1] && !p[0]).count() + usize::from(still[0]);
         assert_eq!(phases, w.truth.strides as usize + 1, "{scenario}");
-        for (s, st) in w.ideal.iter().zip(&still) {
+        assert_eq!(w.stance_flags().len(), w.samples.len());
+        for ((s, st), flag) in w.ideal.iter().zip(&still).zip(w.stance_flags()) {
+            assert_eq!(flag, w.truth.in_stance(s.t_s));
             // Exactly still in every true stance; moving elsewhere, except within a few
             // samples of a boundary where the smooth motion starts or ends.
             let near_boundary = w

@@ -413,6 +413,15 @@ impl SimWalk {
         self.t0_us + (i as f64 * self.device_info.sample_period_us()).round() as u64
     }
 
+    /// For each sample, whether it lies in a true foot-flat interval (the reference for
+    /// evaluating stance detectors).
+    pub fn stance_flags(&self) -> Vec<bool> {
+        self.samples
+            .iter()
+            .map(|s| self.truth.in_stance(s.t_s))
+            .collect()
+    }
+
     /// The raw samples as the module would send them: one data frame (bytes, through
     /// [`protocol::Encoder`](crate::protocol::Encoder)) per `samples_per_frame` samples
     /// (clamped to 1..=[`MAX_SAMPLES_PER_FRAME`]; the last frame may be shorter), sequence
