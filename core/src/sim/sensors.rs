@@ -58,7 +58,7 @@ impl SensorErrors {
         // ADXL345: offsets of tens of mg, sensitivity within a few %, noise ~1 LSB rms at 100 Hz,
         // growing with the output data rate (bandwidth = rate/2).
         let noise_k = (rate_hz / 100.0).sqrt();
-        let accel_bias_mps2 = [0.03, 0.03, 0.05].map(|s: f64| s * g * normal(rng));
+        let accel_bias_mps2 = [0.02, 0.02, 0.03].map(|s: f64| s * g * normal(rng));
         let accel_scale_error = [0.0; 3].map(|_: f64| 0.01 * normal(rng));
         let accel_noise_mps2 = [
             0.004 * g * noise_k,
