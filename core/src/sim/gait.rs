@@ -3,7 +3,7 @@
 //! Sources for the numbers (see also `docs/sim.md`):
 //! - Step length about 0.41 x height at a normal pace (the common 0.413/0.415 x height rule),
 //!   so a stride (two steps) about 0.83 x height; slower walking shortens, faster lengthens it.
-//! - Cadence about 110 steps/min at a normal pace, 90 slow, 125 fast, about 165 running at
+//! - Cadence about 110 steps/min at a normal pace, 90 slow, 125 fast, about 160 running at
 //!   3 m/s (Perry & Burnfield, *Gait Analysis*; Novacheck 1998, *The biomechanics of running*).
 //!   Cadence scales with 1/sqrt(height) (dynamic similarity, Froude number; Alexander 1984).
 //! - Gait cycle, walking: stance ~60 % (loading response ~10 %, mid-stance/foot flat ~20-30 %,
@@ -62,7 +62,7 @@ pub(crate) fn params(gait: Gait, height_m: f64) -> GaitParams {
             Gait::Slow => (0.65, 90.0, 0.28, 0.24, 0.37, 0.11, 55.0, 15.0, 0.08, 4.0),
             Gait::Normal => (0.83, 110.0, 0.20, 0.27, 0.40, 0.13, 70.0, 22.0, 0.10, 7.0),
             Gait::Fast => (0.95, 125.0, 0.16, 0.25, 0.44, 0.15, 75.0, 25.0, 0.12, 9.0),
-            Gait::Run => (1.30, 160.0, 0.10, 0.20, 0.58, 0.12, 60.0, 20.0, 0.18, 12.0),
+            Gait::Run => (1.30, 160.0, 0.08, 0.18, 0.62, 0.12, 60.0, 20.0, 0.18, 12.0),
         };
     GaitParams {
         stride_length_m: stride_per_h * height_m,

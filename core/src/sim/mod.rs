@@ -107,7 +107,8 @@ pub enum Gait {
     Normal,
     /// Fast walk: stride 0.95 x height, 125 steps/min, ~1.7 m/s.
     Fast,
-    /// Running: stride 1.3 x height, 165 steps/min, ~3.1 m/s, stance ~36 % of the cycle.
+    /// Running: stride 1.3 x height, 160 steps/min, ~3.0 m/s, stance ~38 % of the cycle with a
+    /// short (~60 ms) still instant instead of a foot-flat plateau.
     Run,
 }
 
