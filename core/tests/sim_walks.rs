@@ -552,13 +552,16 @@ mod robustness {
     use super::*;
     use proptest::prelude::*;
 
-    fn any_f64() -> impl Strategy<Value = f64> {
+    /// Values no field accepts (or, for 0, only some), and one far out of range; kept away
+    /// from long valid walks so that the test stays fast.
+    fn bad_f64() -> impl Strategy<Value = f64> {
         prop_oneof![
             Just(f64::NAN),
             Just(f64::INFINITY),
+            Just(f64::NEG_INFINITY),
             Just(-1.0),
             Just(0.0),
-            -1e6..1e6f64,
+            Just(1e9),
         ]
     }
 
@@ -569,11 +572,11 @@ mod robustness {
         fn any_spec_simulates_or_is_rejected(
             scenario in prop::sample::select(Scenario::ALL.to_vec()),
             gait in prop::sample::select(Gait::ALL.to_vec()),
-            distance in prop_oneof![any_f64(), 0.0..12.0f64],
-            height in prop_oneof![any_f64(), 1.2..2.2f64],
-            rate in prop_oneof![any_f64(), 50.0..400.0f64],
-            still in prop_oneof![any_f64(), 0.0..2.0f64],
-            mount in prop::option::of((any_f64(), -90.0..90.0f64, -180.0..180.0f64)),
+            distance in prop_oneof![bad_f64(), 0.0..12.0f64],
+            height in prop_oneof![bad_f64(), 1.2..2.2f64],
+            rate in prop_oneof![bad_f64(), 50.0..400.0f64],
+            still in prop_oneof![bad_f64(), 0.0..2.0f64],
+            mount in prop::option::of((prop_oneof![bad_f64(), -180.0..180.0f64], -90.0..90.0f64, -180.0..180.0f64)),
             seed in any::<u64>(),
         ) {
             let mut spec = WalkSpec::new(scenario, distance, gait, seed);
