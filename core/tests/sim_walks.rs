@@ -645,3 +645,48 @@ fn frames_decode_back_to_the_samples_across_the_clock_wrap() {
         .convert_sample(0.0, &frame.samples[0]);
     assert_eq!(s.fsr_heel, None);
 }
+
+// ---------------------------------------------------------------- golden
+
+/// FNV-1a over the raw counts: a change to the model or the error streams changes it.
+fn raw_digest(w: &SimWalk) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for r in &w.raw {
+        for b in r
+            .accel
+            .iter()
+            .chain(&r.gyro)
+            .flat_map(|v| v.to_le_bytes())
+            .chain(r.fsr_heel.to_le_bytes())
+            .chain(r.fsr_toe.to_le_bytes())
+        {
+            h ^= u64::from(b);
+            h = h.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    }
+    h
+}
+
+/// Pins the default 10 m straight normal walk of seed 1. Evaluations on the simulator are
+/// only comparable while this holds: if a deliberate model change breaks it, update the
+/// numbers here and say so in the commit message (accuracy numbers measured before change).
+#[test]
+fn golden_default_walk_is_unchanged() {
+    let w = walk(&WalkSpec::new(Scenario::Straight, 10.0, Gait::Normal, 1));
+    let t = &w.truth;
+    println!(
+        "strides {} samples {} duration {:.6} t0 {} digest {:#018x}",
+        t.strides,
+        w.raw.len(),
+        t.duration_s,
+        w.t0_us,
+        raw_digest(&w)
+    );
+    assert_eq!(t.strides, 7);
+    assert_eq!(w.raw.len(), GOLDEN_SAMPLES);
+    assert_eq!(raw_digest(&w), GOLDEN_DIGEST);
+}
+/// Samples of the golden walk.
+const GOLDEN_SAMPLES: usize = 1347;
+/// [`raw_digest`] of the golden walk.
+const GOLDEN_DIGEST: u64 = 0x676c_f89d_fe33_7e51;
