@@ -158,3 +158,31 @@ fn ladder_on_a_few_simulated_walks() {
         / 3.0;
     assert!(st < 0.25, "steps-thesis {st}");
 }
+
+#[test]
+fn step_detector_counts_simulated_strides() {
+    use plasys_core::nav::steps::StepDetector;
+    let mut worst = 0u32;
+    for gait in [Gait::Slow, Gait::Normal, Gait::Fast, Gait::Run] {
+        for rate_hz in [100.0, 400.0] {
+            for fsr in [false, true] {
+                for seed in 0..2 {
+                    let mut spec = WalkSpec::new(Scenario::Turns, 30.0, gait, 50 + seed);
+                    spec.rate_hz = rate_hz;
+                    spec.force_sensors = fsr;
+                    spec.gps = false;
+                    let w = sim::simulate(&spec).expect("valid spec");
+                    let mut d = StepDetector::new(StepDetectorConfig::default());
+                    let n = w.samples.iter().filter_map(|s| d.push(s)).count() as u32;
+                    let off = n.abs_diff(w.truth.strides);
+                    println!(
+                        "{gait} {rate_hz} Hz fsr {fsr} seed {seed}: {n} strides, true {}",
+                        w.truth.strides
+                    );
+                    worst = worst.max(off);
+                }
+            }
+        }
+    }
+    assert!(worst <= 1, "a walk was off by {worst} strides");
+}

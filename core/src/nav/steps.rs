@@ -78,9 +78,11 @@ pub struct StepDetectorConfig {
     /// ... up to this many seconds.
     pub max_refractory_s: f64,
     /// The state also resets this fraction of the recent stride interval after the last
-    /// stride (`max_refractory_s` while no interval is known), so that a gait with neither a
-    /// dip below rest nor a foot-flat phase (running) cannot stall the detector.
+    /// stride, so that a gait with neither a dip below rest nor a foot-flat phase (running)
+    /// cannot stall the detector ...
     pub rearm_timeout_fraction: f64,
+    /// ... or this long after the last stride while no interval is known yet, s.
+    pub initial_rearm_timeout_s: f64,
     /// A force sensor counts as pressed above this fraction of the highest value it has read
     /// ("Threshold_Forca": values near zero are set to zero).
     pub fsr_pressed_fraction: f64,
@@ -90,9 +92,13 @@ pub struct StepDetectorConfig {
 
 impl Default for StepDetectorConfig {
     /// Defaults chosen from gait physiology, not fitted to a recording: a 50 ms low-pass (the
-    /// thesis's processing period), a threshold at half the recent peak and at least 2 m/s^2
-    /// above rest, re-armed 0.5 m/s^2 below rest, at most one stride per 0.5 s (running strides
-    /// last about 0.6-0.8 s, walking 0.9-1.3 s; push-off and heel strike are about 0.3 s apart).
+    /// thesis's processing period), the at-rest value learned over the first 0.5 s, a
+    /// threshold at half the recent stride peak and at least 2 m/s^2 above rest; re-armed
+    /// 0.5 m/s^2 below rest, after 60 ms of foot-flat (below rest + max(2 m/s^2, 40 % of the
+    /// threshold height)), or 90 % of the stride interval (0.6 s before one is known) after
+    /// the last stride; at most one stride per max(0.5 s, 65 % of the stride interval, capped
+    /// at 0.8 s): a foot's push-off and heel-strike peaks lie within its swing, 35-45 % of the
+    /// stride. Force sensors count as pressed above 20 % of their highest reading.
     fn default() -> Self {
         Self {
             signal: StepSignal::Magnitude,
@@ -110,6 +116,7 @@ impl Default for StepDetectorConfig {
             refractory_fraction: 0.65,
             max_refractory_s: 0.8,
             rearm_timeout_fraction: 0.9,
+            initial_rearm_timeout_s: 0.6,
             fsr_pressed_fraction: 0.2,
             fsr_min_counts: 1.0,
         }
@@ -318,7 +325,7 @@ impl StepDetector {
         if let Some(last) = self.last_stride_s {
             let timeout = self
                 .stride_interval_s
-                .map_or(self.cfg.max_refractory_s, |i| {
+                .map_or(self.cfg.initial_rearm_timeout_s, |i| {
                     self.cfg.rearm_timeout_fraction * i
                 })
                 .max(self.refractory_s());
