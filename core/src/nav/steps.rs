@@ -17,9 +17,17 @@
 //!
 //! What the figure does not give (it is missing from the text) is filled in and documented on
 //! [`StepDetectorConfig`]: the threshold is a fraction of the recent stride peak above rest,
-//! never below a minimum rise, and one stride is counted at most every `min_stride_s` (a foot's
-//! push-off and heel-strike peaks, about 0.3 s apart, would otherwise count twice without force
-//! sensors).
+//! never below a minimum rise; besides the thesis's reset (a dip below rest), the state also
+//! re-arms after a short foot-flat or a timeout of most of a stride interval (fast walks and
+//! runs do not dip below rest after the low-pass, as the thesis notes for running); and one
+//! stride is counted at most every `max(min_stride_s, 65 % of the recent stride interval)` (a
+//! foot's push-off and heel-strike peaks, about 0.3-0.5 s apart, would otherwise count twice
+//! without force sensors).
+//!
+//! Checked on recordings nobody tuned it on: 3 strides off out of 613 on the eleven
+//! MicroStrain footprint walks (200/250 Hz, 35 degree mounting), every stride of the
+//! simulator's slow/normal/fast/run walks at 100 and 400 Hz with and without force sensors
+//! (tests `thesis_datasets`, `thesis_sim_eval`).
 //!
 //! The detector reports **strides of the instrumented foot**; body steps are 2 per stride.
 //!

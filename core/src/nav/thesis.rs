@@ -155,8 +155,10 @@ pub struct ThesisConfig {
     pub accel_threshold_sigmas: f64,
     /// Lower bound of the acceleration threshold, m/s^2 (keeps a noise-free calibration usable).
     pub accel_threshold_min_mps2: f64,
-    /// Method 6: jerk power spectral density `S_w` of eq. 37, m^2/s^5.
-    pub jerk_psd_m2_s5: f64,
+    /// Method 6: the process model, by default the white-noise jerk model of eq. 37 with
+    /// `S_w = 1e4 m^2/s^5` (a foot's acceleration changes by tens of m/s^2 within 0.1 s);
+    /// the Wiener-sequence model of eqs. 38-39 is the alternative.
+    pub kalman_model: WienerModel,
     /// Method 6: lower bound of the accelerometer measurement 1-sigma, m/s^2 (otherwise the
     /// calibration's at-rest standard deviation).
     pub accel_sigma_min_mps2: f64,
@@ -173,7 +175,7 @@ impl Default for ThesisConfig {
         Self {
             accel_threshold_sigmas: 3.0,
             accel_threshold_min_mps2: 0.01,
-            jerk_psd_m2_s5: 1.0e4,
+            kalman_model: WienerModel::WhiteNoiseJerk { sw_m2_s5: 1.0e4 },
             accel_sigma_min_mps2: 0.02,
             zupt_sigma_mps: 0.001,
             max_gap_s: 0.25,
@@ -278,9 +280,7 @@ impl ThesisIns {
             (cfg.accel_threshold_sigmas * accel_std).max(cfg.accel_threshold_min_mps2);
         let accel_sigma = accel_std.max(cfg.accel_sigma_min_mps2);
         let kalman = (method == ThesisMethod::KalmanZuptAupt).then(|| {
-            let m = WienerModel::WhiteNoiseJerk {
-                sw_m2_s5: cfg.jerk_psd_m2_s5,
-            };
+            let m = cfg.kalman_model;
             Box::new([WienerAxis::new(m), WienerAxis::new(m), WienerAxis::new(m)])
         });
         let tilt = match cfg.tilt_fusion {
