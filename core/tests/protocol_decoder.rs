@@ -228,6 +228,26 @@ fn duplicates_are_dropped_and_counted() {
 }
 
 #[test]
+fn late_copy_of_a_recent_frame_is_a_duplicate_not_a_restart() {
+    let f: Vec<Vec<u8>> = (0..5u16)
+        .map(|k| encode_frame(k, u32::from(k) * 30_000, 0, &samples(0, 3)).expect("enc"))
+        .collect();
+    // 0 1 2 1 3 0 4: the copies of 1 and 0 come after newer frames.
+    let wire = [&f[0], &f[1], &f[2], &f[1], &f[3], &f[0], &f[4]]
+        .map(|v| v.as_slice())
+        .concat();
+    let mut d = Decoder::with_sample_rate(100.0);
+    let out = decode_all(&mut d, &wire);
+    let seqs: Vec<u16> = out
+        .iter()
+        .map(|r| r.as_ref().map(|f| f.seq).expect("no restart, no gap"))
+        .collect();
+    assert_eq!(seqs, vec![0, 1, 2, 3, 4]);
+    assert_eq!(d.stats().duplicates, 2);
+    assert_eq!(d.stats().restarts, 0);
+}
+
+#[test]
 fn sequence_number_wraps_without_a_gap() {
     let mut e = Encoder::new(100.0)
         .with_samples_per_frame(4)
@@ -365,8 +385,6 @@ fn cut(bytes: &[u8], cuts: &[usize]) -> Vec<Vec<u8>> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(256))]
-
     /// encode -> any chunking -> decode = identity.
     #[test]
     fn round_trip_any_chunking(
@@ -460,6 +478,86 @@ proptest! {
         prop_assert_eq!(last.seq, 40);
         prop_assert_eq!(&last.samples, &samples(1, 10));
         prop_assert!(good.len() <= frames.len() + 1);
+        check_byte_accounting(&d);
+    }
+}
+
+#[derive(Clone, Copy, Debug)]
+enum Link {
+    Send,
+    Drop,
+    Duplicate,
+}
+
+proptest! {
+    /// Model check: frames of varying size, some dropped, some sent twice, any chunking. The
+    /// decoder delivers exactly the sent frames once, announces each run of dropped frames
+    /// with the exact number of lost samples (timestamps, 100 Hz) and counts the copies.
+    #[test]
+    fn gaps_and_duplicates_match_the_model(
+        frames in prop::collection::vec(
+            (1usize..=12, prop_oneof![
+                6 => Just(Link::Send), 2 => Just(Link::Drop), 1 => Just(Link::Duplicate)
+            ]),
+            2..60,
+        ),
+        start_seq in any::<u16>(),
+        cuts in prop::collection::vec(any::<usize>(), 0..30),
+    ) {
+        let mut e = Encoder::new(100.0).with_next_seq(start_seq);
+        let mut t_us = 7_000_000u64;
+        let mut wire = Vec::new();
+        let mut expected_frames = Vec::new();
+        let mut expected_gaps = Vec::new(); // (got_seq, lost_frames, lost_samples)
+        let mut run = (0u16, 0u64);
+        let mut dups = 0;
+        let mut seen_any = false;
+        let last = frames.len() - 1;
+        for (k, (n, link)) in frames.iter().enumerate() {
+            let link = if k == 0 || k == last { Link::Send } else { *link };
+            let seq = e.next_seq();
+            e = e.with_samples_per_frame(*n);
+            let bytes = e.encode(t_us, &samples(k as i32, *n));
+            t_us += *n as u64 * 10_000;
+            match link {
+                Link::Drop => {
+                    run.0 += 1;
+                    run.1 += *n as u64;
+                    continue;
+                }
+                Link::Duplicate => {
+                    wire.extend_from_slice(&bytes);
+                    dups += 1;
+                }
+                Link::Send => {}
+            }
+            wire.extend_from_slice(&bytes);
+            if run.0 > 0 && seen_any {
+                expected_gaps.push((seq, run.0, run.1));
+            }
+            run = (0, 0);
+            seen_any = true;
+            expected_frames.push(seq);
+        }
+        let mut d = Decoder::with_sample_rate(100.0);
+        let out = decode_chunks(&mut d, &cut(&wire, &cuts));
+        let got_frames: Vec<u16> = oks(&out).iter().map(|f| f.seq).collect();
+        prop_assert_eq!(got_frames, expected_frames);
+        let mut gaps = Vec::new();
+        for (i, ev) in out.iter().enumerate() {
+            match ev {
+                Err(FrameError::SequenceGap { got_seq, lost_frames, lost_samples, .. }) => {
+                    // immediately followed by the frame it announces
+                    let next = out.get(i + 1).and_then(|r| r.as_ref().ok()).map(|f| f.seq);
+                    prop_assert_eq!(next, Some(*got_seq));
+                    gaps.push((*got_seq, *lost_frames, *lost_samples));
+                }
+                Err(other) => prop_assert!(false, "unexpected {}", other),
+                Ok(_) => {}
+            }
+        }
+        prop_assert_eq!(gaps, expected_gaps);
+        prop_assert_eq!(d.stats().duplicates, dups);
         check_byte_accounting(&d);
     }
 }
