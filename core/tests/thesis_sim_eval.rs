@@ -2,12 +2,17 @@
 //! 20 walks each slow / normal / fast), with the true foot-flat intervals as the stance flag.
 //!
 //! `cargo test -p plasys-core --release --test thesis_sim_eval -- --ignored --nocapture`
-//! prints the full table; the non-ignored test checks a small subset.
+//! prints the tables (stance flag from the truth, then from the `accel`, `fsr` and `adaptive`
+//! detectors, then the truth on a level mounting); the non-ignored tests check a small subset.
+//! The set-up calibration is built by hand from the true still period (mean, 3 sigma).
 
 mod thesis_common;
 
+use plasys_core::nav::config::StanceParams;
+use plasys_core::nav::stance::StanceDetector;
 use plasys_core::nav::steps::{StepDetectorConfig, StepLengthModel, StepNav};
 use plasys_core::nav::thesis::{ThesisIns, ThesisMethod};
+use plasys_core::nav::StanceKind;
 use plasys_core::sim::{self, Gait, Scenario, SimWalk, WalkSpec};
 use thesis_common::calib_from_still;
 
@@ -21,13 +26,34 @@ fn walk_mounted(gait: Gait, seed: u64, distance_m: f64, mounting: Option<[f64; 3
     sim::simulate(&spec).expect("valid spec")
 }
 
-/// Relative distance error of a thesis INS method with the true stance flag.
+/// Where the stance flag comes from.
+#[derive(Clone, Copy, Debug)]
+enum Flag {
+    /// The simulator's true foot-flat intervals.
+    Truth,
+    /// One of the navigation engineer's detectors.
+    Detector(StanceKind),
+}
+
+/// Relative distance error of a thesis INS method.
 fn ins_error(w: &SimWalk, m: ThesisMethod) -> f64 {
+    ins_error_with(w, m, Flag::Truth)
+}
+
+fn ins_error_with(w: &SimWalk, m: ThesisMethod, flag: Flag) -> f64 {
     let still_end = w.truth.stance_s.first().map_or(0.0, |s| s[1]);
     let calib = calib_from_still(&w.samples, still_end);
     let mut ins = ThesisIns::new(m, &calib);
+    let mut det = match flag {
+        Flag::Truth => None,
+        Flag::Detector(k) => Some(StanceDetector::new(k, &StanceParams::default(), &calib)),
+    };
     for s in &w.samples {
-        ins.push(s, w.truth.in_stance(s.t_s));
+        let st = match det.as_mut() {
+            None => w.truth.in_stance(s.t_s),
+            Some(d) => d.push(s),
+        };
+        ins.push(s, st);
     }
     (ins.distance_m() - w.truth.distance_m).abs() / w.truth.distance_m
 }
@@ -76,12 +102,19 @@ fn fit_calibrated(train: &[SimWalk]) -> (f64, f64) {
 fn table_15_on_the_simulator() {
     // The simulator's mounting drawn from the seed (roll +-10, pitch +-20, yaw +-30 degrees),
     // then a level module (as the thesis's appears to have been).
-    for mounting in [None, Some([0.0, 0.0, 0.0])] {
-        table(mounting);
+    for (mounting, flag) in [
+        (None, Flag::Truth),
+        (None, Flag::Detector(StanceKind::Accel)),
+        (None, Flag::Detector(StanceKind::Fsr)),
+        (None, Flag::Detector(StanceKind::Adaptive)),
+        (Some([0.0, 0.0, 0.0]), Flag::Truth),
+    ] {
+        table(mounting, flag);
     }
 }
 
-fn table(mounting: Option<[f64; 3]>) {
+fn table(mounting: Option<[f64; 3]>, flag: Flag) {
+    println!("\nstance flag: {flag:?}");
     println!(
         "\nmounting: {}",
         mounting.map_or("from the seed".to_owned(), |m| format!("{m:?} deg"))
@@ -113,11 +146,15 @@ fn table(mounting: Option<[f64; 3]>) {
     for m in ThesisMethod::ALL {
         let per_gait: Vec<f64> = walks
             .iter()
-            .map(|ws| 100.0 * ws.iter().map(|w| ins_error(w, m)).sum::<f64>() / ws.len() as f64)
+            .map(|ws| {
+                100.0 * ws.iter().map(|w| ins_error_with(w, m, flag)).sum::<f64>() / ws.len() as f64
+            })
             .collect();
         rows.push((m.method().name().to_owned(), per_gait, m.thesis_error_pct()));
     }
-    for (name, model) in models {
+    // The steps methods do not use the stance flag nor the mounting: shown once.
+    let show_steps = matches!(flag, Flag::Truth) && mounting.is_none();
+    for (name, model) in models.into_iter().filter(|_| show_steps) {
         let per_gait: Vec<f64> = walks
             .iter()
             .map(|ws| {
@@ -161,7 +198,10 @@ fn ladder_on_a_few_simulated_walks() {
 
 #[test]
 fn step_detector_counts_simulated_strides() {
+    use plasys_core::nav::config::StanceParams;
+    use plasys_core::nav::stance::StanceDetector;
     use plasys_core::nav::steps::StepDetector;
+    use plasys_core::nav::StanceKind;
     let mut worst = 0u32;
     for gait in [Gait::Slow, Gait::Normal, Gait::Fast, Gait::Run] {
         for rate_hz in [100.0, 400.0] {
