@@ -198,10 +198,7 @@ fn ladder_on_a_few_simulated_walks() {
 
 #[test]
 fn step_detector_counts_simulated_strides() {
-    use plasys_core::nav::config::StanceParams;
-    use plasys_core::nav::stance::StanceDetector;
     use plasys_core::nav::steps::StepDetector;
-    use plasys_core::nav::StanceKind;
     let mut worst = 0u32;
     for gait in [Gait::Slow, Gait::Normal, Gait::Fast, Gait::Run] {
         for rate_hz in [100.0, 400.0] {
