@@ -1,7 +1,12 @@
 //! The thesis's step detector on real recordings nobody tuned it on (bonus check).
 //! Skips with a message when `../shared/datasets` is absent.
 
+use plasys_core::nav::calib::{SetupCalibration, StillCalibrator};
+use plasys_core::nav::config::StanceParams;
+use plasys_core::nav::stance::StanceDetector;
 use plasys_core::nav::steps::{StepDetector, StepDetectorConfig, StepLengthModel, StepNav};
+use plasys_core::nav::thesis::{ThesisIns, ThesisMethod};
+use plasys_core::nav::{NavConfig, StanceKind};
 use plasys_core::recording::csv_import::{import_csv, AccelUnit, GyroUnit, ImportOptions};
 use plasys_core::ImuSample;
 use std::path::PathBuf;
@@ -33,6 +38,32 @@ fn load(path: &PathBuf, opts: &ImportOptions) -> Vec<ImuSample> {
     .samples
 }
 
+/// MicroStrain format A (exp 31-40): accelerometer in g, 200 Hz.
+fn format_a() -> ImportOptions {
+    ImportOptions {
+        accel_unit: AccelUnit::G,
+        columns: Some(
+            "t=Time,ax=scaledAccelX,ay=scaledAccelY,az=scaledAccelZ,gx=scaledGyroX,gy=scaledGyroY,gz=scaledGyroZ"
+                .parse()
+                .expect("spec"),
+        ),
+        ..ImportOptions::default()
+    }
+}
+
+/// MicroStrain format B (exp 43, 45): m/s^2, 250 Hz.
+fn format_b() -> ImportOptions {
+    ImportOptions {
+        columns: Some(
+            "t=Time,ax=estCompensatedAccelX,ay=estCompensatedAccelY,az=estCompensatedAccelZ,\
+             gx=estAngularRateX,gy=estAngularRateY,gz=estAngularRateZ"
+                .parse()
+                .expect("spec"),
+        ),
+        ..ImportOptions::default()
+    }
+}
+
 fn count(samples: &[ImuSample]) -> u32 {
     let mut d = StepDetector::new(StepDetectorConfig::default());
     samples.iter().filter_map(|s| d.push(s)).count() as u32
@@ -58,24 +89,7 @@ fn gdins_stride_counts() {
     let Some(d) = datasets() else { return };
     let root = d.join("gdins-microstrain-gcp");
     let table = std::fs::read_to_string(root.join("gcp/experiments.csv")).expect("experiments.csv");
-    let format_a = ImportOptions {
-        accel_unit: AccelUnit::G,
-        columns: Some(
-            "t=Time,ax=scaledAccelX,ay=scaledAccelY,az=scaledAccelZ,gx=scaledGyroX,gy=scaledGyroY,gz=scaledGyroZ"
-                .parse()
-                .expect("spec"),
-        ),
-        ..ImportOptions::default()
-    };
-    let format_b = ImportOptions {
-        columns: Some(
-            "t=Time,ax=estCompensatedAccelX,ay=estCompensatedAccelY,az=estCompensatedAccelZ,\
-             gx=estAngularRateX,gy=estAngularRateY,gz=estAngularRateZ"
-                .parse()
-                .expect("spec"),
-        ),
-        ..ImportOptions::default()
-    };
+    let (format_a, format_b) = (format_a(), format_b());
     let mut total_true = 0u32;
     let mut total_abs_err = 0u32;
     for line in table.lines().skip(1) {
@@ -103,6 +117,96 @@ fn gdins_stride_counts() {
     let pct = 100.0 * f64::from(total_abs_err) / f64::from(total_true);
     println!("gdins: {total_abs_err} strides off of {total_true} ({pct:.1}%)");
     assert!(pct < 2.0, "{pct:.1}% stride count error");
+}
+
+/// Set-up calibration with the navigation engineer's still-period detector and defaults.
+fn calibrate(samples: &[ImuSample]) -> Option<SetupCalibration> {
+    let c = NavConfig::default().calib;
+    let mut cal = StillCalibrator::new(c.min_still_s, c.gyro_dev_rad_s, c.accel_dev_mps2);
+    for s in samples {
+        if let Some(k) = cal.push(s) {
+            return Some(k);
+        }
+    }
+    cal.current()
+}
+
+/// Distance (m) of a thesis method with a stance detector from `nav::stance`.
+fn ins_distance(
+    samples: &[ImuSample],
+    calib: &SetupCalibration,
+    m: ThesisMethod,
+    k: StanceKind,
+) -> f64 {
+    let mut ins = ThesisIns::new(m, calib);
+    let mut det = StanceDetector::new(k, &StanceParams::default(), calib);
+    for s in samples {
+        let st = det.push(s);
+        ins.push(s, st);
+    }
+    ins.distance_m()
+}
+
+#[test]
+fn gdins_ins_ladder_distance() {
+    let Some(d) = datasets() else { return };
+    let root = d.join("gdins-microstrain-gcp");
+    let table = std::fs::read_to_string(root.join("gcp/experiments.csv")).expect("experiments.csv");
+    let methods = [
+        ThesisMethod::InsZuptZaupt,
+        ThesisMethod::InsZuptAupt,
+        ThesisMethod::KalmanZuptAupt,
+    ];
+    let mut errs: [Vec<f64>; 3] = Default::default();
+    for line in table.lines().skip(1) {
+        let f: Vec<&str> = line.split(',').collect();
+        let exp: u32 = f[0].parse().expect("exp id");
+        let poly: f64 = f[5].parse().expect("polyline length");
+        let opts = if exp >= 43 { format_b() } else { format_a() };
+        let samples = load(
+            &root.join(format!("raw/SensorConnectData_{exp}.csv")),
+            &opts,
+        );
+        let calib = calibrate(&samples).expect("a still period at the start");
+        let e: Vec<f64> = methods
+            .iter()
+            .map(|&m| 100.0 * (ins_distance(&samples, &calib, m, StanceKind::Accel) - poly) / poly)
+            .collect();
+        println!(
+            "gdins exp {exp}: footprint path {poly:.1} m; distance error, thesis (a) accel stance: \
+             ins-zupt-zaupt {:+.1}%, ins-zupt-aupt {:+.1}%, kalman-zupt-aupt {:+.1}%",
+            e[0], e[1], e[2]
+        );
+        for (a, v) in errs.iter_mut().zip(&e) {
+            assert!(v.is_finite());
+            a.push(v.abs());
+        }
+    }
+    let median = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let mean = |v: &Vec<f64>| v.iter().sum::<f64>() / v.len() as f64;
+    let means = [mean(&errs[0]), mean(&errs[1]), mean(&errs[2])];
+    let medians = [
+        median(&mut errs[0]),
+        median(&mut errs[1]),
+        median(&mut errs[2]),
+    ];
+    println!(
+        "gdins |error| mean / median: ins-zupt-zaupt {:.1}% / {:.1}%, ins-zupt-aupt {:.1}% / \
+         {:.1}%, kalman-zupt-aupt {:.1}% / {:.1}%",
+        means[0], medians[0], means[1], medians[1], means[2], medians[2]
+    );
+    // The thesis's best method with its own stance detector on these 40-116 m walks with
+    // turns: within the thesis's success criterion (90-95% of the distance) on a typical walk.
+    // (The running walk, exp 35, defeats the accel detector; ZAUPT to zero angles on a module
+    // tilted by 35 degrees is meaningless, as the thesis's method assumes a level module.)
+    assert!(
+        medians[2] < 10.0,
+        "kalman-zupt-aupt median {:.1}%",
+        medians[2]
+    );
 }
 
 #[test]
