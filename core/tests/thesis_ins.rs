@@ -240,3 +240,30 @@ mod no_panic {
         }
     }
 }
+
+#[test]
+fn events_follow_the_stance_flag() {
+    use plasys_core::nav::NavEvent;
+    let g = Gait::normal(100.0, 5);
+    let walk = generate(&g);
+    let calib = calib_from_still(&walk.samples, g.still_start_s);
+    let mut ins = ThesisIns::new(ThesisMethod::KalmanZuptAupt, &calib);
+    let mut ev = Vec::new();
+    for (s, &st) in walk.samples.iter().zip(&walk.stationary) {
+        ins.push_events(s, st, &mut ev);
+    }
+    let count = |f: fn(&NavEvent) -> bool| ev.iter().filter(|e| f(e)).count();
+    assert_eq!(count(|e| matches!(e, NavEvent::StanceEnd { .. })), 5);
+    assert_eq!(count(|e| matches!(e, NavEvent::StanceStart { .. })), 5);
+    assert_eq!(count(|e| matches!(e, NavEvent::Stride(_))), 5);
+    assert_eq!(count(|e| matches!(e, NavEvent::Step { .. })), 10);
+    let sum = ins.summary();
+    assert_eq!(sum.strides, 5);
+    assert_eq!(sum.steps, 10);
+    assert_eq!(sum.track.len(), 5);
+    assert!((sum.distance_m - g.distance_m()).abs() < 0.05);
+    assert!(sum
+        .track
+        .iter()
+        .all(|r| r.sigma_m.iter().all(|v| v.is_finite() && *v >= 0.0)));
+}

@@ -34,11 +34,23 @@
 //! - While stationary the navigation-frame acceleration is taken as zero (ZUPT).
 //! - Gaps in time longer than [`ThesisConfig::max_gap_s`] are not integrated across; velocity is
 //!   reset after them and their length is reported by [`ThesisIns::gap_s`].
+//! - Method 6 runs one 3-state filter per navigation axis, measured by the thresholded
+//!   navigation-frame acceleration (1 sigma: the at-rest standard deviation) and, while
+//!   stationary, by zero velocity (1 sigma 1 mm/s). The zero-velocity update also corrects the
+//!   displacement through the covariance, which is why it beats plain integration; the result
+//!   hardly depends on `S_w` (1e1-1e5 m^2/s^5 give the same distances on the simulator).
+//!
+//! What the reproduction shows (tests `thesis_sim_eval`, `thesis_datasets`): methods 3 and 5
+//! are each self-consistent (zero angles with the tilt in the offset, or the measured tilt);
+//! method 4 mixes them (starts from the measured tilt, resets to zero) and pays
+//! `g sin(tilt)` of false acceleration in every swing, so it is only as good as the others on
+//! a level module (as the thesis's apparently was); methods 1-3 assume a roughly level module
+//! and fail on one mounted at 35 degrees.
 
 use nalgebra::{Rotation3, Vector3};
 
 use crate::nav::calib::SetupCalibration;
-use crate::nav::output::{Method, NavSummary, StrideRecord};
+use crate::nav::output::{Method, NavEvent, NavSummary, StrideRecord};
 use crate::nav::tilt::{accel_roll_pitch_rad, ComplementaryFilter, TiltKalman, TiltKalmanConfig};
 use crate::nav::wiener::{WienerAxis, WienerModel, DIS, VEL};
 use crate::types::ImuSample;
@@ -523,6 +535,33 @@ impl ThesisIns {
             acc_nav: acc,
         });
         self.after_sample(s.t_s, stationary);
+    }
+
+    /// [`ThesisIns::push`], and the events it caused appended to `out`: `StanceStart` /
+    /// `StanceEnd` on changes of the flag, and at each stance onset after motion a `Stride`
+    /// and two `Step` events (two body steps per stride of the instrumented foot).
+    pub fn push_events(&mut self, s: &ImuSample, stationary: bool, out: &mut Vec<NavEvent>) {
+        let (was, strides, accepted) = (self.was_stationary, self.strides, self.samples);
+        self.push(s, stationary);
+        if self.samples == accepted {
+            return;
+        }
+        if stationary && !was {
+            out.push(NavEvent::StanceStart { t_s: s.t_s });
+        } else if !stationary && was {
+            out.push(NavEvent::StanceEnd { t_s: s.t_s });
+        }
+        if self.strides > strides {
+            if let Some(r) = self.track.last() {
+                out.push(NavEvent::Stride(*r));
+            }
+            let steps = self.strides.saturating_mul(2);
+            out.push(NavEvent::Step {
+                t_s: s.t_s,
+                steps: steps.saturating_sub(1),
+            });
+            out.push(NavEvent::Step { t_s: s.t_s, steps });
+        }
     }
 
     /// Stance bookkeeping: a stride ends when the foot comes to rest.
