@@ -211,3 +211,31 @@ fn step_nav_summary() {
     let err = (sum.distance_m - g.distance_m()).abs() / g.distance_m();
     assert!(err < 0.15, "{} vs {}", sum.distance_m, g.distance_m());
 }
+
+#[test]
+fn force_sensors_with_offset_or_stuck_still_count() {
+    // An FSR with a large unloaded offset (300 counts, 900 loaded), a weak one (0-30 counts),
+    // and one that gets stuck at "pressed" after 4 strides.
+    for (off, gain, stuck) in [(300.0, 1.0, false), (0.0, 0.05, false), (0.0, 1.0, true)] {
+        let mut g = Gait::normal(100.0, 12);
+        g.fsr = true;
+        let mut walk = generate(&g);
+        let t_stuck = g.swing_start_s(4);
+        for s in walk.samples.iter_mut() {
+            let stuck_now = stuck && s.t_s > t_stuck;
+            let f = |v: Option<f64>| v.map(|v| if stuck_now { 700.0 } else { off + gain * v });
+            s.fsr_heel = f(s.fsr_heel);
+            s.fsr_toe = f(s.fsr_toe);
+        }
+        let mut d = StepDetector::new(StepDetectorConfig::default());
+        let n = walk.samples.iter().filter_map(|s| d.push(s)).count();
+        // A stuck sensor costs the strides until it is recognised (3 s).
+        if stuck {
+            assert!(d.fsr_failed());
+            assert!((9..=12).contains(&n), "stuck: {n}");
+        } else {
+            assert_eq!(n, 12, "offset {off} gain {gain}");
+            assert!(!d.fsr_failed());
+        }
+    }
+}

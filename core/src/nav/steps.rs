@@ -91,11 +91,16 @@ pub struct StepDetectorConfig {
     pub rearm_timeout_fraction: f64,
     /// ... or this long after the last stride while no interval is known yet, s.
     pub initial_rearm_timeout_s: f64,
-    /// A force sensor counts as pressed above this fraction of the highest value it has read
-    /// ("Threshold_Forca": values near zero are set to zero).
+    /// A force sensor counts as pressed above its lowest reading plus this fraction of its
+    /// range (highest - lowest reading so far): "Threshold_Forca", values near the unloaded
+    /// level are set to zero, whatever the sensor's offset ...
     pub fsr_pressed_fraction: f64,
-    /// ... and above this absolute floor, raw counts.
+    /// ... once the range is at least this, raw counts (before that the sensor is not used).
     pub fsr_min_counts: f64,
+    /// The force sensors are judged stuck and ignored from then on when they report the foot
+    /// on the ground for longer than this while the acceleration rises through the threshold
+    /// three times, s.
+    pub fsr_stuck_s: f64,
 }
 
 impl Default for StepDetectorConfig {
@@ -106,7 +111,8 @@ impl Default for StepDetectorConfig {
     /// threshold height)), or 90 % of the stride interval (0.6 s before one is known) after
     /// the last stride; at most one stride per max(0.5 s, 65 % of the stride interval, capped
     /// at 0.8 s): a foot's push-off and heel-strike peaks lie within its swing, 35-45 % of the
-    /// stride. Force sensors count as pressed above 20 % of their highest reading.
+    /// stride. Force sensors count as pressed above 20 % of their range over their lowest
+    /// reading (once the range exceeds 20 counts), and are ignored if stuck for 3 s.
     fn default() -> Self {
         Self {
             signal: StepSignal::Magnitude,
@@ -126,7 +132,8 @@ impl Default for StepDetectorConfig {
             rearm_timeout_fraction: 0.9,
             initial_rearm_timeout_s: 0.6,
             fsr_pressed_fraction: 0.2,
-            fsr_min_counts: 1.0,
+            fsr_min_counts: 20.0,
+            fsr_stuck_s: 3.0,
         }
     }
 }
@@ -156,7 +163,14 @@ pub struct StepDetector {
     cycle_peak: f64,
     recent_peak: Option<f64>,
     last_stride_s: Option<f64>,
-    fsr_max: [f64; 2],
+    fsr_lo: [f64; 2],
+    fsr_hi: [f64; 2],
+    /// Since when the force sensors have said "on the ground", and how many threshold
+    /// crossings happened meanwhile.
+    ground_since_s: Option<f64>,
+    ground_crossings: u32,
+    ground_above: bool,
+    fsr_failed: bool,
     near_rest_since_s: Option<f64>,
     stride_interval_s: Option<f64>,
     strides: u32,
@@ -184,7 +198,12 @@ impl StepDetector {
             cycle_peak: f64::NEG_INFINITY,
             recent_peak: None,
             last_stride_s: None,
-            fsr_max: [0.0; 2],
+            fsr_lo: [f64::INFINITY; 2],
+            fsr_hi: [f64::NEG_INFINITY; 2],
+            ground_since_s: None,
+            ground_crossings: 0,
+            ground_above: false,
+            fsr_failed: false,
             near_rest_since_s: None,
             stride_interval_s: None,
             strides: 0,
@@ -235,15 +254,25 @@ impl StepDetector {
         for (i, v) in [s.fsr_heel, s.fsr_toe].into_iter().enumerate() {
             if let Some(v) = v.filter(|v| v.is_finite()) {
                 any = true;
-                self.fsr_max[i] = self.fsr_max[i].max(v);
-                let th =
-                    (self.cfg.fsr_pressed_fraction * self.fsr_max[i]).max(self.cfg.fsr_min_counts);
-                if v > th {
+                self.fsr_lo[i] = self.fsr_lo[i].min(v);
+                self.fsr_hi[i] = self.fsr_hi[i].max(v);
+                let range = self.fsr_hi[i] - self.fsr_lo[i];
+                if range >= self.cfg.fsr_min_counts
+                    && v > self.fsr_lo[i] + self.cfg.fsr_pressed_fraction * range
+                {
                     pressed = true;
                 }
             }
         }
+        if self.fsr_failed {
+            return None;
+        }
         any.then_some(pressed)
+    }
+
+    /// True when the force sensors are judged stuck and ignored.
+    pub fn fsr_failed(&self) -> bool {
+        self.fsr_failed
     }
 
     /// Feed one sample. Returns the time (s) of a stride of the instrumented foot when one is
@@ -302,13 +331,27 @@ impl StepDetector {
 
         if ground == Some(true) {
             // Foot on the ground: acceleration and threshold held at preset values (rest and
-            // the threshold); no counting; the cycle ends here.
+            // the threshold); no counting; the cycle ends here. A sensor that keeps saying
+            // "on the ground" while the foot obviously swings is stuck: ignore it.
+            let since = *self.ground_since_s.get_or_insert(s.t_s);
+            let above = a > self.threshold_mps2().unwrap_or(f64::INFINITY);
+            if above && !self.ground_above {
+                self.ground_crossings += 1;
+            }
+            self.ground_above = above;
+            if s.t_s - since > self.cfg.fsr_stuck_s && self.ground_crossings >= 3 {
+                tracing::warn!("step detector: force sensors stuck on 'pressed', ignored");
+                self.fsr_failed = true;
+            }
             self.close_cycle();
             self.armed = true;
             self.above = false;
             return None;
         }
 
+        self.ground_since_s = None;
+        self.ground_crossings = 0;
+        self.ground_above = false;
         if a < rest - self.cfg.reset_margin_mps2 {
             // Between peaks the acceleration dips below rest: reset (Fig. 51, dashed).
             self.armed = true;
