@@ -241,3 +241,45 @@ fn gaitmap_stride_counts() {
         );
     }
 }
+
+#[test]
+fn xio_loops_at_400_hz() {
+    let Some(d) = datasets() else { return };
+    let opts = ImportOptions {
+        accel_unit: AccelUnit::G,
+        gyro_unit: GyroUnit::Dps,
+        columns: Some(
+            "t=Time (s),ax=Accelerometer X (g),ay=Accelerometer Y (g),az=Accelerometer Z (g),\
+             gx=Gyroscope X (deg/s),gy=Gyroscope Y (deg/s),gz=Gyroscope Z (deg/s)"
+                .parse()
+                .expect("spec"),
+        ),
+        ..ImportOptions::default()
+    };
+    for (file, approx_m) in [("short_walk.csv", 25.0), ("long_walk.csv", 60.0)] {
+        let samples = load(&d.join("xio-ngimu-loop-walks").join(file), &opts);
+        let calib = calibrate(&samples).expect("a still period at the start");
+        let strides = count(&samples);
+        let mut ins = ThesisIns::new(ThesisMethod::KalmanZuptAupt, &calib);
+        let mut det = StanceDetector::new(StanceKind::Accel, &StanceParams::default(), &calib);
+        for s in &samples {
+            let st = det.push(s);
+            ins.push(s, st);
+        }
+        let p = ins.position_m();
+        let closure = p[0].hypot(p[1]);
+        let ekf = plasys_core::nav::navigate(&NavConfig::default(), &samples).expect("navigates");
+        println!(
+            "xio {file}: {strides} strides counted, {} by the default navigator; \
+             kalman-zupt-aupt (accel stance) {:.1} m of ~{approx_m} m, loop closure {closure:.2} m",
+            ekf.strides,
+            ins.distance_m()
+        );
+        // The step detector and the default navigator's stance phases agree at 400 Hz.
+        assert!(
+            strides.abs_diff(ekf.strides) <= 2,
+            "{file}: {strides} vs {}",
+            ekf.strides
+        );
+    }
+}
