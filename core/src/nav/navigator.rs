@@ -113,6 +113,12 @@ impl Navigator {
         &self.cfg
     }
 
+    /// The filter's nominal state (navigation frame, before the output rotation), once
+    /// calibrated. For diagnostics.
+    pub fn filter_state(&self) -> Option<&super::ekf::NominalState> {
+        self.run.as_ref().map(|r| &r.ekf.x)
+    }
+
     /// The set-up calibration, once measured.
     pub fn calibration(&self) -> Option<&SetupCalibration> {
         self.run.as_ref().map(|r| &r.calib)

@@ -1,0 +1,341 @@
+//! The real recordings in `../shared/datasets`: x-io loops, the MicroStrain footprint walks
+//! (ruler-measured ground control points) and the gaitmap motion-capture walk.
+
+use std::path::Path;
+
+use anyhow::Context;
+use plasys_core::nav::{navigate, NavConfig, NavSummary};
+use plasys_core::recording::{import_csv, AccelUnit, ColumnMap, GyroUnit, ImportOptions};
+use plasys_core::ImuSample;
+use serde::Serialize;
+
+/// One x-io loop walk.
+#[derive(Debug, Clone, Serialize)]
+pub struct LoopResult {
+    /// File name.
+    pub name: String,
+    /// Nominal walked length from the upstream README, m.
+    pub nominal_length_m: f64,
+    /// Our distance, m.
+    pub distance_m: f64,
+    /// Strides found.
+    pub strides: u32,
+    /// Horizontal distance between start and end, m (truth: 0).
+    pub closure_m: f64,
+    /// Closure as % of our distance.
+    pub closure_pct_of_distance: f64,
+    /// Closure as % of the nominal length.
+    pub closure_pct_of_nominal: f64,
+}
+
+/// One footprint walk.
+#[derive(Debug, Clone, Serialize)]
+pub struct FootprintResult {
+    /// Experiment number.
+    pub exp_id: u32,
+    /// Format A (200 Hz, g) or B (250 Hz, m/s^2).
+    pub format: char,
+    /// GCP polyline length, m.
+    pub truth_distance_m: f64,
+    /// Our distance, m.
+    pub distance_m: f64,
+    /// Signed distance error, %.
+    pub distance_error_pct: f64,
+    /// Number of strides in the ground truth.
+    pub truth_strides: u32,
+    /// Our strides.
+    pub strides: u32,
+    /// Mean per-footprint horizontal position error after aligning the initial heading
+    /// (rotation fitted on the first 3 strides, better of the two handednesses), m.
+    pub mean_stride_position_error_m: f64,
+    /// Largest per-footprint error, m.
+    pub max_stride_position_error_m: f64,
+    /// Error of the last footprint compared, m.
+    pub final_position_error_m: f64,
+    /// The handedness used: +1 as stored, -1 with y negated.
+    pub handedness: i8,
+}
+
+/// One foot of the motion-capture walk.
+#[derive(Debug, Clone, Serialize)]
+pub struct MocapResult {
+    /// left or right.
+    pub foot: String,
+    /// Heel-marker horizontal path length from the motion capture, m.
+    pub truth_distance_m: f64,
+    /// Our distance, m.
+    pub distance_m: f64,
+    /// Signed error, %.
+    pub distance_error_pct: f64,
+    /// Our strides.
+    pub strides: u32,
+    /// Hand-labelled straight-walking strides of this foot (turns excluded; for reference).
+    pub labelled_strides: u32,
+    /// Horizontal start-to-end distance, m (truth: about 0.13 m).
+    pub closure_m: f64,
+}
+
+/// Everything measured on the real recordings for one configuration.
+#[derive(Debug, Clone, Serialize, Default)]
+pub struct RealResults {
+    /// x-io loops.
+    pub xio: Vec<LoopResult>,
+    /// Footprint walks.
+    pub footprints: Vec<FootprintResult>,
+    /// Mean absolute distance error over the format-A walks (31-40), %.
+    pub footprints_a_mean_abs_distance_error_pct: f64,
+    /// Format-A walks with the exact stride count.
+    pub footprints_a_exact_strides: u32,
+    /// Format-A walks.
+    pub footprints_a_count: u32,
+    /// Mean per-footprint position error over the format-A walks, m.
+    pub footprints_a_mean_position_error_m: f64,
+    /// Motion-capture walk, per foot.
+    pub mocap: Vec<MocapResult>,
+    /// What was not found.
+    pub missing: Vec<String>,
+}
+
+fn cols(spec: &str) -> anyhow::Result<Option<ColumnMap>> {
+    Ok(Some(spec.parse().map_err(|e| anyhow::anyhow!("{e}"))?))
+}
+
+fn load(path: &Path, opts: &ImportOptions) -> anyhow::Result<Vec<ImuSample>> {
+    let f = std::fs::File::open(path).with_context(|| format!("open {}", path.display()))?;
+    let rec = import_csv(
+        std::io::BufReader::new(f),
+        &path.display().to_string(),
+        opts,
+    )?;
+    Ok(rec.samples)
+}
+
+/// Import options for the x-io files.
+pub fn xio_options() -> anyhow::Result<ImportOptions> {
+    Ok(ImportOptions {
+        accel_unit: AccelUnit::G,
+        gyro_unit: GyroUnit::Dps,
+        columns: cols("t=Time (s),ax=Accelerometer X (g),ay=Accelerometer Y (g),az=Accelerometer Z (g),gx=Gyroscope X (deg/s),gy=Gyroscope Y (deg/s),gz=Gyroscope Z (deg/s)")?,
+        ..ImportOptions::default()
+    })
+}
+
+/// Import options for a MicroStrain footprint walk.
+pub fn gdins_options(exp_id: u32) -> anyhow::Result<ImportOptions> {
+    Ok(if exp_id <= 40 {
+        ImportOptions {
+            accel_unit: AccelUnit::G,
+            columns: cols("t=Time,ax=scaledAccelX,ay=scaledAccelY,az=scaledAccelZ,gx=scaledGyroX,gy=scaledGyroY,gz=scaledGyroZ")?,
+            ..ImportOptions::default()
+        }
+    } else {
+        ImportOptions {
+            columns: cols("t=Time,ax=estCompensatedAccelX,ay=estCompensatedAccelY,az=estCompensatedAccelZ,gx=estAngularRateX,gy=estAngularRateY,gz=estAngularRateZ")?,
+            ..ImportOptions::default()
+        }
+    })
+}
+
+/// Import options for one foot of the gaitmap walk.
+pub fn gaitmap_options(foot: &str) -> anyhow::Result<ImportOptions> {
+    let s = format!("{foot}_sensor");
+    Ok(ImportOptions {
+        gyro_unit: GyroUnit::Dps,
+        rate_hz: Some(204.8),
+        columns: cols(&format!(
+            "t=,ax={s}/acc_x,ay={s}/acc_y,az={s}/acc_z,gx={s}/gyr_x,gy={s}/gyr_y,gz={s}/gyr_z"
+        ))?,
+        ..ImportOptions::default()
+    })
+}
+
+fn read_rows(path: &Path, skip: usize) -> anyhow::Result<Vec<Vec<f64>>> {
+    let text = std::fs::read_to_string(path).with_context(|| format!("read {}", path.display()))?;
+    Ok(text
+        .lines()
+        .skip(skip)
+        .filter(|l| !l.trim().is_empty())
+        .map(|l| {
+            l.split(',')
+                .map(|x| x.trim().parse::<f64>().unwrap_or(f64::NAN))
+                .collect()
+        })
+        .collect())
+}
+
+/// Per-footprint error after the best rotation (fitted on the first `k_fit` strides) and the
+/// better handedness. `ours` and `truth` start with the origin.
+pub fn footprint_errors(
+    ours: &[[f64; 2]],
+    truth: &[[f64; 2]],
+    k_fit: usize,
+) -> (f64, f64, f64, i8) {
+    let n = ours.len().min(truth.len());
+    let mut best = (f64::INFINITY, 0.0, 0.0, 1i8);
+    if n < 2 {
+        return (0.0, 0.0, 0.0, 1);
+    }
+    for hand in [1i8, -1] {
+        let t: Vec<[f64; 2]> = truth.iter().map(|p| [p[0], p[1] * hand as f64]).collect();
+        let (mut sc, mut cc) = (0.0, 0.0);
+        for k in 1..n.min(k_fit + 1) {
+            let (a, b) = (t[k], ours[k]);
+            cc += a[0] * b[0] + a[1] * b[1];
+            sc += a[0] * b[1] - a[1] * b[0];
+        }
+        let th = sc.atan2(cc);
+        let (s, c) = th.sin_cos();
+        let errs: Vec<f64> = (1..n)
+            .map(|k| {
+                let p = t[k];
+                let r = [c * p[0] - s * p[1], s * p[0] + c * p[1]];
+                (r[0] - ours[k][0]).hypot(r[1] - ours[k][1])
+            })
+            .collect();
+        let mean = errs.iter().sum::<f64>() / errs.len() as f64;
+        let max = errs.iter().cloned().fold(0.0, f64::max);
+        let last = *errs.last().unwrap_or(&0.0);
+        if mean < best.0 {
+            best = (mean, max, last, hand);
+        }
+    }
+    best
+}
+
+fn run_nav(cfg: &NavConfig, s: &[ImuSample]) -> anyhow::Result<NavSummary> {
+    Ok(navigate(cfg, s)?)
+}
+
+/// Runs every real recording found under `dir` with `cfg`.
+pub fn evaluate(
+    dir: &Path,
+    cfg: &NavConfig,
+    mut tick: impl FnMut(&str),
+) -> anyhow::Result<RealResults> {
+    let mut out = RealResults::default();
+    // x-io loops.
+    let xdir = dir.join("xio-ngimu-loop-walks");
+    for (name, len) in [("short_walk", 25.0), ("long_walk", 60.0)] {
+        let p = xdir.join(format!("{name}.csv"));
+        if !p.exists() {
+            out.missing.push(p.display().to_string());
+            continue;
+        }
+        tick(name);
+        let s = run_nav(cfg, &load(&p, &xio_options()?)?)?;
+        let c = s.final_position_m[0].hypot(s.final_position_m[1]);
+        out.xio.push(LoopResult {
+            name: name.into(),
+            nominal_length_m: len,
+            distance_m: s.distance_m,
+            strides: s.strides,
+            closure_m: c,
+            closure_pct_of_distance: 100.0 * c / s.distance_m.max(1e-9),
+            closure_pct_of_nominal: 100.0 * c / len,
+        });
+    }
+    // Footprint walks.
+    let gdir = dir.join("gdins-microstrain-gcp");
+    let exp_csv = gdir.join("gcp/experiments.csv");
+    if exp_csv.exists() {
+        let (mut sum, mut sum_pos, mut n, mut exact) = (0.0, 0.0, 0u32, 0u32);
+        for e in read_rows(&exp_csv, 1)? {
+            if e.len() < 6 || !e[0].is_finite() {
+                continue;
+            }
+            let id = e[0] as u32;
+            let truth_strides = e[1] as u32;
+            let truth_len = e[5];
+            let raw = gdir.join(format!("raw/SensorConnectData_{id}.csv"));
+            let gcp = gdir.join(format!("gcp/SensorConnectData_{id}_gcp.csv"));
+            if !raw.exists() || !gcp.exists() {
+                out.missing.push(raw.display().to_string());
+                continue;
+            }
+            tick(&format!("footprints {id}"));
+            let s = run_nav(cfg, &load(&raw, &gdins_options(id)?)?)?;
+            let truth: Vec<[f64; 2]> = read_rows(&gcp, 1)?
+                .iter()
+                .filter(|r| r.len() >= 3)
+                .map(|r| [r[1], r[2]])
+                .collect();
+            let ours: Vec<[f64; 2]> = s
+                .track
+                .iter()
+                .map(|r| [r.position_m[0], r.position_m[1]])
+                .collect();
+            let (mean, max, last, hand) = footprint_errors(&ours, &truth, 3);
+            let err = 100.0 * (s.distance_m / truth_len - 1.0);
+            let format = if id <= 40 { 'A' } else { 'B' };
+            if format == 'A' {
+                sum += err.abs();
+                sum_pos += mean;
+                n += 1;
+                if s.strides == truth_strides {
+                    exact += 1;
+                }
+            }
+            out.footprints.push(FootprintResult {
+                exp_id: id,
+                format,
+                truth_distance_m: truth_len,
+                distance_m: s.distance_m,
+                distance_error_pct: err,
+                truth_strides,
+                strides: s.strides,
+                mean_stride_position_error_m: mean,
+                max_stride_position_error_m: max,
+                final_position_error_m: last,
+                handedness: hand,
+            });
+        }
+        if n > 0 {
+            out.footprints_a_mean_abs_distance_error_pct = sum / n as f64;
+            out.footprints_a_mean_position_error_m = sum_pos / n as f64;
+        }
+        out.footprints_a_exact_strides = exact;
+        out.footprints_a_count = n;
+    } else {
+        out.missing.push(exp_csv.display().to_string());
+    }
+    // Motion-capture walk.
+    let mdir = dir.join("gaitmap-mocap-2x20m");
+    let imu = mdir.join("imu_sample.csv");
+    let mocap = mdir.join("mocap_sample.csv");
+    if imu.exists() && mocap.exists() {
+        let rows = read_rows(&mocap, 2)?;
+        let labels = read_rows(&mdir.join("stride_borders_sample.csv"), 1).unwrap_or_default();
+        let label_text =
+            std::fs::read_to_string(mdir.join("stride_borders_sample.csv")).unwrap_or_default();
+        let _ = labels;
+        for (foot, col) in [("left", 7usize), ("right", 10usize)] {
+            tick(&format!("mocap {foot}"));
+            let mut truth = 0.0;
+            for w in rows.windows(2) {
+                if w[0].len() > col + 1 && w[1].len() > col + 1 {
+                    let d = (w[1][col] - w[0][col]).hypot(w[1][col + 1] - w[0][col + 1]);
+                    if d.is_finite() {
+                        truth += d / 1000.0;
+                    }
+                }
+            }
+            let s = run_nav(cfg, &load(&imu, &gaitmap_options(foot)?)?)?;
+            let labelled = label_text
+                .lines()
+                .filter(|l| l.split(',').nth(1) == Some(foot))
+                .count() as u32;
+            out.mocap.push(MocapResult {
+                foot: foot.into(),
+                truth_distance_m: truth,
+                distance_m: s.distance_m,
+                distance_error_pct: 100.0 * (s.distance_m / truth - 1.0),
+                strides: s.strides,
+                labelled_strides: labelled,
+                closure_m: s.final_position_m[0].hypot(s.final_position_m[1]),
+            });
+        }
+    } else {
+        out.missing.push(imu.display().to_string());
+    }
+    Ok(out)
+}
