@@ -123,6 +123,11 @@ pub struct StanceParams {
     pub adaptive_max_rad_s: f64,
     /// Adaptive: time constant of the running median, s.
     pub adaptive_tau_s: f64,
+    /// Adaptive: a sample is at rest when C is below this factor times the lowest C within
+    /// `adaptive_lag_s` around it (the bottom of its valley), bounded by the limits above.
+    pub adaptive_valley_factor: f64,
+    /// Adaptive: half-width of the look-around window, s (the detector's latency).
+    pub adaptive_lag_s: f64,
     /// A stance phase shorter than this is ignored, s.
     pub min_stance_s: f64,
     /// Two stance phases separated by less swing than this are merged, s.
@@ -142,6 +147,8 @@ impl Default for StanceParams {
             adaptive_min_rad_s: 0.6,
             adaptive_max_rad_s: 3.0,
             adaptive_tau_s: 2.0,
+            adaptive_valley_factor: 3.0,
+            adaptive_lag_s: 0.25,
             min_stance_s: 0.02,
             min_swing_s: 0.3,
         }
@@ -325,6 +332,8 @@ impl NavConfig {
         positive("stance_params.adaptive_min_rad_s", s.adaptive_min_rad_s)?;
         positive("stance_params.adaptive_max_rad_s", s.adaptive_max_rad_s)?;
         positive("stance_params.adaptive_tau_s", s.adaptive_tau_s)?;
+        positive("stance_params.adaptive_valley_factor", s.adaptive_valley_factor)?;
+        positive("stance_params.adaptive_lag_s", s.adaptive_lag_s)?;
         positive("stance_params.min_stance_s", s.min_stance_s)?;
         positive("stance_params.min_swing_s", s.min_swing_s)?;
         positive("calib.min_still_s", self.calib.min_still_s)?;

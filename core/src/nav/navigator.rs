@@ -68,6 +68,8 @@ pub struct Navigator {
     strides: u32,
     /// Track in the navigation frame (rotated on output).
     track_nav: Vec<(f64, Vector3<f64>, f64, Matrix3<f64>)>,
+    /// Samples the stance detector has decided (reused buffer).
+    decided: Vec<(ImuSample, bool)>,
 }
 
 fn rot_z(a: f64) -> Matrix3<f64> {
@@ -105,6 +107,7 @@ impl Navigator {
             distance_m: 0.0,
             strides: 0,
             track_nav: Vec::new(),
+            decided: Vec::with_capacity(4),
         })
     }
 
@@ -192,10 +195,21 @@ impl Navigator {
                 return Ok(());
             }
         }
-        self.step(s, out)
+        let mut decided = std::mem::take(&mut self.decided);
+        if let Some(run) = self.run.as_mut() {
+            run.det.push(s, &mut decided);
+        }
+        let mut result = Ok(());
+        for (smp, still) in decided.drain(..) {
+            if result.is_ok() {
+                result = self.step(&smp, still, out);
+            }
+        }
+        self.decided = decided;
+        result
     }
 
-    fn step(&mut self, s: &ImuSample, out: &mut Vec<NavEvent>) -> Result<(), NavError> {
+    fn step(&mut self, s: &ImuSample, still: bool, out: &mut Vec<NavEvent>) -> Result<(), NavError> {
         let cfg = &self.cfg;
         let Some(run) = self.run.as_mut() else {
             return Ok(());
@@ -209,7 +223,6 @@ impl Navigator {
         } else if dt < 3.0 * run.nominal_dt {
             run.nominal_dt += (dt - run.nominal_dt) * 0.01;
         }
-        let still = run.det.push(s);
         // Later still periods re-estimate the calibration.
         if let Some(c) = run.recal.push(s) {
             run.det.recalibrate(&c);
@@ -382,6 +395,15 @@ impl Navigator {
                     });
                 }
             }
+        }
+        // The detector's look-ahead: decide and navigate what is still waiting.
+        let mut decided = std::mem::take(&mut self.decided);
+        if let Some(run) = self.run.as_mut() {
+            run.det.flush(&mut decided);
+        }
+        let mut sink = Vec::new();
+        for (smp, still) in decided.drain(..) {
+            self.step(&smp, still, &mut sink)?;
         }
         // A trip that ends standing still closes its last stance phase.
         if let Some(run) = self.run.as_mut() {

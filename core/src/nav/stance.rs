@@ -144,6 +144,11 @@ pub struct StanceDetector {
     last_stat: f64,
     imu_stance: bool,
     last_t: Option<f64>,
+    // Adaptive look-ahead.
+    lag_n: u64,
+    next_idx: u64,
+    mins: VecDeque<(u64, f64)>,
+    pending: VecDeque<(u64, ImuSample, f64, f64, bool)>,
 }
 
 impl StanceDetector {
@@ -174,6 +179,10 @@ impl StanceDetector {
             last_stat: 0.0,
             imu_stance: true,
             last_t: None,
+            lag_n: (params.adaptive_lag_s / period).round() as u64,
+            next_idx: 0,
+            mins: VecDeque::new(),
+            pending: VecDeque::new(),
         }
     }
 
@@ -192,7 +201,8 @@ impl StanceDetector {
         self.last_stat
     }
 
-    /// The adaptive detector's current threshold on `C = shoe_sigma_gyro * sqrt(T)`, rad/s.
+    /// The adaptive detector's current upper bound (cap) of the threshold on
+    /// `C = shoe_sigma_gyro * sqrt(T)`, rad/s.
     pub fn threshold(&self) -> f64 {
         self.threshold
     }
@@ -227,8 +237,54 @@ impl StanceDetector {
         Some((ok(&self.heel) && self.heel.pressed) || (ok(&self.toe) && self.toe.pressed))
     }
 
-    /// Feeds one sample; true when the foot is at rest.
-    pub fn push(&mut self, s: &ImuSample) -> bool {
+    /// Feeds one sample; appends to `out` the samples whose decision is now final, each with
+    /// `true` when the foot is at rest. The fixed detectors decide at once; `adaptive` decides
+    /// `adaptive_lag_s` later (it looks at the valley of the statistic around each sample).
+    pub fn push(&mut self, s: &ImuSample, out: &mut Vec<(ImuSample, bool)>) {
+        let (still, c, cap, pressed) = self.classify(s);
+        if self.kind != StanceKind::Adaptive || self.lag_n == 0 {
+            out.push((*s, still));
+            return;
+        }
+        let idx = self.next_idx;
+        self.next_idx += 1;
+        while self.mins.back().is_some_and(|&(_, v)| v >= c) {
+            self.mins.pop_back();
+        }
+        self.mins.push_back((idx, c));
+        self.pending.push_back((idx, *s, c, cap, pressed));
+        while self.pending.front().is_some_and(|p| idx >= p.0 + self.lag_n) {
+            self.decide_front(out);
+        }
+    }
+
+    /// Decides every sample still waiting (end of the recording).
+    pub fn flush(&mut self, out: &mut Vec<(ImuSample, bool)>) {
+        while !self.pending.is_empty() {
+            self.decide_front(out);
+        }
+    }
+
+    fn decide_front(&mut self, out: &mut Vec<(ImuSample, bool)>) {
+        let Some((m, s, c, cap, pressed)) = self.pending.pop_front() else {
+            return;
+        };
+        while self
+            .mins
+            .front()
+            .is_some_and(|&(i, _)| i + self.lag_n < m)
+        {
+            self.mins.pop_front();
+        }
+        let local_min = self.mins.front().map_or(c, |&(_, v)| v);
+        let thr = (self.p.adaptive_valley_factor * local_min)
+            .max(self.p.adaptive_min_rad_s)
+            .min(cap);
+        out.push((s, c < thr && pressed));
+    }
+
+    /// The causal part: (decision of the fixed detectors, statistic C, adaptive cap, FSR gate).
+    fn classify(&mut self, s: &ImuSample) -> (bool, f64, f64, bool) {
         let dt = self.last_t.map_or(0.0, |t| (s.t_s - t).max(0.0));
         self.last_t = Some(s.t_s);
         let w = self.calib.correct_gyro(s.gyro_rad_s, false);
@@ -255,6 +311,7 @@ impl StanceDetector {
         let imu_still = match self.kind {
             StanceKind::Accel | StanceKind::Fsr => thesis_a,
             StanceKind::Shoe => stat < self.p.shoe_threshold,
+            // Causal stand-in (FSR stuck detection only); the decision is made with the lag.
             StanceKind::Adaptive => c < self.threshold,
         };
         let still = match self.kind {
@@ -267,6 +324,6 @@ impl StanceDetector {
             self.toe.stances_since_toggle += 1;
         }
         self.imu_stance = imu_still;
-        still
+        (still, c, self.threshold, pressed.unwrap_or(true))
     }
 }
