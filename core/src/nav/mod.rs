@@ -21,3 +21,7 @@ pub use config::{NavConfig, StanceKind};
 pub use error::NavError;
 pub use navigator::{navigate, Navigator};
 pub use output::{Method, NavEvent, NavSummary, StrideRecord};
+pub mod steps;
+pub mod thesis;
+pub mod tilt;
+pub mod wiener;
