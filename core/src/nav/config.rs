@@ -144,11 +144,11 @@ impl Default for StanceParams {
             shoe_sigma_gyro_rad_s: 0.2,
             shoe_threshold: 25.0,
             adaptive_ratio: 0.5,
-            adaptive_min_rad_s: 0.6,
+            adaptive_min_rad_s: 0.3,
             adaptive_max_rad_s: 3.0,
             adaptive_tau_s: 2.0,
-            adaptive_valley_factor: 3.0,
-            adaptive_lag_s: 0.25,
+            adaptive_valley_factor: 2.0,
+            adaptive_lag_s: 0.55,
             min_stance_s: 0.02,
             min_swing_s: 0.3,
         }
@@ -332,7 +332,10 @@ impl NavConfig {
         positive("stance_params.adaptive_min_rad_s", s.adaptive_min_rad_s)?;
         positive("stance_params.adaptive_max_rad_s", s.adaptive_max_rad_s)?;
         positive("stance_params.adaptive_tau_s", s.adaptive_tau_s)?;
-        positive("stance_params.adaptive_valley_factor", s.adaptive_valley_factor)?;
+        positive(
+            "stance_params.adaptive_valley_factor",
+            s.adaptive_valley_factor,
+        )?;
         positive("stance_params.adaptive_lag_s", s.adaptive_lag_s)?;
         positive("stance_params.min_stance_s", s.min_stance_s)?;
         positive("stance_params.min_swing_s", s.min_swing_s)?;

@@ -20,6 +20,8 @@ use super::ekf::{attitude_from_gravity, wrap_pi, Ekf, POS};
 use super::error::NavError;
 use super::output::{Method, NavEvent, NavSummary, StrideRecord};
 use super::stance::StanceDetector;
+use super::steps::{StepDetectorConfig, StepLengthModel, StepNav};
+use super::thesis::{ThesisIns, ThesisMethod};
 use crate::types::ImuSample;
 use nalgebra::{Matrix3, Vector3};
 
@@ -70,6 +72,10 @@ pub struct Navigator {
     track_nav: Vec<(f64, Vector3<f64>, f64, Matrix3<f64>)>,
     /// Samples the stance detector has decided (reused buffer).
     decided: Vec<(ImuSample, bool)>,
+    /// The thesis's INS (methods 1-6), driven by our stance flag, once calibrated.
+    thesis: Option<ThesisIns>,
+    /// The step-counting methods (no calibration needed).
+    steps: Option<StepNav>,
 }
 
 fn rot_z(a: f64) -> Matrix3<f64> {
@@ -81,14 +87,25 @@ impl Navigator {
     /// A navigator with the given configuration.
     pub fn new(cfg: NavConfig) -> Result<Navigator, NavError> {
         cfg.validate()?;
-        match cfg.method {
-            Method::Ekf | Method::EkfSmoothed => {}
-            m => {
-                return Err(NavError::MethodUnavailable {
-                    method: m.name(),
-                    reason: "not wired into the navigator yet",
-                })
-            }
+        let steps = match cfg.method {
+            Method::StepsZhao => Some(StepLengthModel::Zhao {
+                height_m: cfg.height_m,
+            }),
+            Method::StepsThesis => Some(StepLengthModel::Thesis {
+                height_m: cfg.height_m,
+            }),
+            Method::StepsCalibrated => Some(StepLengthModel::Calibrated {
+                a_m: cfg.step.calibrated_a_m,
+                b_m_s: cfg.step.calibrated_b_m_s,
+            }),
+            _ => None,
+        }
+        .map(|m| StepNav::new(m, StepDetectorConfig::default()));
+        if cfg.method == Method::EkfSmoothed {
+            return Err(NavError::MethodUnavailable {
+                method: cfg.method.name(),
+                reason: "the smoother is not built yet",
+            });
         }
         let calibrator = StillCalibrator::new(
             cfg.calib.min_still_s,
@@ -108,6 +125,8 @@ impl Navigator {
             strides: 0,
             track_nav: Vec::new(),
             decided: Vec::with_capacity(4),
+            thesis: None,
+            steps,
         })
     }
 
@@ -141,6 +160,9 @@ impl Navigator {
         } else {
             0.01
         };
+        if let Some(m) = ThesisMethod::from_method(self.cfg.method) {
+            self.thesis = Some(ThesisIns::new(m, &calib));
+        }
         out.push(NavEvent::Calibrated(calib.clone()));
         self.track_nav
             .push((calib.still_to_s, Vector3::zeros(), 0.0, Matrix3::zeros()));
@@ -187,6 +209,10 @@ impl Navigator {
         if self.first_t.is_none() {
             self.first_t = Some(s.t_s);
         }
+        if let Some(st) = self.steps.as_mut() {
+            out.extend(st.push(s));
+            return Ok(());
+        }
         if self.run.is_none() {
             if let Some(c) = self.calibrator.push(s) {
                 self.start(c, out);
@@ -209,7 +235,26 @@ impl Navigator {
         result
     }
 
-    fn step(&mut self, s: &ImuSample, still: bool, out: &mut Vec<NavEvent>) -> Result<(), NavError> {
+    fn step(
+        &mut self,
+        s: &ImuSample,
+        still: bool,
+        out: &mut Vec<NavEvent>,
+    ) -> Result<(), NavError> {
+        if let Some(ins) = self.thesis.as_mut() {
+            let before = ins.strides();
+            ins.push(s, still);
+            if ins.strides() > before {
+                if let Some(r) = ins.track().last() {
+                    out.push(NavEvent::Stride(*r));
+                }
+                out.push(NavEvent::Step {
+                    t_s: s.t_s,
+                    steps: 2 * ins.strides(),
+                });
+            }
+            return Ok(());
+        }
         let cfg = &self.cfg;
         let Some(run) = self.run.as_mut() else {
             return Ok(());
@@ -377,6 +422,11 @@ impl Navigator {
 
     /// Ends the trip and returns its summary.
     pub fn finish(mut self) -> Result<NavSummary, NavError> {
+        if let Some(st) = self.steps.take() {
+            let mut sm = st.finish();
+            sm.skipped_samples = self.skipped;
+            return Ok(sm);
+        }
         if self.run.is_none() {
             match self.calibrator.current() {
                 Some(c) => {
@@ -404,6 +454,11 @@ impl Navigator {
         let mut sink = Vec::new();
         for (smp, still) in decided.drain(..) {
             self.step(&smp, still, &mut sink)?;
+        }
+        if let Some(ins) = self.thesis.take() {
+            let mut sm = ins.summary();
+            sm.skipped_samples += self.skipped;
+            return Ok(sm);
         }
         // A trip that ends standing still closes its last stance phase.
         if let Some(run) = self.run.as_mut() {

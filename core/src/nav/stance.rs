@@ -253,7 +253,11 @@ impl StanceDetector {
         }
         self.mins.push_back((idx, c));
         self.pending.push_back((idx, *s, c, cap, pressed));
-        while self.pending.front().is_some_and(|p| idx >= p.0 + self.lag_n) {
+        while self
+            .pending
+            .front()
+            .is_some_and(|p| idx >= p.0 + self.lag_n)
+        {
             self.decide_front(out);
         }
     }
@@ -269,11 +273,7 @@ impl StanceDetector {
         let Some((m, s, c, cap, pressed)) = self.pending.pop_front() else {
             return;
         };
-        while self
-            .mins
-            .front()
-            .is_some_and(|&(i, _)| i + self.lag_n < m)
-        {
+        while self.mins.front().is_some_and(|&(i, _)| i + self.lag_n < m) {
             self.mins.pop_front();
         }
         let local_min = self.mins.front().map_or(c, |&(_, v)| v);
