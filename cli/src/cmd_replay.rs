@@ -33,7 +33,7 @@ pub struct Args {
 
 /// Runs `plasys replay`.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let rec = load_recording(&args.file, &args.import)?;
+    let rec = load_recording(&args.file, &args.import)?.recording;
     let mut cfg = NavConfig {
         method: args.method,
         stance: args.stance,

@@ -1,25 +1,223 @@
-//! The simulator part of `plasys eval` (waits for core::sim).
+//! The simulator part of `plasys eval`: the thesis's protocol (20 straight 10 m walks at each
+//! of slow, normal and fast, every method) and longer walks (turns, loop, stairs, running).
 
-use plasys_core::nav::NavConfig;
+use indicatif::{ProgressBar, ProgressStyle};
+use plasys_core::nav::thesis::ThesisMethod;
+use plasys_core::nav::{navigate, Method, NavConfig, StanceKind};
+use plasys_core::sim::{simulate, Gait, Scenario, WalkSpec};
 use serde::Serialize;
+
+/// Walks per gait in the thesis protocol.
+pub const WALKS_PER_GAIT: u64 = 20;
+
+/// One method at one gait over the protocol's walks.
+#[derive(Debug, Clone, Serialize)]
+pub struct ProtocolCell {
+    /// Method name.
+    pub method: String,
+    /// Gait.
+    pub gait: String,
+    /// Mean absolute distance error, % of the true distance.
+    pub mean_abs_distance_error_pct: f64,
+    /// Walks whose stride count was exact.
+    pub exact_strides: u32,
+    /// Walks run.
+    pub walks: u32,
+    /// Walks that failed (error), not included in the mean.
+    pub failed: u32,
+    /// The thesis's figure for this method (Table 15, all gaits), %.
+    pub thesis_pct: Option<f64>,
+}
+
+/// One longer simulated walk.
+#[derive(Debug, Clone, Serialize)]
+pub struct LongWalk {
+    /// Scenario name.
+    pub scenario: String,
+    /// Gait.
+    pub gait: String,
+    /// Method.
+    pub method: String,
+    /// True distance, m.
+    pub truth_distance_m: f64,
+    /// Our distance, m.
+    pub distance_m: f64,
+    /// Signed distance error, %.
+    pub distance_error_pct: f64,
+    /// Horizontal end-position error, % of the true distance (loop closure for the loop).
+    pub end_error_pct_of_distance: f64,
+    /// Stride count error (ours - truth).
+    pub stride_count_error: i64,
+}
 
 /// Simulator results.
 #[derive(Debug, Clone, Serialize, Default)]
 pub struct SimResults {
-    /// Why nothing was measured, if so.
-    pub note: Option<String>,
+    /// The thesis protocol: one cell per method and gait.
+    pub protocol: Vec<ProtocolCell>,
+    /// Longer walks.
+    pub long_walks: Vec<LongWalk>,
+}
+
+const GAITS: [Gait; 3] = [Gait::Slow, Gait::Normal, Gait::Fast];
+
+fn methods() -> Vec<Method> {
+    let mut m: Vec<Method> = Method::ALL
+        .into_iter()
+        .filter(|m| *m != Method::EkfSmoothed)
+        .collect();
+    m.sort_by_key(|m| if *m == Method::Ekf { 0 } else { 1 });
+    m
 }
 
 /// Runs the simulated protocol.
-pub fn evaluate(_cfg: &NavConfig, _quiet: bool) -> anyhow::Result<SimResults> {
-    Ok(SimResults {
-        note: Some("the simulator is not on this branch yet".into()),
-    })
+pub fn evaluate(cfg: &NavConfig, quiet: bool) -> anyhow::Result<SimResults> {
+    let mut out = SimResults::default();
+    let ms = methods();
+    let total = GAITS.len() as u64 * WALKS_PER_GAIT + 5;
+    let pb = if quiet {
+        ProgressBar::hidden()
+    } else {
+        let pb = ProgressBar::new(total);
+        if let Ok(st) = ProgressStyle::with_template("{bar:30} {pos}/{len} simulated walks {msg}") {
+            pb.set_style(st);
+        }
+        pb
+    };
+    for (gi, gait) in GAITS.into_iter().enumerate() {
+        // sums per method: (sum abs err, exact, n, failed)
+        let mut acc = vec![(0.0f64, 0u32, 0u32, 0u32); ms.len()];
+        for k in 0..WALKS_PER_GAIT {
+            pb.set_message(format!("{gait} #{k}"));
+            let seed = 1000 * (gi as u64 + 1) + k;
+            let walk = simulate(&WalkSpec::new(Scenario::Straight, 10.0, gait, seed))?;
+            let truth = walk.truth.distance_m;
+            for (mi, m) in ms.iter().enumerate() {
+                let c = NavConfig {
+                    method: *m,
+                    height_m: walk.truth.height_m,
+                    ..cfg.clone()
+                };
+                match navigate(&c, &walk.samples) {
+                    Ok(s) => {
+                        acc[mi].0 += 100.0 * ((s.distance_m - truth) / truth).abs();
+                        if s.strides == walk.truth.strides {
+                            acc[mi].1 += 1;
+                        }
+                        acc[mi].2 += 1;
+                    }
+                    Err(_) => acc[mi].3 += 1,
+                }
+            }
+            pb.inc(1);
+        }
+        for (mi, m) in ms.iter().enumerate() {
+            let (sum, exact, n, failed) = acc[mi];
+            out.protocol.push(ProtocolCell {
+                method: m.name().into(),
+                gait: gait.to_string(),
+                mean_abs_distance_error_pct: if n > 0 { sum / n as f64 } else { f64::NAN },
+                exact_strides: exact,
+                walks: n,
+                failed,
+                thesis_pct: ThesisMethod::from_method(*m).and_then(|t| t.thesis_error_pct()),
+            });
+        }
+    }
+    let long = [
+        (Scenario::Turns, 100.0, Gait::Normal, 7001u64),
+        (Scenario::Loop, 60.0, Gait::Normal, 7002),
+        (Scenario::Stairs, 12.0, Gait::Normal, 7003),
+        (Scenario::Straight, 100.0, Gait::Run, 7004),
+        (Scenario::Loop, 60.0, Gait::Fast, 7005),
+    ];
+    for (sc, d, gait, seed) in long {
+        pb.set_message(format!("{sc} {d} m {gait}"));
+        let walk = simulate(&WalkSpec::new(sc, d, gait, seed))?;
+        let truth = walk.truth.distance_m;
+        let tr = walk.truth.displacement_m;
+        for m in [Method::Ekf, Method::KalmanZuptAupt, Method::StepsThesis] {
+            let c = NavConfig {
+                method: m,
+                height_m: walk.truth.height_m,
+                ..cfg.clone()
+            };
+            if let Ok(s) = navigate(&c, &walk.samples) {
+                // Our frame has the first stride along +east; compare the end-point error in a
+                // rotation-free way for the loop (closure) and by distance from the start
+                // otherwise.
+                let ours_d = s.final_position_m[0].hypot(s.final_position_m[1]);
+                let true_d = tr[0].hypot(tr[1]);
+                let end_err = if sc == Scenario::Loop {
+                    ours_d
+                } else {
+                    (ours_d - true_d).abs()
+                };
+                out.long_walks.push(LongWalk {
+                    scenario: sc.to_string(),
+                    gait: gait.to_string(),
+                    method: m.name().into(),
+                    truth_distance_m: truth,
+                    distance_m: s.distance_m,
+                    distance_error_pct: 100.0 * (s.distance_m - truth) / truth,
+                    end_error_pct_of_distance: 100.0 * end_err / truth,
+                    stride_count_error: s.strides as i64 - walk.truth.strides as i64,
+                });
+            }
+        }
+        pb.inc(1);
+    }
+    pb.finish_and_clear();
+    let _ = StanceKind::Adaptive;
+    Ok(out)
 }
 
 /// Prints the tables.
 pub fn print(r: &SimResults) {
-    if let Some(n) = &r.note {
-        println!("simulator: {n}");
+    println!("== Simulator: the thesis's protocol (20 straight 10 m walks per gait) ==");
+    println!("  mean |distance error| %, exact stride counts in brackets; thesis Table 15 beside");
+    println!(
+        "  {:<22} {:>14} {:>14} {:>14} {:>10}",
+        "method", "slow", "normal", "fast", "thesis"
+    );
+    let mut names: Vec<&str> = r.protocol.iter().map(|c| c.method.as_str()).collect();
+    names.dedup();
+    for name in names {
+        let mut line = format!("  {name:<22}");
+        let mut thesis = None;
+        for g in GAITS {
+            if let Some(c) = r
+                .protocol
+                .iter()
+                .find(|c| c.method == name && c.gait == g.to_string())
+            {
+                line += &format!(
+                    " {:>7.2} ({:>2}/{:<2})",
+                    c.mean_abs_distance_error_pct, c.exact_strides, c.walks
+                );
+                thesis = c.thesis_pct;
+            }
+        }
+        line += &match thesis {
+            Some(t) => format!(" {t:>9.3}%"),
+            None => "         -".into(),
+        };
+        println!("{line}");
+    }
+    println!("  (thesis per gait for ZUPT+AUPT: 13.7 slow, 8.1 normal, 5.9 fast; best 8.172% with force-sensor stance)");
+    println!("== Simulator: longer walks ==");
+    println!("  scenario  gait    method              truth_m  ours_m   err%   end_err%  strides");
+    for w in &r.long_walks {
+        println!(
+            "  {:<9} {:<7} {:<18} {:>8.2} {:>7.2} {:>+6.2} {:>9.2} {:>+8}",
+            w.scenario,
+            w.gait,
+            w.method,
+            w.truth_distance_m,
+            w.distance_m,
+            w.distance_error_pct,
+            w.end_error_pct_of_distance,
+            w.stride_count_error
+        );
     }
 }

@@ -113,6 +113,8 @@ pub struct Ekf {
     r_zupt: f64,
     r_zaru: f64,
     zupt_lever_m: f64,
+    /// Previous bias-corrected rate and navigation-frame acceleration (trapezoid rule).
+    prev: Option<(Vector3<f64>, Vector3<f64>)>,
 }
 
 impl Ekf {
@@ -154,6 +156,7 @@ impl Ekf {
             r_zupt: params.zupt_sigma_m_s.powi(2),
             r_zaru: params.zaru_sigma_rad_s.powi(2),
             zupt_lever_m: params.zupt_lever_m,
+            prev: None,
         }
     }
 
@@ -167,13 +170,24 @@ impl Ekf {
     ) -> Transition {
         let w = gyro - self.x.gyro_bias_rad_s;
         let f = accel - self.x.accel_bias_mps2;
-        self.x.att *= UnitQuaternion::from_scaled_axis(w * dt_s);
+        // Trapezoid rule (thesis 6.2.2.2) for the rate: the mean of this and the previous
+        // sample over the step, so that the attitude does not lead by half a sample.
+        let w_step = match self.prev {
+            Some((w0, _)) => (w0 + w) * 0.5,
+            None => w,
+        };
+        self.x.att *= UnitQuaternion::from_scaled_axis(w_step * dt_s);
         // The sample's specific force belongs to the attitude at its own time (end of the step).
         let r_mid = self.x.att.to_rotation_matrix().into_inner();
         let f_n = r_mid * f;
         let a_n = f_n - self.gravity;
+        let a_step = match self.prev {
+            Some((_, a0)) => (a0 + a_n) * 0.5,
+            None => a_n,
+        };
+        self.prev = Some((w, a_n));
         let v_old = self.x.vel_m_s;
-        self.x.vel_m_s += a_n * dt_s;
+        self.x.vel_m_s += a_step * dt_s;
         self.x.pos_m += (v_old + self.x.vel_m_s) * (0.5 * dt_s);
 
         let tr = Transition {
@@ -298,6 +312,7 @@ impl Ekf {
 
     /// Sets the velocity to zero with the given uncertainty (after a gap).
     pub fn reset_velocity(&mut self, sigma_m_s: f64) {
+        self.prev = None;
         self.x.vel_m_s = Vector3::zeros();
         for i in 0..N {
             for j in VEL..VEL + 3 {
