@@ -1,0 +1,193 @@
+//! Behaviour of the streaming navigator that a user relies on: accuracy on simulated walks,
+//! streaming = batch, gaps and bad samples, rate independence, every method dispatches.
+
+use plasys_core::nav::{navigate, Method, NavConfig, NavError, NavEvent, Navigator, StanceKind};
+use plasys_core::sim::{simulate, Gait, Scenario, WalkSpec};
+use plasys_core::ImuSample;
+
+fn walk(
+    scenario: Scenario,
+    d: f64,
+    gait: Gait,
+    seed: u64,
+    rate_hz: f64,
+) -> plasys_core::sim::SimWalk {
+    let mut spec = WalkSpec::new(scenario, d, gait, seed);
+    spec.rate_hz = rate_hz;
+    simulate(&spec).expect("valid spec")
+}
+
+#[test]
+fn ekf_on_simulated_straight_walks_counts_every_stride_and_measures_distance() {
+    for (i, gait) in [Gait::Slow, Gait::Normal, Gait::Fast, Gait::Run]
+        .into_iter()
+        .enumerate()
+    {
+        let w = walk(Scenario::Straight, 10.0, gait, 40 + i as u64, 100.0);
+        let s = navigate(&NavConfig::default(), &w.samples).expect("navigates");
+        assert_eq!(s.strides, w.truth.strides, "{gait}: stride count");
+        let err = (s.distance_m - w.truth.distance_m).abs() / w.truth.distance_m;
+        assert!(
+            err < 0.05,
+            "{gait}: distance {} vs {}",
+            s.distance_m,
+            w.truth.distance_m
+        );
+        // First stride defines +east: the end of a straight walk lies near the +east axis.
+        let [e, n, _] = s.final_position_m;
+        assert!(e > 9.0 && n.abs() < 1.0, "{gait}: end at [{e}, {n}]");
+    }
+}
+
+#[test]
+fn ideal_signals_give_an_almost_exact_distance() {
+    let mut spec = WalkSpec::new(Scenario::Straight, 10.0, Gait::Normal, 3);
+    spec.sensor_errors = false;
+    let w = simulate(&spec).expect("valid spec");
+    let s = navigate(&NavConfig::default(), &w.samples).expect("navigates");
+    let err = (s.distance_m - w.truth.distance_m).abs() / w.truth.distance_m;
+    assert!(
+        err < 0.005,
+        "distance {} vs {}",
+        s.distance_m,
+        w.truth.distance_m
+    );
+}
+
+#[test]
+fn streaming_equals_batch_and_emits_events_in_order() {
+    let w = walk(Scenario::Turns, 30.0, Gait::Normal, 9, 100.0);
+    let cfg = NavConfig::default();
+    let batch = navigate(&cfg, &w.samples).expect("batch");
+    let mut nav = Navigator::new(cfg).expect("config");
+    let mut events = Vec::new();
+    for s in &w.samples {
+        nav.push(s, &mut events).expect("push");
+    }
+    let stream = nav.finish().expect("finish");
+    assert_eq!(batch, stream);
+    assert!(matches!(events.first(), Some(NavEvent::Calibrated(_))));
+    let strides = events
+        .iter()
+        .filter(|e| matches!(e, NavEvent::Stride(_)))
+        .count() as u32;
+    // The last stance closes at finish (no event), every other stride is announced.
+    assert!(
+        strides + 1 >= stream.strides && strides <= stream.strides,
+        "{strides} events vs {}",
+        stream.strides
+    );
+    let mut last_t = f64::NEG_INFINITY;
+    for e in &events {
+        if let NavEvent::StanceStart { t_s } | NavEvent::StanceEnd { t_s } = e {
+            assert!(*t_s >= last_t, "stance events out of order");
+            last_t = *t_s;
+        }
+    }
+    for r in &stream.track {
+        assert!(r.sigma_m.iter().all(|v| v.is_finite() && *v >= 0.0));
+    }
+}
+
+#[test]
+fn non_finite_and_repeated_samples_are_skipped_and_counted() {
+    let w = walk(Scenario::Straight, 10.0, Gait::Normal, 11, 100.0);
+    let mut samples = w.samples.clone();
+    let n = samples.len();
+    samples[n / 2].accel_mps2[0] = f64::NAN;
+    samples[n / 3].gyro_rad_s[2] = f64::INFINITY;
+    let dup = samples[n / 4];
+    samples.insert(n / 4, dup);
+    let clean = navigate(&NavConfig::default(), &w.samples).expect("clean");
+    let s = navigate(&NavConfig::default(), &samples).expect("dirty");
+    assert_eq!(s.skipped_samples, 3);
+    assert!(s.distance_m.is_finite() && s.final_position_m.iter().all(|v| v.is_finite()));
+    assert_eq!(s.strides, clean.strides);
+    assert!((s.distance_m - clean.distance_m).abs() < 0.3);
+}
+
+#[test]
+fn a_link_gap_is_not_integrated_across_and_is_counted() {
+    let w = walk(Scenario::Straight, 20.0, Gait::Normal, 12, 100.0);
+    // Drop 3 s of samples in the middle of the walk (a BLE disconnect).
+    let t_mid = w.truth.duration_s / 2.0;
+    let samples: Vec<ImuSample> = w
+        .samples
+        .iter()
+        .copied()
+        .filter(|s| s.t_s < t_mid || s.t_s > t_mid + 3.0)
+        .collect();
+    let s = navigate(&NavConfig::default(), &samples).expect("navigates");
+    assert!(s.gap_s > 2.9 && s.gap_s < 3.2, "gap {}", s.gap_s);
+    assert!(s.final_position_m.iter().all(|v| v.is_finite()));
+    // Held, not integrated: the distance is what was walked outside the gap, never more.
+    assert!(
+        s.distance_m < w.truth.distance_m * 1.05,
+        "distance {}",
+        s.distance_m
+    );
+    assert!(
+        s.distance_m > w.truth.distance_m * 0.5,
+        "distance {}",
+        s.distance_m
+    );
+}
+
+#[test]
+fn strides_are_exact_at_100_and_400_hz_with_the_same_defaults() {
+    for rate in [100.0, 200.0, 400.0] {
+        let w = walk(Scenario::Straight, 10.0, Gait::Fast, 21, rate);
+        let s = navigate(&NavConfig::default(), &w.samples).expect("navigates");
+        assert_eq!(s.strides, w.truth.strides, "{rate} Hz");
+    }
+}
+
+#[test]
+fn every_stance_detector_and_method_runs() {
+    let w = walk(Scenario::Straight, 10.0, Gait::Normal, 31, 100.0);
+    for stance in StanceKind::ALL {
+        let cfg = NavConfig {
+            stance,
+            ..NavConfig::default()
+        };
+        let s = navigate(&cfg, &w.samples).expect("navigates");
+        assert!(s.strides > 0, "{stance}: no strides");
+    }
+    for m in Method::ALL {
+        let cfg = NavConfig {
+            method: m,
+            ..NavConfig::default()
+        };
+        match navigate(&cfg, &w.samples) {
+            Ok(s) => assert!(s.distance_m.is_finite() && s.method == m, "{m}"),
+            Err(NavError::MethodUnavailable { .. }) => assert_eq!(m, Method::EkfSmoothed),
+            Err(e) => panic!("{m}: {e}"),
+        }
+    }
+}
+
+#[test]
+fn a_recording_without_a_still_period_is_a_typed_error() {
+    let samples: Vec<ImuSample> = (0..300)
+        .map(|i| {
+            let t = i as f64 * 0.01;
+            ImuSample::new(
+                t,
+                [3.0 * (t * 20.0).sin(), 0.0, 9.8],
+                [0.0, 4.0 * (t * 17.0).cos(), 0.0],
+            )
+        })
+        .collect();
+    let e = navigate(&NavConfig::default(), &samples).expect_err("no still period");
+    assert!(matches!(e, NavError::NoStillPeriod { .. }), "{e}");
+}
+
+#[test]
+fn invalid_config_is_rejected_with_the_field_name() {
+    let mut cfg = NavConfig::default();
+    cfg.filter.zupt_sigma_m_s = -1.0;
+    match Navigator::new(cfg) {
+        Err(NavError::InvalidConfig { field, .. }) => assert_eq!(field, "filter.zupt_sigma_m_s"),
+        other => panic!("{other:?}"),
+    }
+}
