@@ -3,6 +3,8 @@
 //!
 //! `cargo bench -p plasys-storage` (criterion prints time per iteration and throughput).
 
+#![allow(missing_docs)] // criterion_group! generates an undocumented function
+
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion, Throughput};
 use plasys_core::nav::Method;
 use plasys_core::protocol::{DeviceInfo, Encoder, RawSample};
@@ -112,5 +114,9 @@ fn list(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, ingest, list);
+criterion_group! {
+    name = benches;
+    config = Criterion::default();
+    targets = ingest, list
+}
 criterion_main!(benches);
