@@ -348,6 +348,14 @@ impl Database {
             }
         }
         Ok(self.write(|tx| -> Result<i64> {
+            let taken: Option<i64> = tx
+                .query_row("SELECT id FROM users WHERE name = ?1", [name], |r| r.get(0))
+                .optional()?;
+            if taken.is_some() {
+                return Err(Error::InvalidInput(
+                    "a user with this name exists".to_owned(),
+                ));
+            }
             tx.execute(
                 "INSERT INTO users (name, height_m, created_at) VALUES (?1, ?2, ?3)",
                 params![name, height_m, created_at_unix_s],
