@@ -92,9 +92,11 @@ pub(crate) fn connect(path: &Path) -> Result<Connection> {
 fn configure(conn: &Connection) -> Result<()> {
     conn.busy_timeout(BUSY_TIMEOUT)?;
     conn.pragma_update(None, "foreign_keys", true)?;
-    // WAL + FULL: a commit is on disk when it returns (survives power loss, not only a kill).
-    // One commit per second of recording makes the fsync cost negligible.
-    conn.pragma_update(None, "synchronous", "FULL")?;
+    // WAL + NORMAL: a commit is in the WAL (the OS has it) when it returns, so it survives the
+    // process being killed at any moment; the WAL is fsynced at checkpoints, so a power cut
+    // may lose the last commits but never corrupts the file. FULL would fsync every commit,
+    // ~3 ms here, which caps bulk ingest (a commit per second of data) far below target.
+    conn.pragma_update(None, "synchronous", "NORMAL")?;
     Ok(())
 }
 
