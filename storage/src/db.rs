@@ -190,7 +190,7 @@ impl Database {
             conn,
             path: path.to_owned(),
         };
-        let n = db.recover_abandoned()?;
+        let n = db.recover_abandoned_inner()?;
         if n > 0 {
             tracing::info!(trips = n, "marked abandoned recordings as interrupted");
         }
@@ -252,7 +252,11 @@ impl Database {
 
     /// Marks trips left `recording` by a writer that is no longer alive as `interrupted`.
     /// Returns how many. Runs on every open; safe while live writers record (theirs are kept).
-    pub fn recover_abandoned(&mut self) -> Result<usize> {
+    pub fn recover_abandoned(&mut self) -> StorageResult<usize> {
+        Ok(self.recover_abandoned_inner()?)
+    }
+
+    fn recover_abandoned_inner(&mut self) -> Result<usize> {
         let candidates: Vec<(i64, Option<String>)> = {
             let mut stmt = self
                 .conn
@@ -288,7 +292,45 @@ impl Database {
             n += changed;
             tracing::info!(trip = id, "recording abandoned by its writer: interrupted");
         }
+        self.remove_orphan_locks();
         Ok(n)
+    }
+
+    /// Removes lock files of writers that died between taking their lock and inserting their
+    /// trip (no trip refers to them and nobody holds them).
+    fn remove_orphan_locks(&self) {
+        let (Some(dir), Some(file)) = (self.path.parent(), self.path.file_name()) else {
+            return;
+        };
+        let dir = if dir.as_os_str().is_empty() {
+            Path::new(".")
+        } else {
+            dir
+        };
+        let prefix = format!("{}.writer-", file.to_string_lossy());
+        let Ok(entries) = std::fs::read_dir(dir) else {
+            return;
+        };
+        for entry in entries.flatten() {
+            let name = entry.file_name().to_string_lossy().into_owned();
+            if !(name.starts_with(&prefix) && name.ends_with(".lock")) {
+                continue;
+            }
+            let referenced: rusqlite::Result<Option<i64>> = self
+                .conn
+                .query_row(
+                    "SELECT id FROM trips WHERE writer_lock = ?1",
+                    [&name],
+                    |r| r.get(0),
+                )
+                .optional();
+            if !matches!(referenced, Ok(None)) {
+                continue;
+            }
+            if let Ok(Some(lock)) = writer::WriterLock::try_acquire(&entry.path()) {
+                lock.release_and_remove();
+            }
+        }
     }
 
     /// Starts recording a trip: inserts the trip (state `recording`) and returns its writer,

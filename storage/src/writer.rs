@@ -37,7 +37,13 @@ impl WriterLock {
     pub(crate) fn try_acquire(path: &Path) -> Result<Option<WriterLock>> {
         let conn = Connection::open(path)?;
         conn.busy_timeout(Duration::ZERO)?;
-        match conn.execute_batch("PRAGMA locking_mode = EXCLUSIVE; BEGIN EXCLUSIVE;") {
+        // No journal: nothing is ever written to a lock file. Any step may find the file
+        // locked by its owner (busy): then somebody holds it.
+        let take = || -> rusqlite::Result<()> {
+            conn.pragma_update(None, "journal_mode", "OFF")?;
+            conn.execute_batch("PRAGMA locking_mode = EXCLUSIVE; BEGIN EXCLUSIVE;")
+        };
+        match take() {
             Ok(()) => Ok(Some(WriterLock {
                 conn,
                 path: path.to_owned(),

@@ -399,3 +399,32 @@ fn newer_schema_is_refused_and_untouched() {
     assert!(err.to_string().contains("newer version"), "{err}");
     assert_eq!(file_bytes(&path), before, "file was modified");
 }
+
+#[test]
+fn orphan_lock_files_are_removed_but_live_ones_kept() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let path = dir.path().join("plasys.db");
+    let mut db = Database::open(&path).expect("open");
+    let w = db.start_trip(&new_trip(1.7e9)).expect("start");
+    // A writer that died after taking its lock, before inserting its trip.
+    let orphan = dir.path().join("plasys.db.writer-1-2.lock");
+    std::fs::write(&orphan, b"").expect("orphan");
+    let unrelated = dir.path().join("other.lock");
+    std::fs::write(&unrelated, b"x").expect("unrelated");
+    let mut db2 = Database::open(&path).expect("reopen");
+    assert!(!orphan.exists(), "orphan lock removed");
+    assert!(unrelated.exists(), "foreign files are never touched");
+    assert_eq!(
+        db2.trip_row(w.trip_id()).expect("row").state,
+        TripState::Recording
+    );
+    let live: Vec<String> = std::fs::read_dir(dir.path())
+        .expect("dir")
+        .filter_map(|e| e.ok())
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with("plasys.db.writer-"))
+        .collect();
+    assert_eq!(live.len(), 1, "the live writer's lock stays: {live:?}");
+    drop(w);
+    assert_eq!(db2.recover_abandoned().expect("recover"), 0);
+}
