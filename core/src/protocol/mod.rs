@@ -19,13 +19,15 @@ pub mod notify;
 mod types;
 
 pub use convert::{SampleConverter, Saturation, SaturationCounts, SaturationLimits};
-pub use decoder::{decode_all, Decoder, DecoderStats, FrameError};
+pub use decoder::{decode_all, Decoder, DecoderStats, FrameError, DUPLICATE_WINDOW};
 pub use device_info::{DeviceInfoError, DEVICE_INFO_FIXED_LEN, MAX_MODEL_LEN, MAX_SAMPLE_RATE_HZ};
 pub use frame::{
     encode_frame, encode_frame_into, frame_crc, frame_len, EncodeError, Encoder, Frame,
     FLAG_BATTERY_LOW, FLAG_STREAM_START, MAX_FRAME_LEN, MAX_SAMPLES_PER_FRAME, MIN_FRAME_LEN,
 };
-pub use framelog::{replay, FrameLogError, FrameLogReader, FrameLogWriter, LogRecord};
+pub use framelog::{
+    is_frame_log, replay, FrameLogError, FrameLogReader, FrameLogWriter, LogRecord,
+};
 pub use notify::{notify_chunks, notify_chunks_per_frame, DEFAULT_MTU_PAYLOAD};
 pub use types::{DeviceInfo, RawSample};
 
