@@ -318,7 +318,8 @@ fn run_to(args: Args, out: &mut dyn Write) -> anyhow::Result<()> {
                     export::write_csv_samples(&samples.samples, &mut buf)?;
                 }
                 _ => {
-                    let input = export::load_input(&mut db, id, opts.track)?;
+                    let input =
+                        plasys_storage::reprocess::load_input_or_navigate(&mut db, id, &opts)?;
                     match format {
                         ExportFormat::Gpx => export::write_gpx(&input, &opts, &mut buf)?,
                         ExportFormat::GeoJson => export::write_geojson(&input, &opts, &mut buf)?,
@@ -345,7 +346,7 @@ fn run_to(args: Args, out: &mut dyn Write) -> anyhow::Result<()> {
                 track,
                 ..Default::default()
             };
-            let input = export::load_input(&mut db, id, opts.track)?;
+            let input = plasys_storage::reprocess::load_input_or_navigate(&mut db, id, &opts)?;
             plot::plot_to_file(&input.track, &out_file)?;
             writeln!(out, "wrote {}", out_file.display())?;
         }
@@ -355,12 +356,32 @@ fn run_to(args: Args, out: &mut dyn Write) -> anyhow::Result<()> {
             writeln!(out, "deleted trip {id}")?;
         }
         TripsCommand::Reprocess { id, method } => {
-            // Wired to plasys_core::nav::navigate once navigation is on main.
-            let _ = (id, method);
-            bail!("reprocess needs plasys_core::nav::navigate, which is not on main yet");
+            let mut db = open(args.db)?;
+            let cfg = plasys_storage::reprocess::config_for_trip(&mut db, id, method)?;
+            let r = plasys_storage::reprocess::reprocess(&mut db, id, &cfg, now_unix_s())?;
+            writeln!(
+                out,
+                "trip {id}: track #{} with {}: {:.2} m, {} strides, {} steps \
+                 ({} samples from {} frames, {} refused)",
+                r.track_id,
+                method,
+                r.summary.distance_m,
+                r.summary.strides,
+                r.summary.steps,
+                r.samples,
+                r.frames,
+                r.frame_errors
+            )?;
         }
     }
     Ok(())
+}
+
+fn now_unix_s() -> f64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_secs_f64())
+        .unwrap_or(0.0)
 }
 
 #[cfg(test)]
@@ -561,5 +582,54 @@ mod tests {
         assert!(parse_origin("95,0").is_err());
         assert!(parse_origin("a,b").is_err());
         assert!(parse_origin("1").is_err());
+    }
+
+    #[test]
+    fn reprocess_and_export_an_interrupted_simulated_trip() {
+        use plasys_core::sim::{simulate, Gait, Scenario, WalkSpec};
+        let sim = simulate(&WalkSpec::new(Scenario::Straight, 30.0, Gait::Normal, 3)).expect("sim");
+        let dir = tempfile::tempdir().expect("tempdir");
+        let path = dir.path().join("trips.db");
+        let id = {
+            let mut db = Database::open(&path).expect("open");
+            let mut w = db
+                .start_trip(&NewTrip {
+                    started_at_unix_s: 1.7e9,
+                    device: Some(sim.device_info.clone()),
+                    user: None,
+                    method: Method::Ekf,
+                })
+                .expect("start");
+            for (k, f) in sim.frames(10).iter().enumerate() {
+                w.push_frame(k as f64 * 0.1, f).expect("frame");
+            }
+            w.trip_id() // dropped unfinished: interrupted
+        };
+        // No stored track: plot and export navigate the frames on the fly.
+        let svg = dir.path().join("i.svg");
+        run_args(
+            &path,
+            &["plot", &id.to_string(), "--out", svg.to_str().expect("p")],
+        )
+        .expect("plot interrupted trip");
+        let csv = run_args(
+            &path,
+            &["export", &id.to_string(), "--format", "csv-samples"],
+        )
+        .expect("samples");
+        assert_eq!(csv.lines().count(), 1 + sim.raw.len());
+        let out =
+            run_args(&path, &["reprocess", &id.to_string(), "--method", "ekf"]).expect("reprocess");
+        assert!(out.contains("track #1 with ekf"), "{out}");
+        let show = run_args(&path, &["show", &id.to_string(), "--json"]).expect("show");
+        let v: serde_json::Value = serde_json::from_str(&show).expect("json");
+        assert_eq!(v["state"], "interrupted");
+        assert_eq!(v["tracks"][0]["source"], "reprocess");
+        let err = run_args(&path, &["reprocess", &id.to_string(), "--method", "bogus"])
+            .expect_err("bad method");
+        assert!(
+            format!("{err:#}").contains("unknown navigation method"),
+            "{err:#}"
+        );
     }
 }

@@ -782,7 +782,7 @@ type UserRow = (i64, String, Option<f64>, Option<String>, f64);
 
 const TRIP_SELECT: &str = "SELECT t.id, t.state, t.started_at, t.ended_at, t.method, t.distance_m,
         t.strides, t.steps, t.duration_s, t.final_e_m, t.final_n_m, t.final_u_m, t.gap_s,
-        d.device_id, t.user_ref
+        d.device_id, t.user_ref, t.skipped_samples
     FROM trips t LEFT JOIN devices d ON d.id = t.device_ref";
 
 /// Maps a row of [`TRIP_SELECT`]; the outer `Result` is SQLite's, the inner ours.
@@ -821,6 +821,7 @@ fn trip_row(r: &Row<'_>) -> rusqlite::Result<Result<TripRow>> {
         gap_s: r.get(12)?,
         device_id: r.get(13)?,
         user: r.get(14)?,
+        skipped_samples: count(r.get(15)?),
     }))
 }
 
@@ -860,7 +861,7 @@ pub(crate) fn gps_fixes_conn(conn: &Connection, id: TripId) -> Result<Vec<GpsFix
 }
 
 const TRACK_SELECT: &str = "SELECT id, trip_id, method, source, created_at, distance_m, strides,
-        steps, duration_s, final_e_m, final_n_m, final_u_m, gap_s FROM tracks";
+        steps, duration_s, final_e_m, final_n_m, final_u_m, gap_s, skipped_samples FROM tracks";
 
 fn track_info(r: &Row<'_>) -> rusqlite::Result<TrackInfo> {
     let count = |v: i64| u32::try_from(v.max(0)).unwrap_or(u32::MAX);
@@ -876,6 +877,7 @@ fn track_info(r: &Row<'_>) -> rusqlite::Result<TrackInfo> {
         duration_s: r.get(8)?,
         final_position_m: [r.get(9)?, r.get(10)?, r.get(11)?],
         gap_s: r.get(12)?,
+        skipped_samples: count(r.get(13)?),
     })
 }
 

@@ -91,6 +91,8 @@ pub struct TripRow {
     pub final_position_m: Option<[f64; 3]>,
     /// Time not integrated across (link gaps), s.
     pub gap_s: Option<f64>,
+    /// Samples navigation skipped (non-finite, time not advancing) (none until finished).
+    pub skipped_samples: Option<u32>,
     /// Shoe module id (16 hex digits), if known.
     pub device_id: Option<String>,
     /// User id, if any.
@@ -122,6 +124,8 @@ pub struct TrackInfo {
     pub final_position_m: [f64; 3],
     /// Gap time, s.
     pub gap_s: f64,
+    /// Samples navigation skipped.
+    pub skipped_samples: u32,
 }
 
 /// Everything about one trip except its bulk rows (frames, points).
@@ -165,7 +169,7 @@ impl Track {
             duration_s: self.info.duration_s,
             final_position_m: self.info.final_position_m,
             gap_s: self.info.gap_s,
-            skipped_samples: 0,
+            skipped_samples: self.info.skipped_samples,
             track: self.points.clone(),
         })
     }

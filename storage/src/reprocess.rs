@@ -5,9 +5,10 @@
 //! as a new track and the earlier tracks are kept.
 
 use crate::db::Database;
-use crate::error::{Error, StorageResult};
+use crate::error::{Error, Result, StorageResult};
 use crate::model::DecoderEvent;
-use crate::model::TripId;
+use crate::model::{Track, TrackId, TrackInfo, TripId};
+use plasys_core::nav::{self, NavConfig, NavSummary};
 use plasys_core::protocol::{Decoder, DeviceInfo, SampleConverter};
 use plasys_core::ImuSample;
 
@@ -25,6 +26,21 @@ pub struct DecodedTrip {
     /// What the decoder noticed (corrupt frames, sequence gaps, restarts), with the arrival
     /// time of the stored frame that revealed it.
     pub events: Vec<DecoderEvent>,
+}
+
+/// The result of [`reprocess`].
+#[derive(Clone, Debug)]
+pub struct Reprocessed {
+    /// The new track.
+    pub track_id: TrackId,
+    /// Its summary.
+    pub summary: NavSummary,
+    /// Samples navigated.
+    pub samples: usize,
+    /// Stored frames read.
+    pub frames: usize,
+    /// Frames the decoder refused.
+    pub frame_errors: usize,
 }
 
 /// Decodes a stored trip's raw frames with the device info stored with it.
@@ -64,4 +80,115 @@ pub fn decode_trip(db: &mut Database, trip: TripId) -> StorageResult<DecodedTrip
         frame_errors,
         events,
     })
+}
+
+fn navigate(cfg: &NavConfig, samples: &[ImuSample]) -> Result<NavSummary> {
+    if samples.is_empty() {
+        return Err(Error::Reprocess(
+            "the trip has no decodable samples".to_owned(),
+        ));
+    }
+    nav::navigate(cfg, samples).map_err(|e| match e {
+        // The request can be fixed (another method, another configuration).
+        nav::NavError::InvalidConfig { .. } | nav::NavError::MethodUnavailable { .. } => {
+            Error::InvalidInput(e.to_string())
+        }
+        _ => Error::Reprocess(e.to_string()),
+    })
+}
+
+/// Navigates a stored trip again with `cfg` and stores the result as a new track.
+pub fn reprocess(
+    db: &mut Database,
+    trip: TripId,
+    cfg: &NavConfig,
+    created_at_unix_s: f64,
+) -> StorageResult<Reprocessed> {
+    let decoded = decode_trip(db, trip)?;
+    let summary = navigate(cfg, &decoded.samples)?;
+    let track_id = db.add_track(trip, &summary, created_at_unix_s)?;
+    tracing::info!(trip, track_id, method = %cfg.method, "trip reprocessed");
+    Ok(Reprocessed {
+        track_id,
+        summary,
+        samples: decoded.samples.len(),
+        frames: decoded.frames,
+        frame_errors: decoded.frame_errors,
+    })
+}
+
+/// Navigates a stored trip with `cfg` without storing anything (for exporting or plotting a
+/// trip that has no track, e.g. an interrupted one). The track's id is 0, its source `unsaved`.
+pub fn navigate_unsaved(db: &mut Database, trip: TripId, cfg: &NavConfig) -> StorageResult<Track> {
+    let decoded = decode_trip(db, trip)?;
+    let summary = navigate(cfg, &decoded.samples)?;
+    Ok(Track {
+        info: TrackInfo {
+            id: 0,
+            trip_id: trip,
+            method: summary.method.name().to_owned(),
+            source: "unsaved".to_owned(),
+            created_at: 0.0,
+            distance_m: summary.distance_m,
+            strides: summary.strides,
+            steps: summary.steps,
+            duration_s: summary.duration_s,
+            final_position_m: summary.final_position_m,
+            gap_s: summary.gap_s,
+            skipped_samples: summary.skipped_samples,
+        },
+        points: summary.track,
+    })
+}
+
+/// What export and plot need: the chosen or newest stored track; for a trip without one (an
+/// interrupted recording) its frames navigated now with the trip's live method (not stored).
+pub fn load_input_or_navigate(
+    db: &mut Database,
+    trip: TripId,
+    opts: &crate::export::ExportOptions,
+) -> StorageResult<crate::export::ExportInput> {
+    if opts.track.is_some() || !db.tracks(trip)?.is_empty() {
+        return crate::export::load_input(db, trip, opts.track);
+    }
+    let row = db.trip_row(trip)?;
+    let method = row.method.parse().map_err(|_| Error::BadStoredValue {
+        table: "trips",
+        column: "method",
+        row: trip,
+        detail: format!("unknown method {:?}", row.method),
+    })?;
+    let cfg = config_for_trip(db, trip, method)?;
+    let track = navigate_unsaved(db, trip, &cfg)?;
+    let gps = db.gps_fixes(trip)?;
+    Ok(crate::export::ExportInput {
+        trip: row,
+        track,
+        gps,
+    })
+}
+
+/// The navigation configuration for reprocessing a trip with `method`: the defaults, with the
+/// height of the trip's user when the trip has one with a known height.
+pub fn config_for_trip(
+    db: &mut Database,
+    trip: TripId,
+    method: nav::Method,
+) -> StorageResult<NavConfig> {
+    let row = db.trip_row(trip)?;
+    let mut cfg = NavConfig {
+        method,
+        ..Default::default()
+    };
+    if let Some(user) = row.user {
+        if let Some(h) = db
+            .users()?
+            .into_iter()
+            .find(|u| u.id == user)
+            .and_then(|u| u.height_m)
+        {
+            cfg.height_m = h;
+        }
+    }
+    Ok(cfg)
 }

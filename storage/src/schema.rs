@@ -11,7 +11,7 @@ use crate::error::{Error, Result};
 use rusqlite::Transaction;
 
 /// The schema version this build writes (`PRAGMA user_version`).
-pub const VERSION: u32 = 1;
+pub const VERSION: u32 = 2;
 
 /// `PRAGMA application_id` of a PLASYS database: ASCII "PLSY".
 pub const APPLICATION_ID: i32 = 0x504C_5359;
@@ -55,7 +55,8 @@ CREATE TABLE trips (
     final_e_m     REAL,
     final_n_m     REAL,
     final_u_m     REAL,
-    gap_s         REAL
+    gap_s         REAL,
+    skipped_samples INTEGER
 );
 CREATE INDEX trips_newest ON trips(started_at DESC, id DESC);
 CREATE INDEX trips_state ON trips(state);
@@ -102,7 +103,8 @@ CREATE TABLE tracks (
     final_e_m     REAL NOT NULL,
     final_n_m     REAL NOT NULL,
     final_u_m     REAL NOT NULL,
-    gap_s         REAL NOT NULL
+    gap_s         REAL NOT NULL,
+    skipped_samples INTEGER NOT NULL DEFAULT 0
 );
 CREATE INDEX tracks_trip ON tracks(trip_id, id);
 
@@ -156,11 +158,19 @@ pub fn upgrade_from(tx: &Transaction<'_>, version: u32) -> Result<()> {
     Ok(())
 }
 
-/// One step `from -> from + 1`. Add an arm per released version, e.g.
-/// `1 => tx.execute_batch("ALTER TABLE trips ADD COLUMN note TEXT;")?`.
-/// None yet: version 1 is the first released schema.
-fn migrate_step(_tx: &Transaction<'_>, from: u32) -> Result<()> {
-    Err(Error::InvalidInput(format!(
-        "no migration from schema version {from}"
-    )))
+/// One step `from -> from + 1`.
+fn migrate_step(tx: &Transaction<'_>, from: u32) -> Result<()> {
+    match from {
+        // v2: navigation reports the samples it skipped (NaN, time not advancing).
+        1 => tx.execute_batch(
+            "ALTER TABLE trips ADD COLUMN skipped_samples INTEGER;
+             ALTER TABLE tracks ADD COLUMN skipped_samples INTEGER NOT NULL DEFAULT 0;",
+        )?,
+        other => {
+            return Err(Error::InvalidInput(format!(
+                "no migration from schema version {other}"
+            )))
+        }
+    }
+    Ok(())
 }

@@ -303,7 +303,7 @@ impl TripWriter {
         tx.execute(
             "UPDATE trips SET state = 'finished', ended_at = ?2, method = ?3, distance_m = ?4,
                 strides = ?5, steps = ?6, duration_s = ?7, final_e_m = ?8, final_n_m = ?9,
-                final_u_m = ?10, gap_s = ?11, writer_lock = NULL
+                final_u_m = ?10, gap_s = ?11, skipped_samples = ?12, writer_lock = NULL
              WHERE id = ?1",
             params![
                 self.trip,
@@ -316,7 +316,8 @@ impl TripWriter {
                 summary.final_position_m[0],
                 summary.final_position_m[1],
                 summary.final_position_m[2],
-                summary.gap_s
+                summary.gap_s,
+                summary.skipped_samples
             ],
         )?;
         tx.commit()?;
@@ -411,8 +412,8 @@ pub(crate) fn insert_track(
     validate_summary(summary)?;
     tx.execute(
         "INSERT INTO tracks (trip_id, method, source, created_at, distance_m, strides, steps,
-                             duration_s, final_e_m, final_n_m, final_u_m, gap_s)
-         VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12)",
+                             duration_s, final_e_m, final_n_m, final_u_m, gap_s, skipped_samples)
+         VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13)",
         params![
             trip,
             summary.method.name(),
@@ -425,7 +426,8 @@ pub(crate) fn insert_track(
             summary.final_position_m[0],
             summary.final_position_m[1],
             summary.final_position_m[2],
-            summary.gap_s
+            summary.gap_s,
+            summary.skipped_samples
         ],
     )?;
     let track = tx.last_insert_rowid();

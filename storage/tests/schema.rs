@@ -74,7 +74,8 @@ fn describe(path: &Path) -> Vec<String> {
             .collect::<String>()
             .split_whitespace()
             .collect::<Vec<_>>()
-            .join(" ");
+            .join(" ")
+            .replace(" ,", ",");
         out.push(format!("sql {name}: {normal}"));
     }
     out
