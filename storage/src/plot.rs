@@ -2,7 +2,7 @@
 //! uncertainty of each stride as an ellipse (axis-aligned: a stride record carries per-axis
 //! sigmas, not a covariance), and a scale bar; equal scale on both axes.
 //!
-//! SVG or PNG (by the file's extension). Text is drawn with the DejaVu Sans Mono font bundled in
+//! SVG or PNG (by the file's extension). Text is drawn with a DejaVu Sans subset bundled in
 //! this crate (`assets/`, Bitstream Vera licence) through plotters' `ab_glyph` feature, so
 //! the crate builds with cargo alone (no fontconfig/freetype) and PNG text looks the same on
 //! every machine.
@@ -18,7 +18,9 @@ use std::sync::Once;
 /// Picture size, pixels.
 pub const SIZE_PX: (u32, u32) = (1000, 800);
 
-const FONT: &[u8] = include_bytes!("../assets/DejaVuSansMono.ttf");
+/// DejaVu Sans cut to ASCII plus ° ± σ − (36 kB): `pyftsubset DejaVuSans.ttf
+/// --unicodes="U+0020-007E,U+00B0,U+00B1,U+03C3,U+2212"` (fonttools).
+const FONT: &[u8] = include_bytes!("../assets/DejaVuSans-subset.ttf");
 const FONT_NAME: &str = "sans-serif";
 const MARGIN_PX: u32 = 20;
 const X_LABEL_PX: u32 = 45;
@@ -142,7 +144,7 @@ fn draw<DB: DrawingBackend>(
         .draw()?;
 
     let pts = path_points(track);
-    let sigma_style = RGBColor(70, 130, 220).mix(0.18).filled();
+    let sigma_style = RGBColor(70, 130, 220).mix(0.28).filled();
     let mut first = true;
     for p in &track.points {
         let [x, y, _] = p.position_m;
