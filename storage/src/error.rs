@@ -101,7 +101,7 @@ pub enum Error {
     #[error("plot: {0}")]
     Plot(String),
     /// Decoding or navigating the stored frames failed.
-    #[error("reprocess: {0}")]
+    #[error("{0}")]
     Reprocess(String),
 }
 
@@ -141,6 +141,10 @@ pub enum StorageError {
     /// The request was not valid (bad argument, wrong trip state). Action: fix the request.
     #[error("invalid request: {0}")]
     InvalidRequest(String),
+    /// The trip's stored data could not be decoded or navigated (e.g. no still period at the
+    /// start, no decodable frames). Action: try another method, or keep the raw frames only.
+    #[error("the trip's data could not be processed: {0}")]
+    Unprocessable(String),
     /// Files could not be read or written (disk full, permissions).
     #[error("i/o error: {0}")]
     Io(String),
@@ -183,7 +187,8 @@ impl From<Error> for StorageError {
                 }
                 _ => StorageError::Internal(e.to_string()),
             },
-            Error::Json(_) | Error::Export(_) | Error::Plot(_) | Error::Reprocess(_) => {
+            Error::Reprocess(m) => StorageError::Unprocessable(m),
+            Error::Json(_) | Error::Export(_) | Error::Plot(_) => {
                 StorageError::Internal(e.to_string())
             }
         }

@@ -80,3 +80,44 @@ fn trip_without_device_info_cannot_be_decoded() {
     let err = decode_trip(&mut db, id).expect_err("no device info");
     assert!(err.to_string().contains("device info"), "{err}");
 }
+
+#[test]
+fn trip_that_cannot_be_navigated_is_reported_as_unprocessable() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let mut db = Database::open(dir.path().join("t.db")).expect("open");
+    let info = DeviceInfo::thesis_module([1, 2, 3, 4, 5, 6, 7, 8]);
+    let cfg = plasys_core::nav::NavConfig::default();
+    // No frames at all.
+    let w = db.start_trip(&new_trip(1.7e9)).expect("start");
+    let empty = w.trip_id();
+    w.interrupt().expect("stop");
+    let err = plasys_storage::reprocess::reprocess(&mut db, empty, &cfg, 1.7e9)
+        .expect_err("nothing to navigate");
+    assert!(
+        matches!(err, plasys_storage::StorageError::Unprocessable(ref m) if m.contains("no decodable samples")),
+        "{err:?}"
+    );
+    // A fifth of a second of a shaking module: no still period to calibrate on.
+    let mut w = db.start_trip(&new_trip(1.7e9 + 1.0)).expect("start");
+    let short = w.trip_id();
+    let samples: Vec<RawSample> = (0..20).map(|i| raw(i * 97)).collect();
+    let stream = Encoder::new(info.sample_rate_hz)
+        .with_samples_per_frame(10)
+        .encode(0, &samples);
+    w.push_frame(0.1, &stream).expect("push");
+    w.interrupt().expect("stop");
+    let err = plasys_storage::reprocess::reprocess(&mut db, short, &cfg, 1.7e9)
+        .expect_err("cannot navigate");
+    assert!(
+        matches!(
+            err,
+            plasys_storage::StorageError::Unprocessable(_)
+                | plasys_storage::StorageError::InvalidRequest(_)
+        ),
+        "{err:?}"
+    );
+    assert!(
+        db.tracks(short).expect("tracks").is_empty(),
+        "nothing stored on failure"
+    );
+}
