@@ -202,3 +202,24 @@ proptest! {
         }
     }
 }
+
+#[test]
+fn write_commits_only_on_ok() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let mut db = Database::open(dir.path().join("t.db")).expect("open");
+    let id = finished_trip(&mut db, 1.7e9, 3, 2);
+    let r: Result<(), rusqlite::Error> = db.write(|tx| {
+        tx.execute("DELETE FROM frames WHERE trip_id = ?1", [id])?;
+        // Fails (no such table) after the delete: the whole transaction must roll back.
+        tx.execute("DELETE FROM no_such_table", [])?;
+        Ok(())
+    });
+    assert!(r.is_err());
+    assert_eq!(db.frames(id).expect("frames").len(), 3, "rolled back");
+    db.write(|tx| {
+        tx.execute("DELETE FROM frames WHERE trip_id = ?1", [id])
+            .map(|_| ())
+    })
+    .expect("ok commits");
+    assert!(db.frames(id).expect("frames").is_empty());
+}
