@@ -1,0 +1,1 @@
+//! The simulated shoe module (filled in below once the simulator lands).

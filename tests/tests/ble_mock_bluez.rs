@@ -1,0 +1,262 @@
+//! The btleplug transport on Linux against a simulated BlueZ (python3-dbusmock's bluez5
+//! template on a private dbus-daemon this test starts itself): scan, connect, read device
+//! info, receive frames, handle a disconnect, reconnect, Bluetooth switched off.
+//!
+//! Skips with a message when dbus-daemon or python3-dbusmock is absent
+//! (`apt-get install -y dbus python3-dbusmock bluez`).
+
+#[path = "../support/mock_bluez.rs"]
+mod mock_bluez;
+
+use mock_bluez::{hex, MockBluez};
+use plasys_core::link::ble::{self, BleTimeouts, BleTransport};
+use plasys_core::link::{
+    ids, Link, LinkError, LinkEvent, NotPlasysReason, ReconnectPolicy, Transport,
+};
+use plasys_core::protocol::DeviceInfo;
+use std::time::Duration;
+
+const MODULE: &str = "AA:BB:CC:DD:EE:01";
+const HEADPHONES: &str = "AA:BB:CC:DD:EE:02";
+const OLD_MODULE: &str = "AA:BB:CC:DD:EE:03";
+
+fn timeouts() -> BleTimeouts {
+    BleTimeouts {
+        find_s: 1.0,
+        connect_s: 5.0,
+        discover_s: 5.0,
+        gatt_s: 5.0,
+    }
+}
+
+async fn next_event(link: &mut Link) -> LinkEvent {
+    match tokio::time::timeout(Duration::from_secs(10), link.next_event()).await {
+        Ok(Some(ev)) => ev,
+        Ok(None) => panic!("link ended unexpectedly"),
+        Err(_) => panic!("no link event within 10 s"),
+    }
+}
+
+/// Chunks until `n` arrived (other events are returned too, in order).
+async fn collect_chunks(link: &mut Link, n: usize) -> Vec<Vec<u8>> {
+    let mut out = Vec::new();
+    while out.len() < n {
+        match next_event(link).await {
+            LinkEvent::Chunk(c) => out.push(c.bytes),
+            other => panic!("expected a chunk, got {other:?}"),
+        }
+    }
+    out
+}
+
+fn test_chunks(n: usize, salt: u8) -> Vec<Vec<u8>> {
+    // Distinct payloads (identical consecutive values would still be delivered, but distinct
+    // ones let the test check order).
+    (0..n)
+        .map(|i| (0..20u8).map(|j| j ^ (i as u8) ^ salt).collect())
+        .collect()
+}
+
+#[test]
+fn btleplug_transport_against_mock_bluez() {
+    let uuids = (
+        ids::service_uuid().to_string(),
+        ids::data_char_uuid().to_string(),
+        ids::device_info_char_uuid().to_string(),
+    );
+    let mut mock = match MockBluez::start(uuids) {
+        Ok(Some(m)) => m,
+        Ok(None) => return,
+        Err(e) => panic!("mock BlueZ did not start: {e}"),
+    };
+    // Safe in edition 2021: this test binary runs this one test only, before any bus use.
+    std::env::set_var("DBUS_SYSTEM_BUS_ADDRESS", &mock.address);
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .expect("tokio runtime");
+    rt.block_on(async move {
+        // BlueZ is there but has no adapter.
+        assert_eq!(
+            ble::scan(Duration::from_millis(100)).await,
+            Err(LinkError::NoAdapter)
+        );
+
+        mock.cmd("adapter hci0").expect("adapter");
+        let info = DeviceInfo::thesis_module([0x11, 0x22, 0x33, 0x44, 0x55, 0x66, 0x77, 0x01]);
+        let mut old = DeviceInfo::thesis_module([9; 8]);
+        old.protocol_version = 99;
+        mock.cmd(&format!(
+            "device {MODULE} PLASYS-Foot plasys {}",
+            hex(&ids::encode_device_info(&info))
+        ))
+        .expect("module");
+        mock.cmd(&format!("device {HEADPHONES} Headphones other"))
+            .expect("headphones");
+        mock.cmd(&format!(
+            "device {OLD_MODULE} PLASYS-Old plasys {}",
+            hex(&ids::encode_device_info(&old))
+        ))
+        .expect("old module");
+
+        // Scan lists the modules with our service (name, RSSI), not the headphones.
+        let found = ble::scan(Duration::from_millis(300)).await.expect("scan");
+        let ids_found: Vec<&str> = found.iter().map(|f| f.id.as_str()).collect();
+        assert_eq!(ids_found.len(), 2, "{found:?}");
+        assert!(
+            ids_found.contains(&MODULE) && ids_found.contains(&OLD_MODULE),
+            "{found:?}"
+        );
+        let m = found.iter().find(|f| f.id == MODULE).expect("module found");
+        assert_eq!(m.name.as_deref(), Some("PLASYS-Foot"));
+        assert_eq!(m.rssi_dbm, Some(-55));
+
+        // A device without our service is refused, and left disconnected.
+        let err = BleTransport::new(HEADPHONES, timeouts())
+            .connect()
+            .await
+            .expect_err("not ours");
+        assert!(
+            matches!(
+                &err,
+                LinkError::NotAPlasysModule {
+                    reason: NotPlasysReason::MissingService { .. },
+                    ..
+                }
+            ),
+            "{err:?}"
+        );
+        assert_eq!(
+            mock.cmd(&format!("connected {HEADPHONES}")).expect("q"),
+            "false"
+        );
+        // A module with an unsupported protocol version is refused.
+        let err = BleTransport::new(OLD_MODULE, timeouts())
+            .connect()
+            .await
+            .expect_err("old");
+        assert!(
+            matches!(
+                &err,
+                LinkError::NotAPlasysModule {
+                    reason: NotPlasysReason::UnsupportedProtocol { got: 99, .. },
+                    ..
+                }
+            ),
+            "{err:?}"
+        );
+        // An id nobody has.
+        let err = BleTransport::new("AA:BB:CC:DD:EE:99", timeouts())
+            .connect()
+            .await
+            .expect_err("absent");
+        assert_eq!(
+            err,
+            LinkError::DeviceNotFound {
+                id: "AA:BB:CC:DD:EE:99".into()
+            }
+        );
+
+        // Connect (case-insensitive id), read device info, subscribe.
+        let policy = ReconnectPolicy {
+            initial_delay_s: 0.05,
+            factor: 2.0,
+            max_delay_s: 0.2,
+            give_up_after_s: None,
+        };
+        let transport = BleTransport::new(MODULE.to_lowercase(), timeouts());
+        let mut link = Link::start(Box::new(transport), policy)
+            .await
+            .expect("connect");
+        assert_eq!(link.device_info(), &info);
+        assert_eq!(link.module().id, MODULE);
+        match next_event(&mut link).await {
+            LinkEvent::Connected {
+                device_info,
+                reconnect: false,
+                ..
+            } => assert_eq!(device_info, info),
+            other => panic!("expected Connected, got {other:?}"),
+        }
+        mock.cmd(&format!("wait-notifying {MODULE} 5"))
+            .expect("subscribed");
+
+        // Frames arrive complete and in order.
+        let first = test_chunks(40, 0);
+        let args: Vec<String> = first.iter().map(|c| hex(c)).collect();
+        mock.cmd(&format!("notify {MODULE} {}", args.join(" ")))
+            .expect("notify");
+        assert_eq!(collect_chunks(&mut link, first.len()).await, first);
+
+        // The module goes away and refuses to come back for a while: the link reports the
+        // drop and keeps retrying with the platform's error.
+        mock.cmd(&format!("refuse {MODULE} on")).expect("refuse");
+        mock.cmd(&format!("drop {MODULE}")).expect("drop");
+        match next_event(&mut link).await {
+            LinkEvent::Disconnected { .. } => {}
+            other => panic!("expected Disconnected, got {other:?}"),
+        }
+        let mut saw_failed_attempt = false;
+        for _ in 0..20 {
+            if let LinkEvent::Reconnecting {
+                attempt,
+                last_error: Some(e),
+                ..
+            } = next_event(&mut link).await
+            {
+                assert!(attempt >= 2);
+                assert!(matches!(e, LinkError::Failed { .. }), "{e:?}");
+                saw_failed_attempt = true;
+                break;
+            }
+        }
+        assert!(
+            saw_failed_attempt,
+            "no failed reconnection attempt reported"
+        );
+        mock.cmd(&format!("refuse {MODULE} off")).expect("accept");
+        loop {
+            match next_event(&mut link).await {
+                LinkEvent::Reconnecting { .. } => continue,
+                LinkEvent::Connected {
+                    reconnect: true,
+                    device_info,
+                    ..
+                } => {
+                    assert_eq!(device_info, info);
+                    break;
+                }
+                other => panic!("expected reconnection, got {other:?}"),
+            }
+        }
+        mock.cmd(&format!("wait-notifying {MODULE} 5"))
+            .expect("resubscribed");
+        let second = test_chunks(10, 0x80);
+        let args: Vec<String> = second.iter().map(|c| hex(c)).collect();
+        mock.cmd(&format!("notify {MODULE} {}", args.join(" ")))
+            .expect("notify");
+        assert_eq!(collect_chunks(&mut link, second.len()).await, second);
+
+        // Stop disconnects the module.
+        link.stop().await;
+        assert_eq!(
+            mock.cmd(&format!("connected {MODULE}")).expect("q"),
+            "false"
+        );
+
+        // Bluetooth switched off: a typed error, not a generic failure.
+        mock.cmd("power hci0 off").expect("power off");
+        assert_eq!(
+            ble::scan(Duration::from_millis(100)).await,
+            Err(LinkError::BluetoothOff)
+        );
+        assert_eq!(
+            BleTransport::new(MODULE, timeouts())
+                .connect()
+                .await
+                .map(|_| ()),
+            Err(LinkError::BluetoothOff)
+        );
+    });
+}
