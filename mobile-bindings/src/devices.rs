@@ -1,0 +1,94 @@
+//! Which module to connect to: scanning, pairing, the paired module.
+//!
+//! Only PLASYS modules are listed and accepted (the link checks the service and the protocol
+//! version). A paired module is remembered by its device id in the trip database; without an
+//! explicit choice the app connects to a paired module only, never to another one in range.
+//! Choosing a module explicitly pairs it.
+
+use crate::error::ApiError;
+use plasys_core::link::ble::{self, BleTimeouts, BleTransport};
+use plasys_core::link::{FoundModule, Transport};
+use plasys_storage::Database;
+use std::path::Path;
+use std::time::Duration;
+
+/// A module the user has paired.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct PairedModule {
+    /// Device id, 16 hex digits (from its device info).
+    pub device_id: String,
+    /// Its name.
+    pub name: String,
+    /// Last seen, Unix time, s.
+    pub last_seen_unix_s: f64,
+}
+
+/// Lists the PLASYS modules in range, strongest first.
+///
+/// # Errors
+/// [`ApiError::Link`]: Bluetooth unavailable, no adapter, Bluetooth off, permission.
+pub async fn scan_modules(timeout_s: f64) -> Result<Vec<FoundModule>, ApiError> {
+    if !(timeout_s.is_finite() && timeout_s > 0.0 && timeout_s <= 600.0) {
+        return Err(ApiError::InvalidInput {
+            reason: format!("scan timeout must be in (0, 600] s, got {timeout_s}"),
+        });
+    }
+    Ok(ble::scan(Duration::from_secs_f64(timeout_s)).await?)
+}
+
+/// The paired modules, most recently seen first.
+///
+/// # Errors
+/// [`ApiError::Storage`].
+pub fn paired_modules(db_path: &Path) -> Result<Vec<PairedModule>, ApiError> {
+    let db = Database::open(db_path).map_err(ApiError::storage)?;
+    let devices = db.devices().map_err(ApiError::storage)?;
+    Ok(devices
+        .into_iter()
+        .map(|d| PairedModule {
+            device_id: d.device_id,
+            name: d.name,
+            last_seen_unix_s: d.last_seen_at,
+        })
+        .collect())
+}
+
+/// Finds a paired module in range: scans, then asks each PLASYS module found (strongest
+/// first) for its device id and keeps the first one that is paired. Returns a transport to it.
+///
+/// # Errors
+/// [`ApiError::NoPairedModule`], [`ApiError::PairedModuleNotFound`], link errors of the scan.
+pub async fn paired_transport(
+    db_path: &Path,
+    scan_timeout_s: f64,
+    timeouts: BleTimeouts,
+) -> Result<BleTransport, ApiError> {
+    let paired = paired_modules(db_path)?;
+    if paired.is_empty() {
+        return Err(ApiError::NoPairedModule);
+    }
+    let found = scan_modules(scan_timeout_s).await?;
+    let mut others = 0usize;
+    for m in &found {
+        let mut t = BleTransport::new(m.id.clone(), timeouts.clone());
+        match t.connect().await {
+            Ok(conn) => {
+                let id = conn.device_info.device_id_hex();
+                drop(conn);
+                t.disconnect().await;
+                if paired.iter().any(|p| p.device_id == id) {
+                    return Ok(BleTransport::new(m.id.clone(), timeouts));
+                }
+                others += 1;
+            }
+            Err(e) => tracing::info!(module = %m.id, error = %e, "module skipped"),
+        }
+    }
+    Err(ApiError::PairedModuleNotFound {
+        device_id: paired
+            .first()
+            .map(|p| p.device_id.clone())
+            .unwrap_or_default(),
+        found: others,
+    })
+}

@@ -1,0 +1,719 @@
+//! The live trip session: transport -> decoder -> navigator -> trip writer, with a listener.
+//!
+//! ```text
+//!  Link (tokio task: connect, reconnect)            writer thread (TripWriter, SQLite)
+//!     | LinkEvent::Chunk                                 ^ every notification, every event,
+//!     v                                                  | every GPS fix (unbounded: never lost)
+//!  pipeline task: Decoder -> SampleConverter -> Navigator
+//!     | positions (coalesced), steps, link status
+//!     v
+//!  Outbox -> dispatcher thread -> TripListener (the app)
+//! ```
+//!
+//! A disconnect does not end the trip: the drop and the return are recorded as events, the
+//! decoder reports the missing samples, the navigator holds its state across the gap (no
+//! distance is invented) and adds it to [`NavSummary::gap_s`]; navigation resumes at the next
+//! stance phase. [`LiveSession::stop`] finalises the trip atomically. If the process dies, the
+//! storage layer shows the trip as `interrupted` at the next open.
+
+use crate::error::ApiError;
+use crate::listener::{
+    LinkState, LinkStatus, ListenerStats, Outbox, PositionUpdate, Rare, StepUpdate, TripListener,
+};
+use plasys_core::link::{Link, LinkEvent, ModuleInfo, ReconnectPolicy, Transport};
+use plasys_core::nav::{NavConfig, NavEvent, NavSummary, Navigator};
+use plasys_core::protocol::{Decoder, DecoderStats, DeviceInfo, FrameError, SampleConverter};
+use plasys_core::{GpsFix, ImuSample};
+use plasys_storage::{Database, DecoderEvent, DecoderEventKind, NewTrip, TripWriter};
+use serde::{Deserialize, Serialize};
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Arc;
+use tokio::sync::mpsc;
+use tokio::time::Instant;
+
+/// How a live session runs.
+#[derive(Clone, Debug)]
+pub struct SessionConfig {
+    /// The trip database.
+    pub db_path: PathBuf,
+    /// Navigation settings (the method used live, thresholds).
+    pub nav: NavConfig,
+    /// Reconnection after drops.
+    pub reconnect: ReconnectPolicy,
+    /// The user's database id, if any.
+    pub user: Option<i64>,
+    /// Remember the module as paired (store it) when the session starts.
+    pub pair_module: bool,
+    /// Trip seconds per wall second: 1 for a real module; the pace of a simulated module, so
+    /// that stored arrival times are on the module's clock.
+    pub time_scale: f64,
+}
+
+impl SessionConfig {
+    /// Defaults for a trip stored in `db_path`.
+    pub fn new(db_path: impl Into<PathBuf>) -> Self {
+        Self {
+            db_path: db_path.into(),
+            nav: NavConfig::default(),
+            reconnect: ReconnectPolicy::default(),
+            user: None,
+            pair_module: true,
+            time_scale: 1.0,
+        }
+    }
+}
+
+/// Link quality over a trip.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct LinkReport {
+    /// Notifications received.
+    pub notifications: u64,
+    /// Bytes received.
+    pub bytes: u64,
+    /// Frames decoded.
+    pub frames: u64,
+    /// Samples decoded.
+    pub samples: u64,
+    /// Samples known lost (sequence gaps).
+    pub lost_samples: u64,
+    /// Sequence gaps.
+    pub gaps: u64,
+    /// Frames rejected as corrupt (CRC or header).
+    pub corrupt_frames: u64,
+    /// Duplicate frames dropped.
+    pub duplicate_frames: u64,
+    /// Bytes skipped to resynchronise.
+    pub bytes_skipped: u64,
+    /// Times the link dropped.
+    pub disconnects: u32,
+    /// Times it came back.
+    pub reconnects: u32,
+    /// Total time the link was down, s.
+    pub downtime_s: f64,
+    /// True when the link was given up before the trip was stopped.
+    pub lost: bool,
+}
+
+/// What a finished live trip gives back.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TripResult {
+    /// The stored trip's id.
+    pub trip_id: i64,
+    /// The navigation summary as stored (distance, steps, gap_s, track).
+    pub summary: NavSummary,
+    /// Which module.
+    pub module: ModuleInfo,
+    /// Its device info at the start.
+    pub device_info: DeviceInfo,
+    /// Trip duration on the trip clock (first notification to stop), s.
+    pub duration_s: f64,
+    /// Link quality.
+    pub link: LinkReport,
+    /// Listener delivery (including the notification -> listener latency percentiles).
+    pub listener: ListenerStats,
+}
+
+#[derive(Debug)]
+enum Cmd {
+    Gps(GpsFix),
+    Stop,
+}
+
+enum WriterMsg {
+    Frame(f64, Vec<u8>),
+    Event(DecoderEvent),
+    Gps(GpsFix),
+    Finish(Box<NavSummary>, f64),
+}
+
+/// A live trip in progress. Created by [`LiveSession::start`]; ends with
+/// [`LiveSession::stop`] (dropping it without stopping leaves the trip `interrupted`).
+pub struct LiveSession {
+    cmd: mpsc::UnboundedSender<Cmd>,
+    task: tokio::task::JoinHandle<Result<TripResult, ApiError>>,
+    trip_id: i64,
+    module: ModuleInfo,
+    device_info: DeviceInfo,
+    start: Instant,
+    time_scale: f64,
+    received: Arc<AtomicU64>,
+}
+
+impl std::fmt::Debug for LiveSession {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("LiveSession")
+            .field("trip_id", &self.trip_id)
+            .field("module", &self.module)
+            .finish_non_exhaustive()
+    }
+}
+
+fn unix_now_s() -> f64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0.0, |d| d.as_secs_f64())
+}
+
+impl LiveSession {
+    /// Connects through `transport` (errors come back typed, nothing is stored), opens a
+    /// trip in the database and starts recording on the current tokio runtime.
+    ///
+    /// # Errors
+    /// [`ApiError::Link`] when the first connection fails; storage, navigation and device info
+    /// errors when the trip cannot be set up.
+    pub async fn start(
+        transport: Box<dyn Transport>,
+        config: SessionConfig,
+        listener: Arc<dyn TripListener>,
+    ) -> Result<Self, ApiError> {
+        let nav = Navigator::new(config.nav.clone()).map_err(ApiError::nav)?;
+        let link = Link::start(transport, config.reconnect.clone()).await?;
+        let module = link.module().clone();
+        let device_info = link.device_info().clone();
+        let converter = match SampleConverter::new(&device_info) {
+            Ok(c) => c,
+            Err(e) => {
+                link.stop().await;
+                return Err(ApiError::DeviceInfo {
+                    reason: e.to_string(),
+                });
+            }
+        };
+        let opened = (|| -> Result<(Database, TripWriter), ApiError> {
+            let mut db = Database::open(&config.db_path).map_err(ApiError::storage)?;
+            if config.pair_module {
+                let name = module.name.clone().unwrap_or_else(|| module.id.clone());
+                db.upsert_device(&device_info, &name, unix_now_s())
+                    .map_err(ApiError::storage)?;
+            }
+            let writer = db
+                .start_trip(&NewTrip {
+                    started_at_unix_s: unix_now_s(),
+                    device: Some(device_info.clone()),
+                    user: config.user,
+                    method: config.nav.method,
+                })
+                .map_err(ApiError::storage)?;
+            Ok((db, writer))
+        })();
+        let (db, writer) = match opened {
+            Ok(x) => x,
+            Err(e) => {
+                link.stop().await;
+                return Err(e);
+            }
+        };
+        drop(db);
+        let trip_id = writer.trip_id();
+        let (writer_tx, writer_rx) = std::sync::mpsc::channel();
+        let writer_thread = std::thread::Builder::new()
+            .name("plasys-trip-writer".to_owned())
+            .spawn(move || run_writer(writer, writer_rx))
+            .map_err(|e| ApiError::Internal {
+                reason: format!("could not start the writer thread: {e}"),
+            })?;
+        let (outbox, dispatcher) = Outbox::start(listener);
+        let start = Instant::now();
+        let time_scale = if config.time_scale.is_finite() && config.time_scale > 0.0 {
+            config.time_scale
+        } else {
+            1.0
+        };
+        let received = Arc::new(AtomicU64::new(0));
+        let (cmd_tx, cmd_rx) = mpsc::unbounded_channel();
+        let pipeline = Pipeline {
+            trip_id,
+            time_scale,
+            received: Arc::clone(&received),
+            decoder: Decoder::for_device(&device_info),
+            converter,
+            nav: Some(nav),
+            samples: Vec::with_capacity(64),
+            nav_events: Vec::with_capacity(16),
+            writer: writer_tx,
+            outbox: outbox.clone(),
+            start,
+            rate_hz: f64::from(device_info.sample_rate_hz),
+            last_stats: DecoderStats::default(),
+            report: LinkReport::default(),
+            distance_m: 0.0,
+            last_stride_xy: [0.0, 0.0],
+            down_since: None,
+            state: LinkState::Connected {
+                module_id: module.id.clone(),
+                name: module.name.clone(),
+            },
+            last_t_s: 0.0,
+            first_arrival: None,
+            last_arrival: None,
+        };
+        let task = tokio::spawn(pipeline.run(
+            link,
+            cmd_rx,
+            writer_thread,
+            outbox,
+            dispatcher,
+            module.clone(),
+            device_info.clone(),
+        ));
+        Ok(Self {
+            cmd: cmd_tx,
+            task,
+            trip_id,
+            module,
+            device_info,
+            start,
+            time_scale,
+            received,
+        })
+    }
+
+    /// Notifications received and processed so far.
+    pub fn notifications_received(&self) -> u64 {
+        self.received.load(Ordering::Acquire)
+    }
+
+    /// The stored trip's id.
+    pub fn trip_id(&self) -> i64 {
+        self.trip_id
+    }
+
+    /// The module.
+    pub fn module(&self) -> &ModuleInfo {
+        &self.module
+    }
+
+    /// Its device info.
+    pub fn device_info(&self) -> &DeviceInfo {
+        &self.device_info
+    }
+
+    /// Trip seconds since the session started (the time base of stored arrival times and of
+    /// [`Self::push_gps_now`]; about the IMU sample time, which starts at the first frame).
+    pub fn elapsed_s(&self) -> f64 {
+        self.start.elapsed().as_secs_f64() * self.time_scale
+    }
+
+    /// Stores a GPS fix from the phone; `fix.t_s` is on the IMU samples' time base (for a live
+    /// module that is [`Self::elapsed_s`] at the fix). Non-finite fixes are ignored.
+    pub fn push_gps(&self, fix: GpsFix) {
+        let finite = [fix.t_s, fix.lat_deg, fix.lon_deg, fix.alt_m, fix.h_acc_m]
+            .iter()
+            .all(|v| v.is_finite());
+        if finite {
+            let _ = self.cmd.send(Cmd::Gps(fix));
+        } else {
+            tracing::warn!("non-finite GPS fix ignored");
+        }
+    }
+
+    /// A cheap handle that pushes GPS fixes into this session from another task.
+    pub fn gps_feeder(&self) -> GpsFeeder {
+        GpsFeeder {
+            cmd: self.cmd.clone(),
+        }
+    }
+
+    /// Stores a GPS fix measured now.
+    pub fn push_gps_now(&self, lat_deg: f64, lon_deg: f64, alt_m: f64, h_acc_m: f64) {
+        self.push_gps(GpsFix {
+            t_s: self.elapsed_s(),
+            lat_deg,
+            lon_deg,
+            alt_m,
+            h_acc_m,
+        });
+    }
+
+    /// Stops: disconnects, navigates what is buffered, stores the summary and track, marks
+    /// the trip finished (one transaction), waits for the listener to get its last updates.
+    ///
+    /// # Errors
+    /// Storage or navigation errors at the end (the trip is then `interrupted`, its data kept).
+    pub async fn stop(self) -> Result<TripResult, ApiError> {
+        let _ = self.cmd.send(Cmd::Stop);
+        match self.task.await {
+            Ok(r) => r,
+            Err(e) => Err(ApiError::Internal {
+                reason: format!("the session task failed: {e}"),
+            }),
+        }
+    }
+}
+
+/// Pushes GPS fixes into a live session (see [`LiveSession::gps_feeder`]).
+#[derive(Clone, Debug)]
+pub struct GpsFeeder {
+    cmd: mpsc::UnboundedSender<Cmd>,
+}
+
+impl GpsFeeder {
+    /// Stores a fix (time on the IMU samples' time base); false once the session ended.
+    pub fn push(&self, fix: GpsFix) -> bool {
+        let finite = [fix.t_s, fix.lat_deg, fix.lon_deg, fix.alt_m, fix.h_acc_m]
+            .iter()
+            .all(|v| v.is_finite());
+        !finite || self.cmd.send(Cmd::Gps(fix)).is_ok()
+    }
+}
+
+fn run_writer(
+    mut writer: TripWriter,
+    rx: std::sync::mpsc::Receiver<WriterMsg>,
+) -> Result<Option<NavSummary>, ApiError> {
+    let mut first_error: Option<ApiError> = None;
+    let mut note = |r: Result<(), plasys_storage::StorageError>| {
+        if let Err(e) = r {
+            if first_error.is_none() {
+                tracing::error!(error = %e, "trip writer failed; recording continues in memory");
+                first_error = Some(ApiError::storage(e));
+            }
+        }
+    };
+    while let Ok(msg) = rx.recv() {
+        match msg {
+            WriterMsg::Frame(t, bytes) => note(writer.push_frame(t, &bytes)),
+            WriterMsg::Event(e) => note(writer.push_event(e)),
+            WriterMsg::Gps(f) => note(writer.push_gps(f)),
+            WriterMsg::Finish(summary, ended) => {
+                if let Some(e) = first_error {
+                    let _ = writer.interrupt();
+                    return Err(e);
+                }
+                return writer
+                    .finish(&summary, ended)
+                    .map(|_| Some(*summary))
+                    .map_err(ApiError::storage);
+            }
+        }
+    }
+    // The session went away without stopping: keep what we have, as interrupted.
+    writer.interrupt().map_err(ApiError::storage)?;
+    Ok(None)
+}
+
+struct Pipeline {
+    trip_id: i64,
+    time_scale: f64,
+    received: Arc<AtomicU64>,
+    decoder: Decoder,
+    converter: SampleConverter,
+    nav: Option<Navigator>,
+    samples: Vec<ImuSample>,
+    nav_events: Vec<NavEvent>,
+    writer: std::sync::mpsc::Sender<WriterMsg>,
+    outbox: Outbox,
+    start: Instant,
+    rate_hz: f64,
+    last_stats: DecoderStats,
+    report: LinkReport,
+    distance_m: f64,
+    last_stride_xy: [f64; 2],
+    down_since: Option<Instant>,
+    state: LinkState,
+    last_t_s: f64,
+    first_arrival: Option<Instant>,
+    last_arrival: Option<Instant>,
+}
+
+impl Pipeline {
+    fn t_of(&self, at: Instant) -> f64 {
+        at.saturating_duration_since(self.start).as_secs_f64() * self.time_scale
+    }
+
+    fn write(&self, msg: WriterMsg) {
+        if self.writer.send(msg).is_err() {
+            tracing::error!("the trip writer is gone; data not stored");
+        }
+    }
+
+    fn event(&self, t_s: f64, kind: DecoderEventKind, value: Option<f64>, detail: String) {
+        self.write(WriterMsg::Event(DecoderEvent {
+            t_s,
+            kind,
+            value,
+            detail,
+        }));
+    }
+
+    fn status(&self) -> LinkStatus {
+        LinkStatus {
+            state: self.state.clone(),
+            lost_samples: self.last_stats.lost_samples,
+            corrupt_frames: self.last_stats.crc_errors + self.last_stats.header_errors,
+            gap_s: self.report.downtime_s,
+        }
+    }
+
+    fn publish_status(&self) {
+        self.outbox.rare(Rare::Link(self.status()));
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    async fn run(
+        mut self,
+        mut link: Link,
+        mut cmd_rx: mpsc::UnboundedReceiver<Cmd>,
+        writer_thread: std::thread::JoinHandle<Result<Option<NavSummary>, ApiError>>,
+        outbox: Outbox,
+        dispatcher: crate::listener::Dispatcher,
+        module: ModuleInfo,
+        device_info: DeviceInfo,
+    ) -> Result<TripResult, ApiError> {
+        self.publish_status();
+        let mut link_open = true;
+        loop {
+            // Link events first: whatever arrived before a stop is recorded.
+            tokio::select! {
+                biased;
+                ev = link.next_event(), if link_open => match ev {
+                    Some(ev) => self.on_link_event(ev),
+                    None => link_open = false,
+                },
+                cmd = cmd_rx.recv() => match cmd {
+                    Some(Cmd::Gps(fix)) => self.write(WriterMsg::Gps(fix)),
+                    Some(Cmd::Stop) | None => break,
+                },
+            }
+        }
+        link.stop().await;
+        // Whatever is still buffered in the decoder (a complete last frame) is used.
+        self.drain_decoder(self.last_arrival.unwrap_or_else(Instant::now));
+        let nav = self.nav.take();
+        let summary = match nav.map(Navigator::finish) {
+            Some(Ok(s)) => Ok(s),
+            Some(Err(e)) => Err(ApiError::nav(e)),
+            None => Err(ApiError::Internal {
+                reason: "navigator missing".to_owned(),
+            }),
+        };
+        let summary = match summary {
+            Ok(s) => s,
+            Err(e) => {
+                drop(self.writer);
+                let _ = tokio::task::spawn_blocking(move || writer_thread.join()).await;
+                let _ = tokio::task::spawn_blocking(move || dispatcher.join(&outbox)).await;
+                return Err(e);
+            }
+        };
+        let ended = unix_now_s();
+        let duration_s = match (self.first_arrival, self.last_arrival) {
+            (Some(a), Some(b)) => b.saturating_duration_since(a).as_secs_f64() * self.time_scale,
+            _ => 0.0,
+        };
+        self.write(WriterMsg::Finish(Box::new(summary.clone()), ended));
+        drop(self.writer);
+        let stored = tokio::task::spawn_blocking(move || writer_thread.join())
+            .await
+            .map_err(|e| ApiError::Internal {
+                reason: format!("writer join failed: {e}"),
+            })?
+            .map_err(|_| ApiError::Internal {
+                reason: "the trip writer panicked".to_owned(),
+            })??;
+        let listener = tokio::task::spawn_blocking(move || dispatcher.join(&outbox))
+            .await
+            .map_err(|e| ApiError::Internal {
+                reason: format!("listener join failed: {e}"),
+            })?;
+        let summary = stored.unwrap_or(summary);
+        let mut report = self.report;
+        let s = self.last_stats;
+        report.frames = s.frames;
+        report.samples = s.samples;
+        report.lost_samples = s.lost_samples;
+        report.gaps = s.gaps;
+        report.corrupt_frames = s.crc_errors + s.header_errors;
+        report.duplicate_frames = s.duplicates;
+        report.bytes_skipped = s.bytes_skipped;
+        Ok(TripResult {
+            trip_id: self.trip_id,
+            summary,
+            module,
+            device_info,
+            duration_s,
+            link: report,
+            listener,
+        })
+    }
+
+    fn on_link_event(&mut self, ev: LinkEvent) {
+        match ev {
+            LinkEvent::Chunk(c) => {
+                let t = self.t_of(c.arrived);
+                self.first_arrival.get_or_insert(c.arrived);
+                self.last_arrival = Some(c.arrived);
+                self.report.notifications += 1;
+                self.report.bytes += c.bytes.len() as u64;
+                self.decoder.push(&c.bytes);
+                self.write(WriterMsg::Frame(t, c.bytes));
+                self.drain_decoder(c.arrived);
+                self.received.fetch_add(1, Ordering::Release);
+            }
+            LinkEvent::Connected {
+                module, reconnect, ..
+            } => {
+                if reconnect {
+                    let now = Instant::now();
+                    let down = self
+                        .down_since
+                        .take()
+                        .map_or(0.0, |d| now.saturating_duration_since(d).as_secs_f64());
+                    self.report.reconnects += 1;
+                    let down = down * self.time_scale;
+                    self.report.downtime_s += down;
+                    self.event(
+                        self.t_of(now),
+                        DecoderEventKind::Reconnect,
+                        Some(down),
+                        format!("link back after {down:.2} s"),
+                    );
+                }
+                self.state = LinkState::Connected {
+                    module_id: module.id,
+                    name: module.name,
+                };
+                self.publish_status();
+            }
+            LinkEvent::Disconnected { reason, at } => {
+                self.report.disconnects += 1;
+                self.down_since = Some(at);
+                self.event(self.t_of(at), DecoderEventKind::Disconnect, None, reason.clone());
+                self.state = LinkState::Reconnecting { attempt: 0, reason };
+                self.publish_status();
+            }
+            LinkEvent::Reconnecting {
+                attempt,
+                last_error,
+                ..
+            } => {
+                let reason = match (&self.state, last_error) {
+                    (_, Some(e)) => e.to_string(),
+                    (LinkState::Reconnecting { reason, .. }, None) => reason.clone(),
+                    _ => "link down".to_owned(),
+                };
+                self.state = LinkState::Reconnecting { attempt, reason };
+                self.publish_status();
+            }
+            LinkEvent::Lost { error } => {
+                let now = Instant::now();
+                if let Some(d) = self.down_since.take() {
+                    self.report.downtime_s +=
+                        now.saturating_duration_since(d).as_secs_f64() * self.time_scale;
+                }
+                self.report.lost = true;
+                self.event(
+                    self.t_of(now),
+                    DecoderEventKind::Other,
+                    None,
+                    format!("link given up: {error}"),
+                );
+                self.state = LinkState::Lost {
+                    reason: error.to_string(),
+                };
+                self.publish_status();
+            }
+        }
+    }
+
+    fn drain_decoder(&mut self, arrived: Instant) {
+        let t = self.t_of(arrived);
+        let mut status_changed = false;
+        while let Some(r) = self.decoder.poll() {
+            match r {
+                Ok(frame) => {
+                    self.samples.clear();
+                    self.converter.convert(&frame, &mut self.samples);
+                    let samples = std::mem::take(&mut self.samples);
+                    for s in &samples {
+                        self.navigate(s, arrived);
+                    }
+                    self.samples = samples;
+                }
+                Err(e) => {
+                    status_changed = true;
+                    self.frame_error(t, &e);
+                }
+            }
+        }
+        let stats = self.decoder.stats();
+        let skipped = stats.bytes_skipped.saturating_sub(self.last_stats.bytes_skipped);
+        if skipped > 0 {
+            self.event(
+                t,
+                DecoderEventKind::Resync,
+                Some(skipped as f64),
+                format!("{skipped} bytes skipped to resynchronise"),
+            );
+        }
+        self.last_stats = stats;
+        if status_changed {
+            self.publish_status();
+        }
+    }
+
+    fn frame_error(&mut self, t: f64, e: &FrameError) {
+        let (kind, value) = match e {
+            FrameError::SequenceGap { lost_samples, .. } => {
+                let rate = if self.rate_hz > 0.0 { self.rate_hz } else { 100.0 };
+                (DecoderEventKind::Gap, Some(*lost_samples as f64 / rate))
+            }
+            FrameError::CrcMismatch { .. } => (DecoderEventKind::CrcError, None),
+            _ => (DecoderEventKind::Other, None),
+        };
+        tracing::debug!(error = %e, "frame error");
+        self.event(t, kind, value, e.to_string());
+    }
+
+    fn navigate(&mut self, s: &ImuSample, arrived: Instant) {
+        let Some(nav) = self.nav.as_mut() else {
+            return;
+        };
+        self.nav_events.clear();
+        if let Err(e) = nav.push(s, &mut self.nav_events) {
+            tracing::warn!(error = %e, "navigation rejected a sample");
+            return;
+        }
+        self.last_t_s = s.t_s;
+        let events = std::mem::take(&mut self.nav_events);
+        for ev in &events {
+            match ev {
+                NavEvent::Position {
+                    t_s,
+                    position_m,
+                    sigma_m,
+                } => self.outbox.position(
+                    PositionUpdate {
+                        t_s: *t_s,
+                        position_m: *position_m,
+                        sigma_m: *sigma_m,
+                        distance_m: self.distance_m,
+                    },
+                    arrived.into_std(),
+                ),
+                NavEvent::Stride(r) => {
+                    let [x, y, _] = r.position_m;
+                    let [px, py] = self.last_stride_xy;
+                    self.distance_m += (x - px).hypot(y - py);
+                    self.last_stride_xy = [x, y];
+                    self.outbox.position(
+                        PositionUpdate {
+                            t_s: r.t_s,
+                            position_m: r.position_m,
+                            sigma_m: r.sigma_m,
+                            distance_m: self.distance_m,
+                        },
+                        arrived.into_std(),
+                    );
+                }
+                NavEvent::Step { t_s, steps } => self.outbox.rare(Rare::Step(StepUpdate {
+                    t_s: *t_s,
+                    steps: *steps,
+                })),
+                _ => {}
+            }
+        }
+        self.nav_events = events;
+    }
+}
