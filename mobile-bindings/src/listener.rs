@@ -219,7 +219,9 @@ fn dispatch(inner: &(Mutex<Inner>, Condvar), listener: &dyn TripListener) -> (Ve
         let (rare, position, closed) = {
             let mut g = lock(m);
             while g.rare.is_empty() && g.position.is_none() && !g.closed {
-                g = cv.wait(g).unwrap_or_else(std::sync::PoisonError::into_inner);
+                g = cv
+                    .wait(g)
+                    .unwrap_or_else(std::sync::PoisonError::into_inner);
             }
             (std::mem::take(&mut g.rare), g.position.take(), g.closed)
         };
@@ -282,15 +284,26 @@ mod tests {
             };
             outbox.position(p, Instant::now());
             if i % 10 == 0 {
-                outbox.rare(Rare::Step(StepUpdate { t_s: f64::from(i), steps: i / 10 }));
+                outbox.rare(Rare::Step(StepUpdate {
+                    t_s: f64::from(i),
+                    steps: i / 10,
+                }));
             }
         }
         // 500 updates into a 20 ms/update listener: the producer did not wait for it.
-        assert!(t0.elapsed() < Duration::from_millis(500), "{:?}", t0.elapsed());
+        assert!(
+            t0.elapsed() < Duration::from_millis(500),
+            "{:?}",
+            t0.elapsed()
+        );
         let stats = dispatcher.join(&outbox);
         let got = lock_vec(&slow.positions).clone();
         assert_eq!(slow.steps.load(Ordering::SeqCst), 50);
-        assert_eq!(got.last(), Some(&499.0), "the newest position is always delivered");
+        assert_eq!(
+            got.last(),
+            Some(&499.0),
+            "the newest position is always delivered"
+        );
         assert!(got.windows(2).all(|w| w[0] < w[1]));
         assert_eq!(stats.positions_delivered + stats.positions_coalesced, 500);
         assert!(stats.positions_coalesced > 400, "{stats:?}");

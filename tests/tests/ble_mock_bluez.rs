@@ -13,7 +13,10 @@ use plasys_core::link::ble::{self, BleTimeouts, BleTransport};
 use plasys_core::link::{
     ids, Link, LinkError, LinkEvent, NotPlasysReason, ReconnectPolicy, Transport,
 };
-use plasys_core::protocol::DeviceInfo;
+use plasys_core::protocol::{
+    notify_chunks_per_frame, Decoder, DeviceInfo, Encoder, FrameError, DEFAULT_MTU_PAYLOAD,
+};
+use plasys_core::sim;
 use std::time::Duration;
 
 const MODULE: &str = "AA:BB:CC:DD:EE:01";
@@ -49,12 +52,26 @@ async fn collect_chunks(link: &mut Link, n: usize) -> Vec<Vec<u8>> {
     out
 }
 
-fn test_chunks(n: usize, salt: u8) -> Vec<Vec<u8>> {
-    // Distinct payloads (identical consecutive values would still be delivered, but distinct
-    // ones let the test check order).
-    (0..n)
-        .map(|i| (0..20u8).map(|j| j ^ (i as u8) ^ salt).collect())
-        .collect()
+/// The simulator's first seconds of a walk as the module sends them: 4-sample frames cut
+/// into 20-byte notifications (the default ATT MTU), plus the frames.
+fn simulated_notifications() -> (DeviceInfo, Vec<Vec<u8>>, usize) {
+    let walk = sim::simulate(&sim::WalkSpec::new(
+        sim::Scenario::Straight,
+        3.0,
+        sim::Gait::Normal,
+        7,
+    ))
+    .expect("simulate");
+    let mut enc = Encoder::new(walk.device_info.sample_rate_hz).with_samples_per_frame(4);
+    let frames: Vec<Vec<u8>> = walk
+        .raw
+        .chunks(4)
+        .take(30)
+        .enumerate()
+        .map(|(k, c)| enc.encode(walk.timestamp_us(k * 4), c))
+        .collect();
+    let chunks = notify_chunks_per_frame(&frames, DEFAULT_MTU_PAYLOAD);
+    (walk.device_info, chunks, frames.len())
 }
 
 #[test]
@@ -84,19 +101,19 @@ fn btleplug_transport_against_mock_bluez() {
         );
 
         mock.cmd("adapter hci0").expect("adapter");
-        let info = DeviceInfo::thesis_module([0x11, 0x22, 0x33, 0x44, 0x55, 0x66, 0x77, 0x01]);
+        let (info, chunks, n_frames) = simulated_notifications();
         let mut old = DeviceInfo::thesis_module([9; 8]);
         old.protocol_version = 99;
         mock.cmd(&format!(
             "device {MODULE} PLASYS-Foot plasys {}",
-            hex(&ids::encode_device_info(&info))
+            hex(&info.encode())
         ))
         .expect("module");
         mock.cmd(&format!("device {HEADPHONES} Headphones other"))
             .expect("headphones");
         mock.cmd(&format!(
             "device {OLD_MODULE} PLASYS-Old plasys {}",
-            hex(&ids::encode_device_info(&old))
+            hex(&old.encode())
         ))
         .expect("old module");
 
@@ -182,8 +199,11 @@ fn btleplug_transport_against_mock_bluez() {
         mock.cmd(&format!("wait-notifying {MODULE} 5"))
             .expect("subscribed");
 
-        // Frames arrive complete and in order.
-        let first = test_chunks(40, 0);
+        // The simulator's frames arrive complete and in order.
+        let (first, rest) = chunks.split_at(chunks.len() / 2);
+        // What the module sends while the link is down never arrives.
+        let (lost, second) = rest.split_at(rest.len() / 3);
+        let first = first.to_vec();
         let args: Vec<String> = first.iter().map(|c| hex(c)).collect();
         mock.cmd(&format!("notify {MODULE} {}", args.join(" ")))
             .expect("notify");
@@ -232,11 +252,32 @@ fn btleplug_transport_against_mock_bluez() {
         }
         mock.cmd(&format!("wait-notifying {MODULE} 5"))
             .expect("resubscribed");
-        let second = test_chunks(10, 0x80);
+        let second = second.to_vec();
         let args: Vec<String> = second.iter().map(|c| hex(c)).collect();
         mock.cmd(&format!("notify {MODULE} {}", args.join(" ")))
             .expect("notify");
-        assert_eq!(collect_chunks(&mut link, second.len()).await, second);
+        let got_second = collect_chunks(&mut link, second.len()).await;
+        assert_eq!(got_second, second);
+
+        // Decoded, the received stream is the module's frames with one gap where the link was
+        // down, and nothing corrupt.
+        let mut dec = Decoder::for_device(&info);
+        let mut frames = 0usize;
+        let mut gaps = Vec::new();
+        for c in first.iter().chain(&got_second) {
+            dec.push(c);
+            while let Some(r) = dec.poll() {
+                match r {
+                    Ok(_) => frames += 1,
+                    Err(FrameError::SequenceGap { lost_frames, .. }) => gaps.push(lost_frames),
+                    Err(e) => panic!("unexpected frame error {e}"),
+                }
+            }
+        }
+        let lost_frames = n_frames - frames;
+        assert!(lost_frames >= 1 && !lost.is_empty(), "lost {lost_frames}");
+        assert_eq!(gaps.len(), 1, "{gaps:?}");
+        assert_eq!(usize::from(gaps[0]), lost_frames, "{gaps:?}");
 
         // Stop disconnects the module.
         link.stop().await;

@@ -381,12 +381,7 @@ impl BleTransport {
         let info_char = find_char(ids::device_info_char_uuid())?;
         let data_char = find_char(ids::data_char_uuid())?;
         let raw = with_timeout("read device info", id, t.gatt_s, p.read(&info_char)).await?;
-        let info = ids::decode_device_info(&raw).map_err(|reason| {
-            not_plasys(NotPlasysReason::BadDeviceInfo {
-                len: raw.len(),
-                reason,
-            })
-        })?;
+        let info = ids::decode_device_info(&raw).map_err(not_plasys)?;
         check_device_info(&info).map_err(not_plasys)?;
         let name = match p.properties().await {
             Ok(Some(props)) => props.local_name.or(props.advertisement_name),
