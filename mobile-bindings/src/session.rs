@@ -497,6 +497,19 @@ impl Pipeline {
                 return Err(e);
             }
         };
+        // The navigator may close the last stance phase at finish: the listener's last
+        // position is the summary's.
+        if let Some(last) = summary.track.last() {
+            self.outbox.position(
+                PositionUpdate {
+                    t_s: last.t_s.max(self.last_t_s),
+                    position_m: summary.final_position_m,
+                    sigma_m: last.sigma_m,
+                    distance_m: summary.distance_m,
+                },
+                std::time::Instant::now(),
+            );
+        }
         let ended = unix_now_s();
         let duration_s = match (self.first_arrival, self.last_arrival) {
             (Some(a), Some(b)) => b.saturating_duration_since(a).as_secs_f64() * self.time_scale,

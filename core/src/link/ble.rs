@@ -443,12 +443,14 @@ async fn pump(
             },
             ev = central_events.next() => match ev {
                 Some(CentralEvent::DeviceDisconnected(id)) if id == my_id => {
+                    drain(&mut notifications, data_uuid, &tx).await;
                     let _ = tx.unbounded_send(ConnectionEvent::Disconnected {
                         reason: "the module disconnected".to_owned(),
                     });
                     return;
                 }
                 Some(CentralEvent::StateUpdate(CentralState::PoweredOff)) => {
+                    drain(&mut notifications, data_uuid, &tx).await;
                     let _ = tx.unbounded_send(ConnectionEvent::Disconnected {
                         reason: "Bluetooth was switched off".to_owned(),
                     });
@@ -462,6 +464,30 @@ async fn pump(
                     return;
                 }
             },
+        }
+    }
+}
+
+/// How long notifications are still taken after a disconnect is seen: the platform delivers
+/// them and the disconnect on separate streams, so the last ones may come just after it.
+const DRAIN_IDLE: Duration = Duration::from_millis(100);
+
+async fn drain(
+    notifications: &mut std::pin::Pin<
+        Box<dyn futures::Stream<Item = btleplug::api::ValueNotification> + Send>,
+    >,
+    data_uuid: uuid::Uuid,
+    tx: &futures::channel::mpsc::UnboundedSender<ConnectionEvent>,
+) {
+    while let Ok(Some(n)) = tokio::time::timeout(DRAIN_IDLE, notifications.next()).await {
+        if n.uuid == data_uuid {
+            let chunk = Chunk {
+                bytes: n.value,
+                arrived: Instant::now(),
+            };
+            if tx.unbounded_send(ConnectionEvent::Chunk(chunk)).is_err() {
+                return;
+            }
         }
     }
 }

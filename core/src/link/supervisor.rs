@@ -22,12 +22,14 @@ pub struct ReconnectPolicy {
 }
 
 impl Default for ReconnectPolicy {
-    /// 0.25 s, doubling, at most 5 s apart, never giving up while the trip is live.
+    /// 0.1 s, doubling, at most 0.5 s apart, never giving up while the trip is live: every
+    /// second without the link is a second of walk that cannot be navigated, so a live trip
+    /// retries often (each attempt is cheap next to the trip's radio use).
     fn default() -> Self {
         Self {
-            initial_delay_s: 0.25,
+            initial_delay_s: 0.1,
             factor: 2.0,
-            max_delay_s: 5.0,
+            max_delay_s: 0.5,
             give_up_after_s: None,
         }
     }
@@ -312,8 +314,8 @@ mod tests {
     fn backoff_doubles_up_to_the_cap() {
         let p = ReconnectPolicy::default();
         let d: Vec<f64> = (1..=7).map(|a| p.delay_s(a)).collect();
-        assert_eq!(d, vec![0.25, 0.5, 1.0, 2.0, 4.0, 5.0, 5.0]);
-        assert_eq!(p.delay_s(u32::MAX), 5.0);
+        assert_eq!(d, vec![0.1, 0.2, 0.4, 0.5, 0.5, 0.5, 0.5]);
+        assert_eq!(p.delay_s(u32::MAX), 0.5);
     }
 
     #[test]
