@@ -1,9 +1,27 @@
 //! # plasys-mobile
 //!
-//! The app facade (the live session lands once storage and navigation are on main).
+//! The app facade: what the Kotlin app and the `plasys` CLI call. It wraps the core and the
+//! storage layer; it does not re-implement them.
+//!
+//! - [`session`]: the live trip ([`LiveSession`]): transport -> decoder -> navigator -> trip
+//!   writer, with a [`TripListener`] for positions, steps and link status.
+//! - [`simulated`]: the same on the simulated shoe module ([`run_simulated_trip`]).
+//! - [`devices`]: scanning, pairing, finding the paired module.
+//! - [`listener`]: the listener trait and how updates reach it without slowing recording.
+//! - [`error`]: [`ApiError`], the one error type of the facade.
 
-#![allow(dead_code)] // temporary: the session modules are wired in once storage and nav land
-
+pub mod devices;
 pub mod error;
 pub mod listener;
+pub mod session;
+pub mod simulated;
+
+pub use devices::{paired_modules, paired_transport, scan_modules, PairedModule};
 pub use error::ApiError;
+pub use listener::{
+    LinkState, LinkStatus, ListenerStats, NoListener, PositionUpdate, StepUpdate, TripListener,
+};
+pub use session::{GpsFeeder, LinkReport, LiveSession, SessionConfig, TripResult};
+pub use simulated::{
+    run_simulated_trip, run_simulated_trip_async, SimulatedSession, SimulatedTripOptions,
+};

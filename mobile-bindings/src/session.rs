@@ -592,7 +592,12 @@ impl Pipeline {
             LinkEvent::Disconnected { reason, at } => {
                 self.report.disconnects += 1;
                 self.down_since = Some(at);
-                self.event(self.t_of(at), DecoderEventKind::Disconnect, None, reason.clone());
+                self.event(
+                    self.t_of(at),
+                    DecoderEventKind::Disconnect,
+                    None,
+                    reason.clone(),
+                );
                 self.state = LinkState::Reconnecting { attempt: 0, reason };
                 self.publish_status();
             }
@@ -651,7 +656,9 @@ impl Pipeline {
             }
         }
         let stats = self.decoder.stats();
-        let skipped = stats.bytes_skipped.saturating_sub(self.last_stats.bytes_skipped);
+        let skipped = stats
+            .bytes_skipped
+            .saturating_sub(self.last_stats.bytes_skipped);
         if skipped > 0 {
             self.event(
                 t,
@@ -669,7 +676,11 @@ impl Pipeline {
     fn frame_error(&mut self, t: f64, e: &FrameError) {
         let (kind, value) = match e {
             FrameError::SequenceGap { lost_samples, .. } => {
-                let rate = if self.rate_hz > 0.0 { self.rate_hz } else { 100.0 };
+                let rate = if self.rate_hz > 0.0 {
+                    self.rate_hz
+                } else {
+                    100.0
+                };
                 (DecoderEventKind::Gap, Some(*lost_samples as f64 / rate))
             }
             FrameError::CrcMismatch { .. } => (DecoderEventKind::CrcError, None),

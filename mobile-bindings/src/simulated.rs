@@ -59,7 +59,8 @@ impl SimulatedTripOptions {
 
 /// Encodes a simulated walk as the module's frames, `samples_per_frame` samples each.
 pub fn walk_frames(walk: &SimWalk, samples_per_frame: usize) -> Vec<Vec<u8>> {
-    let mut enc = Encoder::new(walk.device_info.sample_rate_hz).with_samples_per_frame(samples_per_frame);
+    let mut enc =
+        Encoder::new(walk.device_info.sample_rate_hz).with_samples_per_frame(samples_per_frame);
     let spf = enc.samples_per_frame().max(1);
     walk.raw
         .chunks(spf)
@@ -72,7 +73,9 @@ pub fn walk_frames(walk: &SimWalk, samples_per_frame: usize) -> Vec<Vec<u8>> {
 ///
 /// # Errors
 /// [`ApiError::Simulation`] when the simulator refuses the walk.
-pub fn simulated_module(opts: &SimulatedTripOptions) -> Result<(SimulatedModule, SimWalk), ApiError> {
+pub fn simulated_module(
+    opts: &SimulatedTripOptions,
+) -> Result<(SimulatedModule, SimWalk), ApiError> {
     let spec = WalkSpec::new(opts.scenario, opts.distance_m, opts.gait, opts.seed);
     let walk = sim::simulate(&spec).map_err(|e| ApiError::Simulation {
         reason: e.to_string(),
@@ -81,7 +84,8 @@ pub fn simulated_module(opts: &SimulatedTripOptions) -> Result<(SimulatedModule,
     let module = SimulatedModule::from_frames(
         walk.device_info.clone(),
         &frames,
-        opts.samples_per_frame.clamp(1, plasys_core::protocol::MAX_SAMPLES_PER_FRAME),
+        opts.samples_per_frame
+            .clamp(1, plasys_core::protocol::MAX_SAMPLES_PER_FRAME),
         opts.mtu_payload,
     );
     Ok((module, walk))
@@ -213,7 +217,10 @@ pub async fn run_simulated_trip_async(
 ///
 /// # Errors
 /// See [`run_simulated_trip_async`].
-pub fn run_simulated_trip(db_path: &Path, opts: &SimulatedTripOptions) -> Result<TripResult, ApiError> {
+pub fn run_simulated_trip(
+    db_path: &Path,
+    opts: &SimulatedTripOptions,
+) -> Result<TripResult, ApiError> {
     let rt = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
         .enable_all()
@@ -221,5 +228,9 @@ pub fn run_simulated_trip(db_path: &Path, opts: &SimulatedTripOptions) -> Result
         .map_err(|e| ApiError::Internal {
             reason: format!("tokio runtime: {e}"),
         })?;
-    rt.block_on(run_simulated_trip_async(db_path, opts, Arc::new(NoListener)))
+    rt.block_on(run_simulated_trip_async(
+        db_path,
+        opts,
+        Arc::new(NoListener),
+    ))
 }

@@ -165,6 +165,7 @@ impl Track {
             duration_s: self.info.duration_s,
             final_position_m: self.info.final_position_m,
             gap_s: self.info.gap_s,
+            skipped_samples: 0,
             track: self.points.clone(),
         })
     }

@@ -1,0 +1,43 @@
+//! Measures the live pipeline's latency: notification arrival -> the listener's position
+//! update, on the simulated module, and prints p50 / p99 / max.
+//!
+//! ```text
+//! cargo run --release -p plasys-mobile --example live_latency -- [DISTANCE_M] [PACE]
+//! ```
+//! Defaults: a 30 m walk at real pace (100 Hz, 4 samples per frame, 20-byte notifications:
+//! 100 notifications/s). PACE 10 plays it ten times faster (1000 notifications/s).
+
+use plasys_mobile::{run_simulated_trip_async, NoListener, SimulatedTripOptions};
+use std::sync::Arc;
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let mut args = std::env::args().skip(1);
+    let distance_m: f64 = args.next().map_or(Ok(30.0), |s| s.parse())?;
+    let pace: f64 = args.next().map_or(Ok(1.0), |s| s.parse())?;
+    let dir = tempfile::tempdir()?;
+    let db = dir.path().join("bench.db");
+    let mut opts = SimulatedTripOptions::new(distance_m, 1);
+    opts.pace = pace;
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()?;
+    let r = rt.block_on(run_simulated_trip_async(&db, &opts, Arc::new(NoListener)))?;
+    let l = &r.listener;
+    println!(
+        "live latency (notification arrival -> listener position update), {distance_m} m walk at pace {pace}x:"
+    );
+    println!(
+        "  notifications {}  positions delivered {}  coalesced {}",
+        r.link.notifications, l.positions_delivered, l.positions_coalesced
+    );
+    println!(
+        "  p50 {} us   p99 {} us   max {} us   (target p99 < 2000 us)",
+        l.latency_p50_us, l.latency_p99_us, l.latency_max_us
+    );
+    println!(
+        "  trip: {:.2} m, {} steps, {:.1} s",
+        r.summary.distance_m, r.summary.steps, r.duration_s
+    );
+    Ok(())
+}

@@ -1,0 +1,196 @@
+//! End to end on the simulated shoe module, through the facade's live session: a 10 m walk
+//! with 2 % of the notifications lost and a 1 s disconnect mid-walk. The trip is stored and
+//! finished, the gap and the lost samples are recorded, the listener hears positions, steps
+//! and the link going down and up, and the distance is what the samples that arrived support
+//! (the gap's distance is not invented).
+//!
+//! Runs on tokio's paused clock: the module plays at real pace in virtual time, instantly.
+
+use plasys_core::link::simulated::{Faults, Outage};
+use plasys_mobile::{
+    run_simulated_trip_async, LinkState, LinkStatus, PositionUpdate, SimulatedTripOptions,
+    StepUpdate, TripListener, TripResult,
+};
+use plasys_storage::{Database, DecoderEventKind, TripState};
+use std::sync::{Arc, Mutex};
+
+#[derive(Default)]
+struct Recorder {
+    positions: Mutex<Vec<PositionUpdate>>,
+    steps: Mutex<Vec<StepUpdate>>,
+    links: Mutex<Vec<LinkStatus>>,
+}
+
+fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
+impl TripListener for Recorder {
+    fn on_position(&self, u: PositionUpdate) {
+        lock(&self.positions).push(u);
+    }
+    fn on_step(&self, s: StepUpdate) {
+        lock(&self.steps).push(s);
+    }
+    fn on_link_status(&self, l: LinkStatus) {
+        lock(&self.links).push(l);
+    }
+}
+
+const OUTAGE_AT_S: f64 = 7.0;
+const OUTAGE_FOR_S: f64 = 1.0;
+
+fn options(faults: Faults) -> SimulatedTripOptions {
+    let mut o = SimulatedTripOptions::new(10.0, 11);
+    o.faults = faults;
+    o
+}
+
+async fn run(db: &std::path::Path, faults: Faults) -> (TripResult, Arc<Recorder>) {
+    let rec = Arc::new(Recorder::default());
+    let r = run_simulated_trip_async(db, &options(faults), rec.clone())
+        .await
+        .expect("simulated trip");
+    (r, rec)
+}
+
+#[tokio::test(start_paused = true)]
+async fn ten_metre_walk_with_loss_and_a_disconnect_is_recorded_with_its_gap() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let db_path = dir.path().join("trips.db");
+
+    let (clean, _) = run(&db_path, Faults::default()).await;
+    let faults = Faults {
+        loss_pct: 2.0,
+        outages: vec![Outage {
+            at_s: OUTAGE_AT_S,
+            for_s: OUTAGE_FOR_S,
+        }],
+        seed: 5,
+        ..Faults::default()
+    };
+    let (r, rec) = run(&db_path, faults).await;
+    eprintln!("clean: {:?}\n{:?}", clean.link, clean.summary.distance_m);
+    eprintln!(
+        "faulty: {:?}\nsummary distance {:.2} m gap {:.2} s steps {} strides {} duration {:.1}",
+        r.link,
+        r.summary.distance_m,
+        r.summary.gap_s,
+        r.summary.steps,
+        r.summary.strides,
+        r.summary.duration_s
+    );
+
+    // The clean run is the reference for what navigation makes of this walk.
+    assert_eq!(clean.link.disconnects, 0);
+    assert_eq!(clean.link.lost_samples, 0);
+    assert!(
+        clean.summary.gap_s < 0.05,
+        "clean gap {}",
+        clean.summary.gap_s
+    );
+    assert!(
+        (clean.summary.distance_m - 10.0).abs() < 1.5,
+        "clean distance {:.2} m",
+        clean.summary.distance_m
+    );
+
+    // The link: one drop, one return, samples lost to both faults.
+    assert_eq!(r.link.disconnects, 1, "{:?}", r.link);
+    assert_eq!(r.link.reconnects, 1, "{:?}", r.link);
+    assert!(!r.link.lost);
+    assert!(
+        r.link.downtime_s >= OUTAGE_FOR_S && r.link.downtime_s < OUTAGE_FOR_S + 0.6,
+        "downtime {:.2} s",
+        r.link.downtime_s
+    );
+    // At 100 Hz the outage alone costs about 100 samples; 2 % loss some more.
+    assert!(r.link.lost_samples >= 100, "{:?}", r.link);
+
+    // The gap is in the summary: at least the outage, not the whole trip.
+    let gap = r.summary.gap_s;
+    assert!((OUTAGE_FOR_S * 0.9..3.0).contains(&gap), "gap_s {gap:.2}");
+    // Distance: about the clean run's minus what was walked in the gap (~1.3 m/s), never more
+    // than the clean run plus noise: nothing is invented across the gap.
+    let d = r.summary.distance_m;
+    assert!(
+        d <= clean.summary.distance_m + 0.5,
+        "distance {d:.2} m vs clean {:.2}",
+        clean.summary.distance_m
+    );
+    assert!(
+        d >= 10.0 - 1.3 * gap - 2.0,
+        "distance {d:.2} m, gap {gap:.2} s"
+    );
+
+    // Stored: finished, with its summary, frames and the link events.
+    let mut db = Database::open(&db_path).expect("open");
+    let row = db.trip_row(r.trip_id).expect("trip row");
+    assert_eq!(row.state, TripState::Finished);
+    let frames = db.frames(r.trip_id).expect("frames");
+    assert_eq!(frames.len() as u64, r.link.notifications);
+    let events = db.decoder_events(r.trip_id).expect("events");
+    let count = |k: DecoderEventKind| events.iter().filter(|e| e.kind == k).count();
+    assert_eq!(count(DecoderEventKind::Disconnect), 1, "{events:?}");
+    assert_eq!(count(DecoderEventKind::Reconnect), 1, "{events:?}");
+    assert!(count(DecoderEventKind::Gap) >= 1, "{events:?}");
+    let stored = db
+        .latest_track(r.trip_id)
+        .expect("track")
+        .and_then(|t| t.to_summary())
+        .expect("stored summary");
+    assert!((stored.distance_m - d).abs() < 1e-9);
+    assert!((stored.gap_s - gap).abs() < 1e-9);
+    let gps = db.gps_fixes(r.trip_id).expect("gps");
+    assert!(!gps.is_empty(), "the simulated phone's GPS was fed in");
+
+    // The listener heard it all.
+    let positions = lock(&rec.positions).clone();
+    assert!(positions.len() >= 5, "{} positions", positions.len());
+    assert!(positions.windows(2).all(|w| w[0].t_s <= w[1].t_s));
+    let last = positions.last().expect("a position");
+    assert!(
+        (last.distance_m - d).abs() < 0.5,
+        "{} vs {d}",
+        last.distance_m
+    );
+    assert!(!lock(&rec.steps).is_empty());
+    let links = lock(&rec.links).clone();
+    assert!(matches!(
+        links.first().map(|l| &l.state),
+        Some(LinkState::Connected { .. })
+    ));
+    assert!(links
+        .iter()
+        .any(|l| matches!(l.state, LinkState::Reconnecting { .. })));
+    assert!(matches!(
+        links.last().map(|l| &l.state),
+        Some(LinkState::Connected { .. })
+    ));
+    assert!(links.iter().any(|l| l.lost_samples > 0));
+}
+
+#[tokio::test(start_paused = true)]
+async fn corrupt_and_duplicated_notifications_do_not_break_the_trip() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let db_path = dir.path().join("trips.db");
+    let faults = Faults {
+        corrupt_pct: 3.0,
+        duplicate_pct: 3.0,
+        jitter_s: 0.02,
+        seed: 9,
+        ..Faults::default()
+    };
+    let (r, _) = run(&db_path, faults).await;
+    assert!(r.link.corrupt_frames > 0, "{:?}", r.link);
+    assert!(
+        r.summary.distance_m > 6.0 && r.summary.distance_m < 12.0,
+        "{:?}",
+        r.summary.distance_m
+    );
+    let db = Database::open(&db_path).expect("open");
+    assert_eq!(
+        db.trip_row(r.trip_id).expect("row").state,
+        TripState::Finished
+    );
+}
