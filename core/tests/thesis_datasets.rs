@@ -140,9 +140,12 @@ fn ins_distance(
 ) -> f64 {
     let mut ins = ThesisIns::new(m, calib);
     let mut det = StanceDetector::new(k, &StanceParams::default(), calib);
+    let mut decided = Vec::new();
     for s in samples {
-        let st = det.push(s);
-        ins.push(s, st);
+        det.push(s, &mut decided);
+        for (x, st) in decided.drain(..) {
+            ins.push(&x, st);
+        }
     }
     ins.distance_m()
 }
@@ -262,9 +265,12 @@ fn xio_loops_at_400_hz() {
         let strides = count(&samples);
         let mut ins = ThesisIns::new(ThesisMethod::KalmanZuptAupt, &calib);
         let mut det = StanceDetector::new(StanceKind::Accel, &StanceParams::default(), &calib);
+        let mut decided = Vec::new();
         for s in &samples {
-            let st = det.push(s);
-            ins.push(s, st);
+            det.push(s, &mut decided);
+            for (x, st) in decided.drain(..) {
+                ins.push(&x, st);
+            }
         }
         let p = ins.position_m();
         let closure = p[0].hypot(p[1]);

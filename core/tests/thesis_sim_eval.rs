@@ -14,6 +14,7 @@ use plasys_core::nav::steps::{StepDetectorConfig, StepLengthModel, StepNav};
 use plasys_core::nav::thesis::{ThesisIns, ThesisMethod};
 use plasys_core::nav::StanceKind;
 use plasys_core::sim::{self, Gait, Scenario, SimWalk, WalkSpec};
+use plasys_core::ImuSample;
 use thesis_common::calib_from_still;
 
 fn walk(gait: Gait, seed: u64, distance_m: f64) -> SimWalk {
@@ -48,12 +49,18 @@ fn ins_error_with(w: &SimWalk, m: ThesisMethod, flag: Flag) -> f64 {
         Flag::Truth => None,
         Flag::Detector(k) => Some(StanceDetector::new(k, &StanceParams::default(), &calib)),
     };
+    let mut decided: Vec<(ImuSample, bool)> = Vec::new();
     for s in &w.samples {
-        let st = match det.as_mut() {
-            None => w.truth.in_stance(s.t_s),
-            Some(d) => d.push(s),
-        };
-        ins.push(s, st);
+        match det.as_mut() {
+            None => ins.push(s, w.truth.in_stance(s.t_s)),
+            Some(d) => {
+                // The adaptive detector decides with a lag: feed the INS what is final.
+                d.push(s, &mut decided);
+                for (x, st) in decided.drain(..) {
+                    ins.push(&x, st);
+                }
+            }
+        }
     }
     (ins.distance_m() - w.truth.distance_m).abs() / w.truth.distance_m
 }
