@@ -180,8 +180,12 @@ pub fn print(r: &SimResults) {
         "  {:<22} {:>14} {:>14} {:>14} {:>10}",
         "method", "slow", "normal", "fast", "thesis"
     );
-    let mut names: Vec<&str> = r.protocol.iter().map(|c| c.method.as_str()).collect();
-    names.dedup();
+    let mut names: Vec<&str> = Vec::new();
+    for c in &r.protocol {
+        if !names.contains(&c.method.as_str()) {
+            names.push(c.method.as_str());
+        }
+    }
     for name in names {
         let mut line = format!("  {name:<22}");
         let mut thesis = None;

@@ -128,6 +128,9 @@ pub struct StanceParams {
     pub adaptive_valley_factor: f64,
     /// Adaptive: half-width of the look-around window, s (the detector's latency).
     pub adaptive_lag_s: f64,
+    /// Adaptive: weight of the rotation about the vertical in the statistic (1 = plain SHOE;
+    /// lower lets a foot pivoting flat on the ground during a turn still count as at rest).
+    pub adaptive_vertical_rate_weight: f64,
     /// A stance phase shorter than this is ignored, s.
     pub min_stance_s: f64,
     /// Two stance phases separated by less swing than this are merged, s.
@@ -149,6 +152,7 @@ impl Default for StanceParams {
             adaptive_tau_s: 2.0,
             adaptive_valley_factor: 2.0,
             adaptive_lag_s: 0.55,
+            adaptive_vertical_rate_weight: 1.0,
             min_stance_s: 0.02,
             min_swing_s: 0.3,
         }
@@ -337,6 +341,10 @@ impl NavConfig {
             s.adaptive_valley_factor,
         )?;
         positive("stance_params.adaptive_lag_s", s.adaptive_lag_s)?;
+        positive(
+            "stance_params.adaptive_vertical_rate_weight",
+            s.adaptive_vertical_rate_weight,
+        )?;
         positive("stance_params.min_stance_s", s.min_stance_s)?;
         positive("stance_params.min_swing_s", s.min_swing_s)?;
         positive("calib.min_still_s", self.calib.min_still_s)?;

@@ -83,10 +83,11 @@ struct ShoeWindow {
     inv_sa2: f64,
     inv_sw2: f64,
     gravity: f64,
+    vertical_weight: f64,
 }
 
 impl ShoeWindow {
-    fn new(len: usize, sa: f64, sw: f64, gravity: f64) -> Self {
+    fn new(len: usize, sa: f64, sw: f64, gravity: f64, vertical_weight: f64) -> Self {
         Self {
             len: len.max(2),
             buf: VecDeque::with_capacity(len.max(2) + 1),
@@ -94,6 +95,7 @@ impl ShoeWindow {
             inv_sa2: 1.0 / (sa * sa),
             inv_sw2: 1.0 / (sw * sw),
             gravity,
+            vertical_weight,
         }
     }
     fn push(&mut self, a: [f64; 3], w: [f64; 3]) -> f64 {
@@ -119,7 +121,11 @@ impl ShoeWindow {
         let mut t = 0.0;
         for (a, w) in &self.buf {
             let da = (a[0] - u[0]).powi(2) + (a[1] - u[1]).powi(2) + (a[2] - u[2]).powi(2);
-            let dw = w[0] * w[0] + w[1] * w[1] + w[2] * w[2];
+            let w2 = w[0] * w[0] + w[1] * w[1] + w[2] * w[2];
+            // A foot pivoting flat on the ground turns about the vertical (the gravity
+            // direction of the window): that component counts only `vertical_weight` as much.
+            let wv = (w[0] * u[0] + w[1] * u[1] + w[2] * u[2]) / self.gravity.max(1e-9);
+            let dw = w2 - (1.0 - self.vertical_weight * self.vertical_weight) * wv * wv;
             t += da * self.inv_sa2 + dw * self.inv_sw2;
         }
         t / n
@@ -170,6 +176,11 @@ impl StanceDetector {
                 params.shoe_sigma_accel_mps2,
                 params.shoe_sigma_gyro_rad_s,
                 calib.gravity_mps2,
+                if kind == StanceKind::Adaptive {
+                    params.adaptive_vertical_rate_weight
+                } else {
+                    1.0
+                },
             ),
             heel: FsrChannel::new(),
             toe: FsrChannel::new(),
