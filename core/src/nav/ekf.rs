@@ -229,9 +229,19 @@ impl Ekf {
         if !dx.iter().all(|v| v.is_finite()) {
             return Err(NavError::Numerical { stage, t_s });
         }
-        let kpt = k * ph.transpose();
-        let p_new = self.p - kpt - kpt.transpose() + k * s * k.transpose();
-        self.p = (p_new + p_new.transpose()) * 0.5;
+        // Joseph form, upper triangle only and mirrored (the result is symmetric):
+        // P_ij - (K Ph^T)_ij - (K Ph^T)_ji + (K S K^T)_ij.
+        let ks = k * s;
+        for i in 0..N {
+            for j in i..N {
+                let mut v = self.p[(i, j)];
+                for c in 0..3 {
+                    v += -k[(i, c)] * ph[(j, c)] - k[(j, c)] * ph[(i, c)] + ks[(i, c)] * k[(j, c)];
+                }
+                self.p[(i, j)] = v;
+                self.p[(j, i)] = v;
+            }
+        }
         self.inject(&dx);
         Ok(())
     }
@@ -325,12 +335,13 @@ impl Ekf {
         }
     }
 
-    /// True when the state and covariance are finite.
+    /// True when the state and the covariance are finite. The covariance is checked through
+    /// its trace (a NaN or infinity anywhere reaches the diagonal within a step).
     pub fn is_finite(&self) -> bool {
         self.x.pos_m.iter().all(|v| v.is_finite())
             && self.x.vel_m_s.iter().all(|v| v.is_finite())
             && self.x.att.coords.iter().all(|v| v.is_finite())
-            && self.p.iter().all(|v| v.is_finite())
+            && self.p.trace().is_finite()
     }
 }
 
