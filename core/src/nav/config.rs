@@ -178,6 +178,11 @@ pub struct EkfParams {
     pub zupt_lever_m: f64,
     /// Zero-angular-rate pseudo-measurement noise, rad/s (1 sigma).
     pub zaru_sigma_rad_s: f64,
+    /// ZARU is applied only while the bias-corrected rate is below this many times the gyro's
+    /// noise measured in the still period (norm of the per-axis standard deviations).
+    pub zaru_gate_sigmas: f64,
+    /// ... but the gate is at least this, rad/s.
+    pub zaru_gate_min_rad_s: f64,
     /// Initial accelerometer bias uncertainty, m/s^2 (1 sigma).
     pub init_accel_bias_sigma_mps2: f64,
     /// Initial gyroscope bias uncertainty after calibration, rad/s (1 sigma).
@@ -207,6 +212,8 @@ impl Default for EkfParams {
             zupt_sigma_m_s: 0.01,
             zupt_lever_m: 0.05,
             zaru_sigma_rad_s: 0.02,
+            zaru_gate_sigmas: 3.0,
+            zaru_gate_min_rad_s: 0.005,
             init_accel_bias_sigma_mps2: 0.05,
             init_gyro_bias_sigma_rad_s: 0.002,
             init_tilt_sigma_rad: 0.01,
@@ -303,6 +310,8 @@ impl NavConfig {
         positive("filter.zupt_sigma_m_s", f.zupt_sigma_m_s)?;
         positive("filter.zaru_sigma_rad_s", f.zaru_sigma_rad_s)?;
         positive("filter.zupt_lever_m", f.zupt_lever_m)?;
+        positive("filter.zaru_gate_sigmas", f.zaru_gate_sigmas)?;
+        positive("filter.zaru_gate_min_rad_s", f.zaru_gate_min_rad_s)?;
         positive(
             "filter.init_accel_bias_sigma_mps2",
             f.init_accel_bias_sigma_mps2,

@@ -113,6 +113,8 @@ pub struct Ekf {
     r_zupt: f64,
     r_zaru: f64,
     zupt_lever_m: f64,
+    /// ZARU is applied only while the bias-corrected rate is below this, rad/s.
+    zaru_gate_rad_s: f64,
     /// Previous bias-corrected rate and navigation-frame acceleration (trapezoid rule).
     prev: Option<(Vector3<f64>, Vector3<f64>)>,
 }
@@ -157,6 +159,7 @@ impl Ekf {
             r_zaru: params.zaru_sigma_rad_s.powi(2),
             zupt_lever_m: params.zupt_lever_m,
             prev: None,
+            zaru_gate_rad_s: f64::INFINITY,
         }
     }
 
@@ -278,6 +281,11 @@ impl Ekf {
         self.x.gyro_bias_rad_s += dx.fixed_rows::<3>(BG);
     }
 
+    /// Sets the rate gate of ZARU, rad/s (see [`Ekf::zaru`]).
+    pub fn set_zaru_gate(&mut self, gate_rad_s: f64) {
+        self.zaru_gate_rad_s = gate_rad_s;
+    }
+
     /// Zero-velocity pseudo-measurement (ZUPT). The noise grows with the angular rate
     /// (a foot rolling over at `w` moves the sensor at about `lever_m * |w|`).
     pub fn zupt(&mut self, gyro: &Vector3<f64>, t_s: f64) -> Result<(), NavError> {
@@ -293,6 +301,9 @@ impl Ekf {
     /// was applied.
     pub fn zaru(&mut self, gyro: &Vector3<f64>, t_s: f64) -> Result<bool, NavError> {
         let r = gyro - self.x.gyro_bias_rad_s;
+        if r.norm() > self.zaru_gate_rad_s {
+            return Ok(false);
+        }
         let s_diag = self.r_zaru
             + self.p[(BG, BG)]
                 .max(self.p[(BG + 1, BG + 1)])

@@ -154,6 +154,14 @@ impl Navigator {
             Vector3::from(calib.gyro_bias_rad_s),
             calib.gravity_mps2,
         );
+        let mut ekf = ekf;
+        // ZARU only while the gyro reads no more than its own noise at rest (the still
+        // period's spread): a foot that still turns slowly on the ground is not bias.
+        let sd = calib.gyro_deadband_rad_s.map(|d| d / 3.0);
+        let sd_norm = (sd[0] * sd[0] + sd[1] * sd[1] + sd[2] * sd[2]).sqrt();
+        ekf.set_zaru_gate(
+            (self.cfg.filter.zaru_gate_sigmas * sd_norm).max(self.cfg.filter.zaru_gate_min_rad_s),
+        );
         let det = StanceDetector::new(self.cfg.stance, &self.cfg.stance_params, &calib);
         let nominal_dt = if calib.period_s() > 0.0 {
             calib.period_s()
