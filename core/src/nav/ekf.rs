@@ -81,6 +81,40 @@ impl Transition {
         a
     }
 
+    /// `P <- F P F^T` in place. Exact: each block row (column) update reads only blocks that
+    /// are updated later or never (POS reads VEL, VEL reads ATT and BA, ATT reads BG).
+    pub fn propagate_cov(&self, p: &mut Cov) {
+        let dt = self.dt_s;
+        for c in 0..N {
+            for i in 0..3 {
+                p[(POS + i, c)] += dt * p[(VEL + i, c)];
+            }
+            let a = Vector3::new(p[(ATT, c)], p[(ATT + 1, c)], p[(ATT + 2, c)]);
+            let b = Vector3::new(p[(BA, c)], p[(BA + 1, c)], p[(BA + 2, c)]);
+            let g = Vector3::new(p[(BG, c)], p[(BG + 1, c)], p[(BG + 2, c)]);
+            let dv = self.f_va * a + self.f_vb * b;
+            let da = self.f_vb * g;
+            for i in 0..3 {
+                p[(VEL + i, c)] += dv[i];
+                p[(ATT + i, c)] += da[i];
+            }
+        }
+        for r in 0..N {
+            for i in 0..3 {
+                p[(r, POS + i)] += dt * p[(r, VEL + i)];
+            }
+            let a = Vector3::new(p[(r, ATT)], p[(r, ATT + 1)], p[(r, ATT + 2)]);
+            let b = Vector3::new(p[(r, BA)], p[(r, BA + 1)], p[(r, BA + 2)]);
+            let g = Vector3::new(p[(r, BG)], p[(r, BG + 1)], p[(r, BG + 2)]);
+            let dv = self.f_va * a + self.f_vb * b;
+            let da = self.f_vb * g;
+            for i in 0..3 {
+                p[(r, VEL + i)] += dv[i];
+                p[(r, ATT + i)] += da[i];
+            }
+        }
+    }
+
     /// `M * F^T` for a 15x15 matrix.
     pub fn apply_right_t(&self, m: &Cov) -> Cov {
         let mut a = *m;
@@ -198,8 +232,7 @@ impl Ekf {
             f_va: skew(&f_n) * (-dt_s),
             f_vb: r_mid * (-dt_s),
         };
-        let fp = tr.apply_left::<N>(&self.p);
-        self.p = tr.apply_right_t(&fp);
+        tr.propagate_cov(&mut self.p);
         for i in 0..3 {
             self.p[(VEL + i, VEL + i)] += self.q_vel * dt_s;
             self.p[(ATT + i, ATT + i)] += self.q_att * dt_s;
@@ -394,6 +427,34 @@ mod tests {
         }
         assert!(ekf.x.vel_m_s.norm() < 0.02, "velocity {}", ekf.x.vel_m_s);
         assert!(ekf.x.att.angle_to(&q) < 1e-6);
+    }
+
+    #[test]
+    fn in_place_propagation_equals_dense_f_p_ft() {
+        let tr = Transition {
+            dt_s: 0.01,
+            f_va: skew(&Vector3::new(1.0, -2.0, 9.8)) * -0.01,
+            f_vb: Matrix3::new(0.9, 0.1, 0.0, -0.1, 0.9, 0.2, 0.0, -0.2, 1.0) * -0.01,
+        };
+        let mut p = Cov::from_fn(|i, j| ((i * 7 + j * 3) % 11) as f64 * 0.01);
+        p = p * p.transpose() + Cov::identity();
+        let mut f = Cov::identity();
+        for i in 0..3 {
+            f[(POS + i, VEL + i)] = 0.01;
+        }
+        f.fixed_view_mut::<3, 3>(VEL, ATT).copy_from(&tr.f_va);
+        f.fixed_view_mut::<3, 3>(VEL, BA).copy_from(&tr.f_vb);
+        f.fixed_view_mut::<3, 3>(ATT, BG).copy_from(&tr.f_vb);
+        let dense = f * p * f.transpose();
+        let mut fast = p;
+        tr.propagate_cov(&mut fast);
+        assert!((dense - fast).abs().max() < 1e-12);
+        assert!(
+            (tr.apply_right_t(&tr.apply_left::<N>(&p)) - dense)
+                .abs()
+                .max()
+                < 1e-12
+        );
     }
 
     #[test]
