@@ -73,7 +73,16 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         report.insert("simulator".into(), serde_json::to_value(&sim)?);
     }
     if args.only == "all" || args.only == "real" {
-        let mut configs = vec![("ekf", cfg.clone())];
+        let mut configs = vec![
+            ("ekf", cfg.clone()),
+            (
+                "ekf-smoothed",
+                NavConfig {
+                    method: plasys_core::nav::Method::EkfSmoothed,
+                    ..cfg.clone()
+                },
+            ),
+        ];
         if args.hdr {
             cfg.filter.hdr = true;
             configs.push(("ekf+hdr", cfg.clone()));

@@ -160,7 +160,6 @@ fn every_stance_detector_and_method_runs() {
         };
         match navigate(&cfg, &w.samples) {
             Ok(s) => assert!(s.distance_m.is_finite() && s.method == m, "{m}"),
-            Err(NavError::MethodUnavailable { .. }) => assert_eq!(m, Method::EkfSmoothed),
             Err(e) => panic!("{m}: {e}"),
         }
     }
@@ -190,4 +189,29 @@ fn invalid_config_is_rejected_with_the_field_name() {
         Err(NavError::InvalidConfig { field, .. }) => assert_eq!(field, "filter.zupt_sigma_m_s"),
         other => panic!("{other:?}"),
     }
+}
+
+#[test]
+fn the_smoother_keeps_the_strides_and_stays_close_to_the_filter() {
+    let w = walk(Scenario::Loop, 40.0, Gait::Normal, 51, 100.0);
+    let f = navigate(&NavConfig::default(), &w.samples).expect("ekf");
+    let cfg = NavConfig {
+        method: Method::EkfSmoothed,
+        ..NavConfig::default()
+    };
+    let s = navigate(&cfg, &w.samples).expect("smoothed");
+    assert_eq!(s.method, Method::EkfSmoothed);
+    assert_eq!(s.strides, f.strides);
+    assert_eq!(s.track.len(), f.track.len());
+    let err = (s.distance_m - w.truth.distance_m).abs() / w.truth.distance_m;
+    assert!(
+        err < 0.05,
+        "smoothed distance {} vs {}",
+        s.distance_m,
+        w.truth.distance_m
+    );
+    assert!(s
+        .track
+        .iter()
+        .all(|r| r.position_m.iter().all(|v| v.is_finite())));
 }

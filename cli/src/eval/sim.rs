@@ -62,11 +62,12 @@ pub struct SimResults {
 const GAITS: [Gait; 3] = [Gait::Slow, Gait::Normal, Gait::Fast];
 
 fn methods() -> Vec<Method> {
-    let mut m: Vec<Method> = Method::ALL
-        .into_iter()
-        .filter(|m| *m != Method::EkfSmoothed)
-        .collect();
-    m.sort_by_key(|m| if *m == Method::Ekf { 0 } else { 1 });
+    let mut m: Vec<Method> = Method::ALL.into_iter().collect();
+    m.sort_by_key(|m| match m {
+        Method::Ekf => 0,
+        Method::EkfSmoothed => 1,
+        _ => 2,
+    });
     m
 }
 
@@ -136,7 +137,12 @@ pub fn evaluate(cfg: &NavConfig, quiet: bool) -> anyhow::Result<SimResults> {
         let walk = simulate(&WalkSpec::new(sc, d, gait, seed))?;
         let truth = walk.truth.distance_m;
         let tr = walk.truth.displacement_m;
-        for m in [Method::Ekf, Method::KalmanZuptAupt, Method::StepsThesis] {
+        for m in [
+            Method::Ekf,
+            Method::EkfSmoothed,
+            Method::KalmanZuptAupt,
+            Method::StepsThesis,
+        ] {
             let c = NavConfig {
                 method: m,
                 height_m: walk.truth.height_m,

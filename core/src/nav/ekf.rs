@@ -168,7 +168,8 @@ impl Ekf {
             }
         };
         let t2 = params.init_tilt_sigma_rad.powi(2);
-        set(&mut p, POS, [0.0; 3]);
+        // Tiny, not zero: keeps the covariance invertible for the smoother.
+        set(&mut p, POS, [1e-8; 3]);
         set(&mut p, VEL, [1e-4; 3]);
         set(&mut p, ATT, [t2, t2, t2]);
         let ba2 = params.init_accel_bias_sigma_mps2.powi(2);

@@ -30,6 +30,12 @@ pub enum NavError {
         /// Time of the sample, s.
         t_s: f64,
     },
+    /// The trip is too long for the smoother's log (use `ekf`, or smooth shorter trips).
+    #[error("the trip is too long to smooth: more than {max_samples} samples")]
+    SmootherCapacity {
+        /// The limit, samples.
+        max_samples: usize,
+    },
     /// A sample's time went backwards.
     #[error("sample time went backwards: previous {previous_s} s, got {got_s} s")]
     TimeWentBackwards {

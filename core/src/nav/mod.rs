@@ -15,6 +15,7 @@ pub mod ekf;
 pub mod error;
 pub mod navigator;
 pub mod output;
+pub mod smoother;
 pub mod stance;
 
 pub use config::{NavConfig, StanceKind};

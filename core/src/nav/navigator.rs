@@ -19,11 +19,16 @@ use super::config::NavConfig;
 use super::ekf::{attitude_from_gravity, wrap_pi, Ekf, POS};
 use super::error::NavError;
 use super::output::{Method, NavEvent, NavSummary, StrideRecord};
+use super::smoother::SmootherLog;
 use super::stance::StanceDetector;
 use super::steps::{StepDetectorConfig, StepLengthModel, StepNav};
 use super::thesis::{ThesisIns, ThesisMethod};
 use crate::types::ImuSample;
 use nalgebra::{Matrix3, Vector3};
+
+/// A stance position in the navigation frame: time, position, yaw, position covariance, and the
+/// smoother log index of the step it was taken at.
+type TrackPoint = (f64, Vector3<f64>, f64, Matrix3<f64>, Option<usize>);
 
 /// The running filter and detector once calibrated.
 #[derive(Clone, Debug)]
@@ -53,6 +58,8 @@ struct Running {
     /// The stance phase that continues the initial still period has ended.
     initial_done: bool,
     recal: StillCalibrator,
+    /// Forward log for the smoother (`ekf-smoothed`).
+    log: Option<SmootherLog>,
 }
 
 /// The streaming navigator.
@@ -69,7 +76,7 @@ pub struct Navigator {
     distance_m: f64,
     strides: u32,
     /// Track in the navigation frame (rotated on output).
-    track_nav: Vec<(f64, Vector3<f64>, f64, Matrix3<f64>)>,
+    track_nav: Vec<TrackPoint>,
     /// Samples the stance detector has decided (reused buffer).
     decided: Vec<(ImuSample, bool)>,
     /// The thesis's INS (methods 1-6), driven by our stance flag, once calibrated.
@@ -101,12 +108,7 @@ impl Navigator {
             _ => None,
         }
         .map(|m| StepNav::new(m, StepDetectorConfig::default()));
-        if cfg.method == Method::EkfSmoothed {
-            return Err(NavError::MethodUnavailable {
-                method: cfg.method.name(),
-                reason: "the smoother is not built yet",
-            });
-        }
+
         let calibrator = StillCalibrator::new(
             cfg.calib.min_still_s,
             cfg.calib.gyro_dev_rad_s,
@@ -172,8 +174,13 @@ impl Navigator {
             self.thesis = Some(ThesisIns::new(m, &calib));
         }
         out.push(NavEvent::Calibrated(calib.clone()));
-        self.track_nav
-            .push((calib.still_to_s, Vector3::zeros(), 0.0, Matrix3::zeros()));
+        self.track_nav.push((
+            calib.still_to_s,
+            Vector3::zeros(),
+            0.0,
+            Matrix3::zeros(),
+            None,
+        ));
         self.run = Some(Running {
             ekf,
             det,
@@ -196,6 +203,7 @@ impl Navigator {
                 self.cfg.calib.gyro_dev_rad_s,
                 self.cfg.calib.accel_dev_mps2,
             ),
+            log: (self.cfg.method == Method::EkfSmoothed).then(SmootherLog::default),
             calib,
         });
     }
@@ -287,6 +295,9 @@ impl Navigator {
             }
             run.waiting = false;
             run.ekf.reset_velocity(cfg.filter.zupt_sigma_m_s);
+            if let Some(log) = run.log.as_mut() {
+                log.mark_break();
+            }
         } else {
             let a = Vector3::from(s.accel_mps2);
             let mut g = Vector3::from(s.gyro_rad_s);
@@ -300,10 +311,21 @@ impl Navigator {
                     }
                 }
             }
-            run.ekf.propagate(&a, &g, dt.max(0.0));
+            let tr = run.ekf.propagate(&a, &g, dt.max(0.0));
+            if let Some(log) = run.log.as_mut() {
+                if log.is_full() {
+                    return Err(NavError::SmootherCapacity {
+                        max_samples: super::smoother::MAX_SMOOTHED_SAMPLES,
+                    });
+                }
+                log.push_prior(&run.ekf.x, &run.ekf.p, tr);
+            }
             if still {
                 run.ekf.zupt(&g, s.t_s)?;
                 run.ekf.zaru(&g, s.t_s)?;
+                if let Some(log) = run.log.as_mut() {
+                    log.set_posterior(&run.ekf.x, &run.ekf.p);
+                }
             }
         }
         if !run.ekf.is_finite() {
@@ -370,7 +392,7 @@ impl Navigator {
         cfg: &NavConfig,
         run: &mut Running,
         t_s: f64,
-        track_nav: &mut Vec<(f64, Vector3<f64>, f64, Matrix3<f64>)>,
+        track_nav: &mut Vec<TrackPoint>,
         strides: &mut u32,
         distance_m: &mut f64,
         out: &mut Vec<NavEvent>,
@@ -408,7 +430,8 @@ impl Navigator {
                     }
                 }
                 run.prev_stride_dir = Some(dir);
-                track_nav.push((t_s, pos, run.ekf.yaw_rad(), p_pos));
+                let idx = run.log.as_ref().and_then(|l| l.len().checked_sub(1));
+                track_nav.push((t_s, pos, run.ekf.yaw_rad(), p_pos, idx));
                 let rec = record(run, track_nav.last());
                 if let Some(rec) = rec {
                     out.push(NavEvent::Stride(rec));
@@ -420,7 +443,8 @@ impl Navigator {
             } else if let Some(last) = track_nav.last_mut() {
                 // A merged stance: the last stance position moves with it.
                 *distance_m += dh;
-                *last = (t_s, pos, run.ekf.yaw_rad(), p_pos);
+                let idx = run.log.as_ref().and_then(|l| l.len().checked_sub(1));
+                *last = (t_s, pos, run.ekf.yaw_rad(), p_pos, idx);
             }
             run.last_stance_pos = pos;
             run.in_stance = false;
@@ -484,13 +508,18 @@ impl Navigator {
                 )?;
             }
         }
+        if let Some(run) = self.run.as_mut() {
+            if let Some(log) = run.log.take() {
+                self.apply_smoother(&log);
+            }
+        }
         let rot = self.run.as_ref().and_then(|r| r.frame_rot).unwrap_or(0.0);
         let yaw0 = self.run.as_ref().map_or(0.0, |r| r.yaw0);
         let r = rot_z(rot);
         let track: Vec<StrideRecord> = self
             .track_nav
             .iter()
-            .map(|(t, p, yaw, cov)| to_record(*t, p, *yaw, cov, &r, yaw0))
+            .map(|(t, p, yaw, cov, _)| to_record(*t, p, *yaw, cov, &r, yaw0))
             .collect();
         let final_position_m = self.run.as_ref().map_or([0.0; 3], |run| {
             let p = r * run.ekf.x.pos_m;
@@ -511,6 +540,39 @@ impl Navigator {
             skipped_samples: self.skipped,
             track,
         })
+    }
+}
+
+impl Navigator {
+    /// Replaces the stance positions, distance, frame and final position with the smoothed ones.
+    fn apply_smoother(&mut self, log: &SmootherLog) {
+        let sm = log.smooth();
+        if sm.is_empty() {
+            return;
+        }
+        for tp in self.track_nav.iter_mut() {
+            if let Some((x, p)) = tp.4.and_then(|i| sm.get(i)) {
+                tp.1 = x.pos_m;
+                tp.2 = x.att.euler_angles().2;
+                tp.3 = p.fixed_view::<3, 3>(POS, POS).into_owned();
+            }
+        }
+        let mut dist = 0.0;
+        for w in self.track_nav.windows(2) {
+            let d = w[1].1 - w[0].1;
+            dist += d.x.hypot(d.y);
+        }
+        self.distance_m = dist;
+        if let Some(run) = self.run.as_mut() {
+            if let Some(first) = self.track_nav.get(1) {
+                let d = first.1 - self.track_nav[0].1;
+                run.frame_rot = Some(-d.y.atan2(d.x));
+                run.yaw0 = first.2;
+            }
+            if let Some((x, _)) = sm.last() {
+                run.ekf.x.pos_m = x.pos_m;
+            }
+        }
     }
 }
 
@@ -536,12 +598,9 @@ fn to_record(
     }
 }
 
-fn record(
-    run: &Running,
-    last: Option<&(f64, Vector3<f64>, f64, Matrix3<f64>)>,
-) -> Option<StrideRecord> {
+fn record(run: &Running, last: Option<&TrackPoint>) -> Option<StrideRecord> {
     let rot = run.frame_rot?;
-    let (t, p, yaw, cov) = last?;
+    let (t, p, yaw, cov, _) = last?;
     Some(to_record(*t, p, *yaw, cov, &rot_z(rot), run.yaw0))
 }
 
