@@ -92,9 +92,11 @@ pub(crate) fn connect(path: &Path) -> Result<Connection> {
 fn configure(conn: &Connection) -> Result<()> {
     conn.busy_timeout(BUSY_TIMEOUT)?;
     conn.pragma_update(None, "foreign_keys", true)?;
-    // WAL + FULL: a commit is on disk when it returns (survives power loss, not only a kill).
-    // One commit per second of recording makes the fsync cost negligible.
-    conn.pragma_update(None, "synchronous", "FULL")?;
+    // WAL + NORMAL: a commit is in the WAL (the OS has it) when it returns, so it survives the
+    // process being killed at any moment; the WAL is fsynced at checkpoints, so a power cut
+    // may lose the last commits but never corrupts the file. FULL would fsync every commit,
+    // ~3 ms here, which caps bulk ingest (a commit per second of data) far below target.
+    conn.pragma_update(None, "synchronous", "NORMAL")?;
     Ok(())
 }
 
@@ -188,7 +190,7 @@ impl Database {
             conn,
             path: path.to_owned(),
         };
-        let n = db.recover_abandoned()?;
+        let n = db.recover_abandoned_inner()?;
         if n > 0 {
             tracing::info!(trips = n, "marked abandoned recordings as interrupted");
         }
@@ -250,7 +252,11 @@ impl Database {
 
     /// Marks trips left `recording` by a writer that is no longer alive as `interrupted`.
     /// Returns how many. Runs on every open; safe while live writers record (theirs are kept).
-    pub fn recover_abandoned(&mut self) -> Result<usize> {
+    pub fn recover_abandoned(&mut self) -> StorageResult<usize> {
+        Ok(self.recover_abandoned_inner()?)
+    }
+
+    fn recover_abandoned_inner(&mut self) -> Result<usize> {
         let candidates: Vec<(i64, Option<String>)> = {
             let mut stmt = self
                 .conn
@@ -286,7 +292,45 @@ impl Database {
             n += changed;
             tracing::info!(trip = id, "recording abandoned by its writer: interrupted");
         }
+        self.remove_orphan_locks();
         Ok(n)
+    }
+
+    /// Removes lock files of writers that died between taking their lock and inserting their
+    /// trip (no trip refers to them and nobody holds them).
+    fn remove_orphan_locks(&self) {
+        let (Some(dir), Some(file)) = (self.path.parent(), self.path.file_name()) else {
+            return;
+        };
+        let dir = if dir.as_os_str().is_empty() {
+            Path::new(".")
+        } else {
+            dir
+        };
+        let prefix = format!("{}.writer-", file.to_string_lossy());
+        let Ok(entries) = std::fs::read_dir(dir) else {
+            return;
+        };
+        for entry in entries.flatten() {
+            let name = entry.file_name().to_string_lossy().into_owned();
+            if !(name.starts_with(&prefix) && name.ends_with(".lock")) {
+                continue;
+            }
+            let referenced: rusqlite::Result<Option<i64>> = self
+                .conn
+                .query_row(
+                    "SELECT id FROM trips WHERE writer_lock = ?1",
+                    [&name],
+                    |r| r.get(0),
+                )
+                .optional();
+            if !matches!(referenced, Ok(None)) {
+                continue;
+            }
+            if let Ok(Some(lock)) = writer::WriterLock::try_acquire(&entry.path()) {
+                lock.release_and_remove();
+            }
+        }
     }
 
     /// Starts recording a trip: inserts the trip (state `recording`) and returns its writer,
@@ -348,6 +392,14 @@ impl Database {
             }
         }
         Ok(self.write(|tx| -> Result<i64> {
+            let taken: Option<i64> = tx
+                .query_row("SELECT id FROM users WHERE name = ?1", [name], |r| r.get(0))
+                .optional()?;
+            if taken.is_some() {
+                return Err(Error::InvalidInput(
+                    "a user with this name exists".to_owned(),
+                ));
+            }
             tx.execute(
                 "INSERT INTO users (name, height_m, created_at) VALUES (?1, ?2, ?3)",
                 params![name, height_m, created_at_unix_s],
@@ -730,7 +782,7 @@ type UserRow = (i64, String, Option<f64>, Option<String>, f64);
 
 const TRIP_SELECT: &str = "SELECT t.id, t.state, t.started_at, t.ended_at, t.method, t.distance_m,
         t.strides, t.steps, t.duration_s, t.final_e_m, t.final_n_m, t.final_u_m, t.gap_s,
-        d.device_id, t.user_ref
+        d.device_id, t.user_ref, t.skipped_samples
     FROM trips t LEFT JOIN devices d ON d.id = t.device_ref";
 
 /// Maps a row of [`TRIP_SELECT`]; the outer `Result` is SQLite's, the inner ours.
@@ -769,6 +821,7 @@ fn trip_row(r: &Row<'_>) -> rusqlite::Result<Result<TripRow>> {
         gap_s: r.get(12)?,
         device_id: r.get(13)?,
         user: r.get(14)?,
+        skipped_samples: count(r.get(15)?),
     }))
 }
 
@@ -808,7 +861,7 @@ pub(crate) fn gps_fixes_conn(conn: &Connection, id: TripId) -> Result<Vec<GpsFix
 }
 
 const TRACK_SELECT: &str = "SELECT id, trip_id, method, source, created_at, distance_m, strides,
-        steps, duration_s, final_e_m, final_n_m, final_u_m, gap_s FROM tracks";
+        steps, duration_s, final_e_m, final_n_m, final_u_m, gap_s, skipped_samples FROM tracks";
 
 fn track_info(r: &Row<'_>) -> rusqlite::Result<TrackInfo> {
     let count = |v: i64| u32::try_from(v.max(0)).unwrap_or(u32::MAX);
@@ -824,6 +877,7 @@ fn track_info(r: &Row<'_>) -> rusqlite::Result<TrackInfo> {
         duration_s: r.get(8)?,
         final_position_m: [r.get(9)?, r.get(10)?, r.get(11)?],
         gap_s: r.get(12)?,
+        skipped_samples: count(r.get(13)?),
     })
 }
 
