@@ -183,6 +183,9 @@ pub struct EkfParams {
     pub zaru_gate_sigmas: f64,
     /// ... but the gate is at least this, rad/s.
     pub zaru_gate_min_rad_s: f64,
+    /// The ZARU noise (1 sigma) grows by this factor times the residual rate (dimensionless;
+    /// 0 = fixed noise).
+    pub zaru_rate_weight: f64,
     /// Initial accelerometer bias uncertainty, m/s^2 (1 sigma).
     pub init_accel_bias_sigma_mps2: f64,
     /// Initial gyroscope bias uncertainty after calibration, rad/s (1 sigma).
@@ -214,6 +217,7 @@ impl Default for EkfParams {
             zaru_sigma_rad_s: 0.02,
             zaru_gate_sigmas: 3.0,
             zaru_gate_min_rad_s: 0.005,
+            zaru_rate_weight: 0.0,
             init_accel_bias_sigma_mps2: 0.05,
             init_gyro_bias_sigma_rad_s: 0.002,
             init_tilt_sigma_rad: 0.01,
@@ -312,6 +316,13 @@ impl NavConfig {
         positive("filter.zupt_lever_m", f.zupt_lever_m)?;
         positive("filter.zaru_gate_sigmas", f.zaru_gate_sigmas)?;
         positive("filter.zaru_gate_min_rad_s", f.zaru_gate_min_rad_s)?;
+        if !(f.zaru_rate_weight.is_finite() && f.zaru_rate_weight >= 0.0) {
+            return Err(NavError::InvalidConfig {
+                field: "filter.zaru_rate_weight",
+                value: f.zaru_rate_weight,
+                reason: "must be finite and >= 0",
+            });
+        }
         positive(
             "filter.init_accel_bias_sigma_mps2",
             f.init_accel_bias_sigma_mps2,

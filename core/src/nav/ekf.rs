@@ -149,6 +149,8 @@ pub struct Ekf {
     zupt_lever_m: f64,
     /// ZARU is applied only while the bias-corrected rate is below this, rad/s.
     zaru_gate_rad_s: f64,
+    /// ZARU noise grows by this factor times the residual (soft down-weighting).
+    zaru_rate_weight: f64,
     /// Previous bias-corrected rate and navigation-frame acceleration (trapezoid rule).
     prev: Option<(Vector3<f64>, Vector3<f64>)>,
 }
@@ -195,6 +197,7 @@ impl Ekf {
             zupt_lever_m: params.zupt_lever_m,
             prev: None,
             zaru_gate_rad_s: f64::INFINITY,
+            zaru_rate_weight: params.zaru_rate_weight,
         }
     }
 
@@ -345,7 +348,8 @@ impl Ekf {
         if r.norm_squared() / s_diag > 16.27 {
             return Ok(false);
         }
-        self.update3(BG, r, self.r_zaru, "zero-angular-rate update", t_s)?;
+        let var = self.r_zaru + (self.zaru_rate_weight * r.norm()).powi(2);
+        self.update3(BG, r, var, "zero-angular-rate update", t_s)?;
         Ok(true)
     }
 
