@@ -34,11 +34,23 @@
 //! - While stationary the navigation-frame acceleration is taken as zero (ZUPT).
 //! - Gaps in time longer than [`ThesisConfig::max_gap_s`] are not integrated across; velocity is
 //!   reset after them and their length is reported by [`ThesisIns::gap_s`].
+//! - Method 6 runs one 3-state filter per navigation axis, measured by the thresholded
+//!   navigation-frame acceleration (1 sigma: the at-rest standard deviation) and, while
+//!   stationary, by zero velocity (1 sigma 1 mm/s). The zero-velocity update also corrects the
+//!   displacement through the covariance, which is why it beats plain integration; the result
+//!   hardly depends on `S_w` (1e1-1e5 m^2/s^5 give the same distances on the simulator).
+//!
+//! What the reproduction shows (tests `thesis_sim_eval`, `thesis_datasets`): methods 3 and 5
+//! are each self-consistent (zero angles with the tilt in the offset, or the measured tilt);
+//! method 4 mixes them (starts from the measured tilt, resets to zero) and pays
+//! `g sin(tilt)` of false acceleration in every swing, so it is only as good as the others on
+//! a level module (as the thesis's apparently was); methods 1-3 assume a roughly level module
+//! and fail on one mounted at 35 degrees.
 
 use nalgebra::{Rotation3, Vector3};
 
 use crate::nav::calib::SetupCalibration;
-use crate::nav::output::{Method, NavSummary, StrideRecord};
+use crate::nav::output::{Method, NavEvent, NavSummary, StrideRecord};
 use crate::nav::tilt::{accel_roll_pitch_rad, ComplementaryFilter, TiltKalman, TiltKalmanConfig};
 use crate::nav::wiener::{WienerAxis, WienerModel, DIS, VEL};
 use crate::types::ImuSample;
@@ -155,8 +167,10 @@ pub struct ThesisConfig {
     pub accel_threshold_sigmas: f64,
     /// Lower bound of the acceleration threshold, m/s^2 (keeps a noise-free calibration usable).
     pub accel_threshold_min_mps2: f64,
-    /// Method 6: jerk power spectral density `S_w` of eq. 37, m^2/s^5.
-    pub jerk_psd_m2_s5: f64,
+    /// Method 6: the process model, by default the white-noise jerk model of eq. 37 with
+    /// `S_w = 1e4 m^2/s^5` (a foot's acceleration changes by tens of m/s^2 within 0.1 s);
+    /// the Wiener-sequence model of eqs. 38-39 is the alternative.
+    pub kalman_model: WienerModel,
     /// Method 6: lower bound of the accelerometer measurement 1-sigma, m/s^2 (otherwise the
     /// calibration's at-rest standard deviation).
     pub accel_sigma_min_mps2: f64,
@@ -173,7 +187,7 @@ impl Default for ThesisConfig {
         Self {
             accel_threshold_sigmas: 3.0,
             accel_threshold_min_mps2: 0.01,
-            jerk_psd_m2_s5: 1.0e4,
+            kalman_model: WienerModel::WhiteNoiseJerk { sw_m2_s5: 1.0e4 },
             accel_sigma_min_mps2: 0.02,
             zupt_sigma_mps: 0.001,
             max_gap_s: 0.25,
@@ -278,9 +292,7 @@ impl ThesisIns {
             (cfg.accel_threshold_sigmas * accel_std).max(cfg.accel_threshold_min_mps2);
         let accel_sigma = accel_std.max(cfg.accel_sigma_min_mps2);
         let kalman = (method == ThesisMethod::KalmanZuptAupt).then(|| {
-            let m = WienerModel::WhiteNoiseJerk {
-                sw_m2_s5: cfg.jerk_psd_m2_s5,
-            };
+            let m = cfg.kalman_model;
             Box::new([WienerAxis::new(m), WienerAxis::new(m), WienerAxis::new(m)])
         });
         let tilt = match cfg.tilt_fusion {
@@ -523,6 +535,33 @@ impl ThesisIns {
             acc_nav: acc,
         });
         self.after_sample(s.t_s, stationary);
+    }
+
+    /// [`ThesisIns::push`], and the events it caused appended to `out`: `StanceStart` /
+    /// `StanceEnd` on changes of the flag, and at each stance onset after motion a `Stride`
+    /// and two `Step` events (two body steps per stride of the instrumented foot).
+    pub fn push_events(&mut self, s: &ImuSample, stationary: bool, out: &mut Vec<NavEvent>) {
+        let (was, strides, accepted) = (self.was_stationary, self.strides, self.samples);
+        self.push(s, stationary);
+        if self.samples == accepted {
+            return;
+        }
+        if stationary && !was {
+            out.push(NavEvent::StanceStart { t_s: s.t_s });
+        } else if !stationary && was {
+            out.push(NavEvent::StanceEnd { t_s: s.t_s });
+        }
+        if self.strides > strides {
+            if let Some(r) = self.track.last() {
+                out.push(NavEvent::Stride(*r));
+            }
+            let steps = self.strides.saturating_mul(2);
+            out.push(NavEvent::Step {
+                t_s: s.t_s,
+                steps: steps.saturating_sub(1),
+            });
+            out.push(NavEvent::Step { t_s: s.t_s, steps });
+        }
     }
 
     /// Stance bookkeeping: a stride ends when the foot comes to rest.
