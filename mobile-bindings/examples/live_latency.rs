@@ -36,6 +36,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         l.latency_p50_us, l.latency_p99_us, l.latency_max_us
     );
     println!(
+        "  of which decoding + navigation (arrival -> queued for the listener): p50 {} us   p99 {} us",
+        l.pipeline_p50_us, l.pipeline_p99_us
+    );
+    println!(
         "  trip: {:.2} m, {} steps, {:.1} s",
         r.summary.distance_m, r.summary.steps, r.duration_s
     );

@@ -105,6 +105,11 @@ pub struct ListenerStats {
     pub latency_p99_us: u64,
     /// The same, maximum.
     pub latency_max_us: u64,
+    /// Latency from the notification's arrival to the update being queued for the listener
+    /// (decoding and navigation only, without the wake-up of the listener's thread), µs, p50.
+    pub pipeline_p50_us: u64,
+    /// The same, 99th percentile.
+    pub pipeline_p99_us: u64,
 }
 
 pub(crate) enum Rare {
@@ -118,6 +123,7 @@ struct Inner {
     position: Option<(PositionUpdate, Instant)>,
     closed: bool,
     coalesced: u64,
+    pipeline_us: Vec<u32>,
 }
 
 /// The pipeline's side of the listener path.
@@ -153,8 +159,10 @@ impl Outbox {
     /// A position; replaces one the listener has not taken yet. `arrived`: when the
     /// notification that completed it arrived.
     pub(crate) fn position(&self, update: PositionUpdate, arrived: Instant) {
+        let queued_us = u32::try_from(arrived.elapsed().as_micros()).unwrap_or(u32::MAX);
         let (m, cv) = &*self.inner;
         let mut g = lock(m);
+        g.pipeline_us.push(queued_us);
         if g.position.replace((update, arrived)).is_some() {
             g.coalesced += 1;
         }
@@ -179,40 +187,49 @@ impl Outbox {
 
 /// The dispatcher thread; [`Dispatcher::join`] returns its statistics.
 pub(crate) struct Dispatcher {
-    thread: Option<std::thread::JoinHandle<(Vec<u32>, u64)>>,
+    thread: Option<std::thread::JoinHandle<(Vec<u32>, u64, Vec<u32>)>>,
 }
 
 impl Dispatcher {
     /// Waits for the dispatcher to deliver what is queued (after [`Outbox::close`]).
     pub(crate) fn join(self, outbox: &Outbox) -> ListenerStats {
         outbox.close();
-        let (mut latencies, coalesced) = match self.thread.map(std::thread::JoinHandle::join) {
-            Some(Ok(r)) => r,
-            Some(Err(_)) => {
-                tracing::error!("the trip listener panicked; its updates stopped");
-                (Vec::new(), 0)
-            }
-            None => (Vec::new(), 0),
-        };
+        let (mut latencies, coalesced, mut pipeline) =
+            match self.thread.map(std::thread::JoinHandle::join) {
+                Some(Ok(r)) => r,
+                Some(Err(_)) => {
+                    tracing::error!("the trip listener panicked; its updates stopped");
+                    (Vec::new(), 0, Vec::new())
+                }
+                None => (Vec::new(), 0, Vec::new()),
+            };
         latencies.sort_unstable();
-        let pct = |p: f64| -> u64 {
-            if latencies.is_empty() {
-                return 0;
-            }
-            let i = ((latencies.len() - 1) as f64 * p).round() as usize;
-            latencies.get(i).copied().map_or(0, u64::from)
-        };
+        pipeline.sort_unstable();
         ListenerStats {
             positions_delivered: latencies.len() as u64,
             positions_coalesced: coalesced,
-            latency_p50_us: pct(0.5),
-            latency_p99_us: pct(0.99),
+            latency_p50_us: percentile(&latencies, 0.5),
+            latency_p99_us: percentile(&latencies, 0.99),
             latency_max_us: latencies.last().copied().map_or(0, u64::from),
+            pipeline_p50_us: percentile(&pipeline, 0.5),
+            pipeline_p99_us: percentile(&pipeline, 0.99),
         }
     }
 }
 
-fn dispatch(inner: &(Mutex<Inner>, Condvar), listener: &dyn TripListener) -> (Vec<u32>, u64) {
+/// The `p` quantile (nearest rank) of sorted values, 0 when empty.
+fn percentile(sorted: &[u32], p: f64) -> u64 {
+    if sorted.is_empty() {
+        return 0;
+    }
+    let i = ((sorted.len() - 1) as f64 * p).round() as usize;
+    sorted.get(i).copied().map_or(0, u64::from)
+}
+
+fn dispatch(
+    inner: &(Mutex<Inner>, Condvar),
+    listener: &dyn TripListener,
+) -> (Vec<u32>, u64, Vec<u32>) {
     let (m, cv) = inner;
     let mut latencies: Vec<u32> = Vec::new();
     loop {
@@ -239,7 +256,9 @@ fn dispatch(inner: &(Mutex<Inner>, Condvar), listener: &dyn TripListener) -> (Ve
         if closed {
             let g = lock(m);
             if g.rare.is_empty() && g.position.is_none() {
-                return (latencies, g.coalesced);
+                let mut g = g;
+                let pipeline = std::mem::take(&mut g.pipeline_us);
+                return (latencies, g.coalesced, pipeline);
             }
         }
     }

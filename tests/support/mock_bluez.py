@@ -14,6 +14,7 @@ one command per line from stdin and answers `ok [...]` or `err <reason>` per com
   notify ADDR HEX [HEX ...]         one notification of the data characteristic per HEX
   drop ADDR                         the module goes away: Connected=false, ServicesResolved=false
   refuse ADDR on|off                further Connect calls fail with org.bluez.Error.Failed
+  rssi ADDR DBM                     set the advertised signal strength
   connected ADDR                    answers `ok true` or `ok false`
   quit
 
@@ -206,6 +207,12 @@ class Harness:
 
     def cmd_refuse(self, addr, state):
         dbus.Interface(self.obj(self.devices[addr]["path"]), "org.plasys.Test").SetRefuse(state == "on")
+        return ""
+
+    def cmd_rssi(self, addr, dbm):
+        self.mock(self.devices[addr]["path"]).UpdateProperties(
+            DEVICE, {"RSSI": dbus.Int16(int(dbm), variant_level=1)}
+        )
         return ""
 
     def cmd_connected(self, addr):

@@ -18,6 +18,7 @@ use std::sync::Arc;
 use std::time::Duration;
 
 const MODULE: &str = "AA:BB:CC:DD:EE:10";
+const OTHER: &str = "AA:BB:CC:DD:EE:11";
 
 #[test]
 fn live_trip_over_btleplug_and_mock_bluez() {
@@ -71,7 +72,7 @@ fn live_trip_over_btleplug_and_mock_bluez() {
             gatt_s: 5.0,
         };
         let session = LiveSession::start(
-            Box::new(BleTransport::new(MODULE, timeouts)),
+            Box::new(BleTransport::new(MODULE, timeouts.clone())),
             config,
             Arc::new(NoListener),
         )
@@ -112,7 +113,37 @@ fn live_trip_over_btleplug_and_mock_bluez() {
             );
             tokio::time::sleep(Duration::from_millis(20)).await;
         }
-        session.stop().await.expect("stop")
+        let result = session.stop().await.expect("stop");
+
+        // Another PLASYS module comes into range, closer than ours: without an explicit
+        // choice the app still connects to the paired one only.
+        let mut other = walk.device_info.clone();
+        other.device_id = [0xee; 8];
+        mock.cmd(&format!(
+            "device {OTHER} PLASYS-Other plasys {}",
+            hex(&other.encode())
+        ))
+        .expect("other module");
+        mock.cmd(&format!("rssi {OTHER} -30")).expect("closer");
+        let found = plasys_mobile::scan_modules(0.3).await.expect("scan");
+        assert_eq!(
+            found.first().map(|m| m.id.as_str()),
+            Some(OTHER),
+            "{found:?}"
+        );
+        let t = plasys_mobile::paired_transport(&db_path, 0.3, timeouts.clone())
+            .await
+            .expect("paired module found");
+        assert_eq!(t.device_id(), MODULE);
+        // With a fresh database nothing is paired: no silent pick of whatever is near.
+        let fresh = dir.path().join("fresh.db");
+        assert_eq!(
+            plasys_mobile::paired_transport(&fresh, 0.3, timeouts)
+                .await
+                .map(|t| t.device_id().to_owned()),
+            Err(plasys_mobile::ApiError::NoPairedModule)
+        );
+        result
     });
 
     assert_eq!(result.link.disconnects, 1, "{:?}", result.link);

@@ -245,6 +245,11 @@ impl BleTransport {
         }
     }
 
+    /// The id of the module this transport connects to.
+    pub fn device_id(&self) -> &str {
+        &self.device_id
+    }
+
     async fn adapter(&mut self) -> Result<Adapter, LinkError> {
         if let Some(a) = &self.adapter {
             return Ok(a.clone());
