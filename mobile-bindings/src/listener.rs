@@ -185,9 +185,12 @@ impl Outbox {
     }
 }
 
+/// What the dispatcher saw: delivery latencies (µs), positions coalesced, pipeline latencies (µs).
+type Delivered = (Vec<u32>, u64, Vec<u32>);
+
 /// The dispatcher thread; [`Dispatcher::join`] returns its statistics.
 pub(crate) struct Dispatcher {
-    thread: Option<std::thread::JoinHandle<(Vec<u32>, u64, Vec<u32>)>>,
+    thread: Option<std::thread::JoinHandle<Delivered>>,
 }
 
 impl Dispatcher {
@@ -229,7 +232,7 @@ fn percentile(sorted: &[u32], p: f64) -> u64 {
 fn dispatch(
     inner: &(Mutex<Inner>, Condvar),
     listener: &dyn TripListener,
-) -> (Vec<u32>, u64, Vec<u32>) {
+) -> Delivered {
     let (m, cv) = inner;
     let mut latencies: Vec<u32> = Vec::new();
     loop {
