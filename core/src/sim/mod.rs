@@ -413,6 +413,15 @@ impl SimWalk {
         self.t0_us + (i as f64 * self.device_info.sample_period_us()).round() as u64
     }
 
+    /// For each sample, whether it lies in a true foot-flat interval (the reference for
+    /// evaluating stance detectors).
+    pub fn stance_flags(&self) -> Vec<bool> {
+        self.samples
+            .iter()
+            .map(|s| self.truth.in_stance(s.t_s))
+            .collect()
+    }
+
     /// The raw samples as the module would send them: one data frame (bytes, through
     /// [`protocol::Encoder`](crate::protocol::Encoder)) per `samples_per_frame` samples
     /// (clamped to 1..=[`MAX_SAMPLES_PER_FRAME`]; the last frame may be shorter), sequence
@@ -446,6 +455,8 @@ mod stream {
     pub const IMPACT: u64 = 8;
     pub const GPS: u64 = 9;
     pub const DEVICE: u64 = 10;
+    pub const DEVICE_CLOCK: u64 = 11;
+    pub const GPS_ORIGIN: u64 = 12;
 }
 
 fn normal(rng: &mut ChaCha20Rng) -> f64 {
@@ -500,8 +511,7 @@ pub fn simulate(spec: &WalkSpec) -> Result<SimWalk, SimError> {
         reason: e.to_string(),
     })?;
     let t0_us = {
-        let mut r = rng_stream(spec.seed, stream::DEVICE);
-        r.set_word_pos(1 << 20);
+        let mut r = rng_stream(spec.seed, stream::DEVICE_CLOCK);
         const WRAP: u64 = 1 << 32;
         if r.random_bool(0.25) {
             // Wrap the u32 microsecond counter within the first seconds of the walk.
@@ -618,8 +628,7 @@ pub fn simulate(spec: &WalkSpec) -> Result<SimWalk, SimError> {
     }
 
     let gps_origin = {
-        let mut r = rng_stream(spec.seed, stream::GPS);
-        r.set_word_pos(1 << 20);
+        let mut r = rng_stream(spec.seed, stream::GPS_ORIGIN);
         [
             r.random_range(-60.0..60.0),
             r.random_range(-180.0..180.0),
