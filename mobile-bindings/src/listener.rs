@@ -229,10 +229,7 @@ fn percentile(sorted: &[u32], p: f64) -> u64 {
     sorted.get(i).copied().map_or(0, u64::from)
 }
 
-fn dispatch(
-    inner: &(Mutex<Inner>, Condvar),
-    listener: &dyn TripListener,
-) -> Delivered {
+fn dispatch(inner: &(Mutex<Inner>, Condvar), listener: &dyn TripListener) -> Delivered {
     let (m, cv) = inner;
     let mut latencies: Vec<u32> = Vec::new();
     loop {

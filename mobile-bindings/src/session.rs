@@ -138,6 +138,8 @@ pub struct LiveSession {
     start: Instant,
     time_scale: f64,
     received: Arc<AtomicU64>,
+    /// Dropped with the session: tells the pipeline that nobody will call `stop`.
+    _alive: tokio::sync::oneshot::Sender<()>,
 }
 
 impl std::fmt::Debug for LiveSession {
@@ -248,9 +250,11 @@ impl LiveSession {
             first_arrival: None,
             last_arrival: None,
         };
+        let (alive_tx, alive_rx) = tokio::sync::oneshot::channel();
         let task = tokio::spawn(pipeline.run(
             link,
             cmd_rx,
+            alive_rx,
             writer_thread,
             outbox,
             dispatcher,
@@ -266,6 +270,7 @@ impl LiveSession {
             start,
             time_scale,
             received,
+            _alive: alive_tx,
         })
     }
 
@@ -455,6 +460,7 @@ impl Pipeline {
         mut self,
         mut link: Link,
         mut cmd_rx: mpsc::UnboundedReceiver<Cmd>,
+        mut alive: tokio::sync::oneshot::Receiver<()>,
         writer_thread: std::thread::JoinHandle<Result<Option<NavSummary>, ApiError>>,
         outbox: Outbox,
         dispatcher: crate::listener::Dispatcher,
@@ -475,6 +481,18 @@ impl Pipeline {
                     Some(Cmd::Gps(fix)) => self.write(WriterMsg::Gps(fix)),
                     Some(Cmd::Stop) | None => break,
                 },
+                _ = &mut alive => {
+                    // The session handle was dropped without `stop`: keep the data, mark the
+                    // trip interrupted (the writer does when its channel closes).
+                    tracing::warn!("live session dropped without stop: trip interrupted");
+                    link.stop().await;
+                    drop(self.writer);
+                    let _ = tokio::task::spawn_blocking(move || writer_thread.join()).await;
+                    let _ = tokio::task::spawn_blocking(move || dispatcher.join(&outbox)).await;
+                    return Err(ApiError::Internal {
+                        reason: "the session was dropped without stop".to_owned(),
+                    });
+                }
             }
         }
         link.stop().await;

@@ -194,3 +194,34 @@ async fn corrupt_and_duplicated_notifications_do_not_break_the_trip() {
         TripState::Finished
     );
 }
+
+#[tokio::test(start_paused = true)]
+async fn a_session_dropped_without_stop_leaves_the_trip_interrupted() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let db_path = dir.path().join("trips.db");
+    let s = plasys_mobile::SimulatedSession::start(
+        &db_path,
+        &options(Faults::default()),
+        Arc::new(plasys_mobile::NoListener),
+    )
+    .await
+    .expect("start");
+    let trip = s.session.trip_id();
+    tokio::time::sleep(std::time::Duration::from_secs(3)).await;
+    drop(s);
+    // The pipeline notices, closes the link and marks the trip.
+    let mut state = None;
+    for _ in 0..100 {
+        // Real time for the writer thread; the runtime keeps running the pipeline meanwhile.
+        tokio::task::spawn_blocking(|| std::thread::sleep(std::time::Duration::from_millis(50)))
+            .await
+            .expect("sleep");
+        let db = Database::open(&db_path).expect("open");
+        let st = db.trip_row(trip).expect("row").state;
+        if st != TripState::Recording {
+            state = Some(st);
+            break;
+        }
+    }
+    assert_eq!(state, Some(TripState::Interrupted));
+}
