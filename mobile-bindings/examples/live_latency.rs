@@ -7,8 +7,11 @@
 //! Defaults: a 30 m walk at real pace (100 Hz, 4 samples per frame, 20-byte notifications:
 //! 100 notifications/s). PACE 10 plays it ten times faster (1000 notifications/s).
 
+use plasys_core::nav::{NavConfig, Navigator};
+use plasys_core::protocol::{Decoder, SampleConverter};
 use plasys_mobile::{run_simulated_trip_async, NoListener, SimulatedTripOptions};
 use std::sync::Arc;
+use std::time::Instant;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut args = std::env::args().skip(1);
@@ -42,6 +45,39 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     println!(
         "  trip: {:.2} m, {} steps, {:.1} s",
         r.summary.distance_m, r.summary.steps, r.duration_s
+    );
+
+    // The same notifications, replayed on one thread with no waiting: the pipeline's own work
+    // per notification (decode, convert, navigate), without any thread wake-up.
+    let mut db = plasys_storage::Database::open(&db)?;
+    let frames = db.frames(r.trip_id)?;
+    let mut dec = Decoder::for_device(&r.device_info);
+    let mut conv = SampleConverter::new(&r.device_info)?;
+    let mut nav = Navigator::new(NavConfig::default())?;
+    let (mut samples, mut events) = (Vec::new(), Vec::new());
+    let mut per_chunk_ns: Vec<u128> = Vec::with_capacity(frames.len());
+    for f in &frames {
+        let t = Instant::now();
+        dec.push(&f.data);
+        while let Some(fr) = dec.poll() {
+            if let Ok(fr) = fr {
+                samples.clear();
+                conv.convert(&fr, &mut samples);
+                for s in &samples {
+                    events.clear();
+                    nav.push(s, &mut events)?;
+                }
+            }
+        }
+        per_chunk_ns.push(t.elapsed().as_nanos());
+    }
+    per_chunk_ns.sort_unstable();
+    let q = |p: f64| per_chunk_ns[((per_chunk_ns.len() - 1) as f64 * p).round() as usize];
+    println!(
+        "  compute per notification (replayed, one thread): p50 {:.1} us   p99 {:.1} us   max {:.1} us",
+        q(0.5) as f64 / 1e3,
+        q(0.99) as f64 / 1e3,
+        q(1.0) as f64 / 1e3
     );
     Ok(())
 }
