@@ -71,6 +71,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }
         per_chunk_ns.push(t.elapsed().as_nanos());
     }
+    if per_chunk_ns.is_empty() {
+        return Ok(());
+    }
     per_chunk_ns.sort_unstable();
     let q = |p: f64| per_chunk_ns[((per_chunk_ns.len() - 1) as f64 * p).round() as usize];
     println!(

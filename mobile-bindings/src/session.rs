@@ -236,7 +236,6 @@ impl LiveSession {
             writer: writer_tx,
             outbox: outbox.clone(),
             start,
-            rate_hz: f64::from(device_info.sample_rate_hz),
             last_stats: DecoderStats::default(),
             report: LinkReport::default(),
             distance_m: 0.0,
@@ -410,7 +409,6 @@ struct Pipeline {
     writer: std::sync::mpsc::Sender<WriterMsg>,
     outbox: Outbox,
     start: Instant,
-    rate_hz: f64,
     last_stats: DecoderStats,
     report: LinkReport,
     distance_m: f64,
@@ -692,20 +690,8 @@ impl Pipeline {
     }
 
     fn frame_error(&mut self, t: f64, e: &FrameError) {
-        let (kind, value) = match e {
-            FrameError::SequenceGap { lost_samples, .. } => {
-                let rate = if self.rate_hz > 0.0 {
-                    self.rate_hz
-                } else {
-                    100.0
-                };
-                (DecoderEventKind::Gap, Some(*lost_samples as f64 / rate))
-            }
-            FrameError::CrcMismatch { .. } => (DecoderEventKind::CrcError, None),
-            _ => (DecoderEventKind::Other, None),
-        };
         tracing::debug!(error = %e, "frame error");
-        self.event(t, kind, value, e.to_string());
+        self.write(WriterMsg::Event(DecoderEvent::from_frame_error(t, e)));
     }
 
     fn navigate(&mut self, s: &ImuSample, arrived: Instant) {
