@@ -138,6 +138,8 @@ pub struct LiveSession {
     start: Instant,
     time_scale: f64,
     received: Arc<AtomicU64>,
+    /// Dropped with the session: tells the pipeline that nobody will call `stop`.
+    _alive: tokio::sync::oneshot::Sender<()>,
 }
 
 impl std::fmt::Debug for LiveSession {
@@ -234,7 +236,6 @@ impl LiveSession {
             writer: writer_tx,
             outbox: outbox.clone(),
             start,
-            rate_hz: f64::from(device_info.sample_rate_hz),
             last_stats: DecoderStats::default(),
             report: LinkReport::default(),
             distance_m: 0.0,
@@ -248,9 +249,11 @@ impl LiveSession {
             first_arrival: None,
             last_arrival: None,
         };
+        let (alive_tx, alive_rx) = tokio::sync::oneshot::channel();
         let task = tokio::spawn(pipeline.run(
             link,
             cmd_rx,
+            alive_rx,
             writer_thread,
             outbox,
             dispatcher,
@@ -266,6 +269,7 @@ impl LiveSession {
             start,
             time_scale,
             received,
+            _alive: alive_tx,
         })
     }
 
@@ -405,7 +409,6 @@ struct Pipeline {
     writer: std::sync::mpsc::Sender<WriterMsg>,
     outbox: Outbox,
     start: Instant,
-    rate_hz: f64,
     last_stats: DecoderStats,
     report: LinkReport,
     distance_m: f64,
@@ -455,6 +458,7 @@ impl Pipeline {
         mut self,
         mut link: Link,
         mut cmd_rx: mpsc::UnboundedReceiver<Cmd>,
+        mut alive: tokio::sync::oneshot::Receiver<()>,
         writer_thread: std::thread::JoinHandle<Result<Option<NavSummary>, ApiError>>,
         outbox: Outbox,
         dispatcher: crate::listener::Dispatcher,
@@ -475,6 +479,18 @@ impl Pipeline {
                     Some(Cmd::Gps(fix)) => self.write(WriterMsg::Gps(fix)),
                     Some(Cmd::Stop) | None => break,
                 },
+                _ = &mut alive => {
+                    // The session handle was dropped without `stop`: keep the data, mark the
+                    // trip interrupted (the writer does when its channel closes).
+                    tracing::warn!("live session dropped without stop: trip interrupted");
+                    link.stop().await;
+                    drop(self.writer);
+                    let _ = tokio::task::spawn_blocking(move || writer_thread.join()).await;
+                    let _ = tokio::task::spawn_blocking(move || dispatcher.join(&outbox)).await;
+                    return Err(ApiError::Internal {
+                        reason: "the session was dropped without stop".to_owned(),
+                    });
+                }
             }
         }
         link.stop().await;
@@ -674,20 +690,8 @@ impl Pipeline {
     }
 
     fn frame_error(&mut self, t: f64, e: &FrameError) {
-        let (kind, value) = match e {
-            FrameError::SequenceGap { lost_samples, .. } => {
-                let rate = if self.rate_hz > 0.0 {
-                    self.rate_hz
-                } else {
-                    100.0
-                };
-                (DecoderEventKind::Gap, Some(*lost_samples as f64 / rate))
-            }
-            FrameError::CrcMismatch { .. } => (DecoderEventKind::CrcError, None),
-            _ => (DecoderEventKind::Other, None),
-        };
         tracing::debug!(error = %e, "frame error");
-        self.event(t, kind, value, e.to_string());
+        self.write(WriterMsg::Event(DecoderEvent::from_frame_error(t, e)));
     }
 
     fn navigate(&mut self, s: &ImuSample, arrived: Instant) {

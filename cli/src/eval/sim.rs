@@ -62,11 +62,12 @@ pub struct SimResults {
 const GAITS: [Gait; 3] = [Gait::Slow, Gait::Normal, Gait::Fast];
 
 fn methods() -> Vec<Method> {
-    let mut m: Vec<Method> = Method::ALL
-        .into_iter()
-        .filter(|m| *m != Method::EkfSmoothed)
-        .collect();
-    m.sort_by_key(|m| if *m == Method::Ekf { 0 } else { 1 });
+    let mut m: Vec<Method> = Method::ALL.into_iter().collect();
+    m.sort_by_key(|m| match m {
+        Method::Ekf => 0,
+        Method::EkfSmoothed => 1,
+        _ => 2,
+    });
     m
 }
 
@@ -136,7 +137,12 @@ pub fn evaluate(cfg: &NavConfig, quiet: bool) -> anyhow::Result<SimResults> {
         let walk = simulate(&WalkSpec::new(sc, d, gait, seed))?;
         let truth = walk.truth.distance_m;
         let tr = walk.truth.displacement_m;
-        for m in [Method::Ekf, Method::KalmanZuptAupt, Method::StepsThesis] {
+        for m in [
+            Method::Ekf,
+            Method::EkfSmoothed,
+            Method::KalmanZuptAupt,
+            Method::StepsThesis,
+        ] {
             let c = NavConfig {
                 method: m,
                 height_m: walk.truth.height_m,
@@ -180,8 +186,12 @@ pub fn print(r: &SimResults) {
         "  {:<22} {:>14} {:>14} {:>14} {:>10}",
         "method", "slow", "normal", "fast", "thesis"
     );
-    let mut names: Vec<&str> = r.protocol.iter().map(|c| c.method.as_str()).collect();
-    names.dedup();
+    let mut names: Vec<&str> = Vec::new();
+    for c in &r.protocol {
+        if !names.contains(&c.method.as_str()) {
+            names.push(c.method.as_str());
+        }
+    }
     for name in names {
         let mut line = format!("  {name:<22}");
         let mut thesis = None;
