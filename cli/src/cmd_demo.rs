@@ -40,8 +40,9 @@ pub struct Args {
     /// Notifications lost on the link, %.
     #[arg(long, default_value_t = 2.0)]
     pub loss_pct: f64,
-    /// The link drops at this module time, s.
-    #[arg(long, default_value_t = 20.0)]
+    /// The link drops at this module time, s (the default falls on the first straight leg;
+    /// a disconnect during a turn loses the heading change of that turn, nothing measures it).
+    #[arg(long, default_value_t = 12.0)]
     pub disconnect_at_s: f64,
     /// For this long, s (0: no disconnect).
     #[arg(long, default_value_t = 1.0)]
