@@ -272,14 +272,22 @@ impl Ekf {
         // Joseph form, upper triangle only and mirrored (the result is symmetric):
         // P_ij - (K Ph^T)_ij - (K Ph^T)_ji + (K S K^T)_ij.
         let ks = k * s;
-        for i in 0..N {
-            for j in i..N {
-                let mut v = self.p[(i, j)];
+        // Column-major slices: element (i, c) of a 15x3 matrix is at c * N + i.
+        let (kk, hh, ss) = (k.as_slice(), ph.as_slice(), ks.as_slice());
+        let p = self.p.as_mut_slice();
+        for j in 0..N {
+            let (kj, hj) = (
+                [kk[j], kk[N + j], kk[2 * N + j]],
+                [hh[j], hh[N + j], hh[2 * N + j]],
+            );
+            for i in 0..=j {
+                let mut v = p[j * N + i];
                 for c in 0..3 {
-                    v += -k[(i, c)] * ph[(j, c)] - k[(j, c)] * ph[(i, c)] + ks[(i, c)] * k[(j, c)];
+                    let (ki, hi, si) = (kk[c * N + i], hh[c * N + i], ss[c * N + i]);
+                    v += -ki * hj[c] - kj[c] * hi + si * kj[c];
                 }
-                self.p[(i, j)] = v;
-                self.p[(j, i)] = v;
+                p[j * N + i] = v;
+                p[i * N + j] = v;
             }
         }
         self.inject(&dx);

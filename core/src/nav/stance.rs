@@ -80,6 +80,10 @@ struct ShoeWindow {
     len: usize,
     buf: VecDeque<([f64; 3], [f64; 3])>,
     sum_a: [f64; 3],
+    sum_aa: f64,
+    /// Sum of w w^T: xx, yy, zz, xy, xz, yz.
+    sum_wwt: [f64; 6],
+    pushes: u64,
     inv_sa2: f64,
     inv_sw2: f64,
     gravity: f64,
@@ -92,43 +96,74 @@ impl ShoeWindow {
             len: len.max(2),
             buf: VecDeque::with_capacity(len.max(2) + 1),
             sum_a: [0.0; 3],
+            sum_aa: 0.0,
+            sum_wwt: [0.0; 6],
+            pushes: 0,
             inv_sa2: 1.0 / (sa * sa),
             inv_sw2: 1.0 / (sw * sw),
             gravity,
             vertical_weight,
         }
     }
+
+    fn add(&mut self, a: &[f64; 3], w: &[f64; 3], sign: f64) {
+        for (s, v) in self.sum_a.iter_mut().zip(a) {
+            *s += sign * v;
+        }
+        self.sum_aa += sign * (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]);
+        let o = [
+            w[0] * w[0],
+            w[1] * w[1],
+            w[2] * w[2],
+            w[0] * w[1],
+            w[0] * w[2],
+            w[1] * w[2],
+        ];
+        for (s, v) in self.sum_wwt.iter_mut().zip(o) {
+            *s += sign * v;
+        }
+    }
+
+    /// Pushes a sample; returns T over the window. Running sums make it O(1) per sample;
+    /// they are rebuilt from the window every 4096 samples so rounding cannot accumulate.
     fn push(&mut self, a: [f64; 3], w: [f64; 3]) -> f64 {
         self.buf.push_back((a, w));
-        for (s, v) in self.sum_a.iter_mut().zip(a) {
-            *s += v;
-        }
+        self.add(&a, &w, 1.0);
         if self.buf.len() > self.len {
-            if let Some((old, _)) = self.buf.pop_front() {
-                for (s, v) in self.sum_a.iter_mut().zip(old) {
-                    *s -= v;
-                }
+            if let Some((oa, ow)) = self.buf.pop_front() {
+                self.add(&oa, &ow, -1.0);
+            }
+        }
+        self.pushes += 1;
+        if self.pushes % 4096 == 0 {
+            self.sum_a = [0.0; 3];
+            self.sum_aa = 0.0;
+            self.sum_wwt = [0.0; 6];
+            for k in 0..self.buf.len() {
+                let (a, w) = self.buf[k];
+                self.add(&a, &w, 1.0);
             }
         }
         let n = self.buf.len() as f64;
-        let m = [self.sum_a[0] / n, self.sum_a[1] / n, self.sum_a[2] / n];
-        let mn = (m[0] * m[0] + m[1] * m[1] + m[2] * m[2]).sqrt().max(1e-9);
-        let u = [
-            self.gravity * m[0] / mn,
-            self.gravity * m[1] / mn,
-            self.gravity * m[2] / mn,
-        ];
-        let mut t = 0.0;
-        for (a, w) in &self.buf {
-            let da = (a[0] - u[0]).powi(2) + (a[1] - u[1]).powi(2) + (a[2] - u[2]).powi(2);
-            let w2 = w[0] * w[0] + w[1] * w[1] + w[2] * w[2];
-            // A foot pivoting flat on the ground turns about the vertical (the gravity
-            // direction of the window): that component counts only `vertical_weight` as much.
-            let wv = (w[0] * u[0] + w[1] * u[1] + w[2] * u[2]) / self.gravity.max(1e-9);
-            let dw = w2 - (1.0 - self.vertical_weight * self.vertical_weight) * wv * wv;
-            t += da * self.inv_sa2 + dw * self.inv_sw2;
-        }
-        t / n
+        let sa = self.sum_a;
+        let mn = (sa[0] * sa[0] + sa[1] * sa[1] + sa[2] * sa[2])
+            .sqrt()
+            .max(1e-9);
+        // Unit gravity direction of the window and u = g * that direction.
+        let d = [sa[0] / mn, sa[1] / mn, sa[2] / mn];
+        let g = self.gravity;
+        // sum |a_i - u|^2 = sum |a_i|^2 - 2 u . sum a_i + n |u|^2
+        let da = (self.sum_aa - 2.0 * g * mn + n * g * g).max(0.0);
+        let s = &self.sum_wwt;
+        let w2 = s[0] + s[1] + s[2];
+        // A foot pivoting flat on the ground turns about the vertical (the window's gravity
+        // direction): that component counts only `vertical_weight` as much.
+        let wv2 = d[0] * d[0] * s[0]
+            + d[1] * d[1] * s[1]
+            + d[2] * d[2] * s[2]
+            + 2.0 * (d[0] * d[1] * s[3] + d[0] * d[2] * s[4] + d[1] * d[2] * s[5]);
+        let dw = (w2 - (1.0 - self.vertical_weight * self.vertical_weight) * wv2).max(0.0);
+        (da * self.inv_sa2 + dw * self.inv_sw2) / n
     }
 }
 
