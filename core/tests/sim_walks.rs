@@ -552,13 +552,16 @@ mod robustness {
     use super::*;
     use proptest::prelude::*;
 
-    fn any_f64() -> impl Strategy<Value = f64> {
+    /// Values no field accepts (or, for 0, only some), and one far out of range; kept away
+    /// from long valid walks so that the test stays fast.
+    fn bad_f64() -> impl Strategy<Value = f64> {
         prop_oneof![
             Just(f64::NAN),
             Just(f64::INFINITY),
+            Just(f64::NEG_INFINITY),
             Just(-1.0),
             Just(0.0),
-            -1e6..1e6f64,
+            Just(1e9),
         ]
     }
 
@@ -569,11 +572,11 @@ mod robustness {
         fn any_spec_simulates_or_is_rejected(
             scenario in prop::sample::select(Scenario::ALL.to_vec()),
             gait in prop::sample::select(Gait::ALL.to_vec()),
-            distance in prop_oneof![any_f64(), 0.0..12.0f64],
-            height in prop_oneof![any_f64(), 1.2..2.2f64],
-            rate in prop_oneof![any_f64(), 50.0..400.0f64],
-            still in prop_oneof![any_f64(), 0.0..2.0f64],
-            mount in prop::option::of((any_f64(), -90.0..90.0f64, -180.0..180.0f64)),
+            distance in prop_oneof![bad_f64(), 0.0..12.0f64],
+            height in prop_oneof![bad_f64(), 1.2..2.2f64],
+            rate in prop_oneof![bad_f64(), 50.0..400.0f64],
+            still in prop_oneof![bad_f64(), 0.0..2.0f64],
+            mount in prop::option::of((prop_oneof![bad_f64(), -180.0..180.0f64], -90.0..90.0f64, -180.0..180.0f64)),
             seed in any::<u64>(),
         ) {
             let mut spec = WalkSpec::new(scenario, distance, gait, seed);
@@ -642,3 +645,48 @@ fn frames_decode_back_to_the_samples_across_the_clock_wrap() {
         .convert_sample(0.0, &frame.samples[0]);
     assert_eq!(s.fsr_heel, None);
 }
+
+// ---------------------------------------------------------------- golden
+
+/// FNV-1a over the raw counts: a change to the model or the error streams changes it.
+fn raw_digest(w: &SimWalk) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for r in &w.raw {
+        for b in r
+            .accel
+            .iter()
+            .chain(&r.gyro)
+            .flat_map(|v| v.to_le_bytes())
+            .chain(r.fsr_heel.to_le_bytes())
+            .chain(r.fsr_toe.to_le_bytes())
+        {
+            h ^= u64::from(b);
+            h = h.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    }
+    h
+}
+
+/// Pins the default 10 m straight normal walk of seed 1. Evaluations on the simulator are
+/// only comparable while this holds: if a deliberate model change breaks it, update the
+/// numbers here and say so in the commit message (accuracy numbers measured before change).
+#[test]
+fn golden_default_walk_is_unchanged() {
+    let w = walk(&WalkSpec::new(Scenario::Straight, 10.0, Gait::Normal, 1));
+    let t = &w.truth;
+    println!(
+        "strides {} samples {} duration {:.6} t0 {} digest {:#018x}",
+        t.strides,
+        w.raw.len(),
+        t.duration_s,
+        w.t0_us,
+        raw_digest(&w)
+    );
+    assert_eq!(t.strides, 7);
+    assert_eq!(w.raw.len(), GOLDEN_SAMPLES);
+    assert_eq!(raw_digest(&w), GOLDEN_DIGEST);
+}
+/// Samples of the golden walk.
+const GOLDEN_SAMPLES: usize = 1347;
+/// [`raw_digest`] of the golden walk.
+const GOLDEN_DIGEST: u64 = 0x676c_f89d_fe33_7e51;
