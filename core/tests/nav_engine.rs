@@ -215,3 +215,38 @@ fn the_smoother_keeps_the_strides_and_stays_close_to_the_filter() {
         .iter()
         .all(|r| r.position_m.iter().all(|v| v.is_finite())));
 }
+
+#[test]
+fn a_stuck_force_sensor_is_detected_and_the_imu_takes_over() {
+    let w = walk(Scenario::Straight, 20.0, Gait::Normal, 61, 100.0);
+    assert!(
+        w.samples.iter().any(|s| s.fsr_heel.is_some()),
+        "simulated walk has force sensors"
+    );
+    let stuck: Vec<ImuSample> = w
+        .samples
+        .iter()
+        .map(|s| ImuSample {
+            fsr_heel: Some(3.0),
+            fsr_toe: Some(3.0),
+            ..*s
+        })
+        .collect();
+    for stance in [StanceKind::Adaptive, StanceKind::Fsr] {
+        let cfg = NavConfig {
+            stance,
+            ..NavConfig::default()
+        };
+        let healthy = navigate(&cfg, &w.samples).expect("healthy");
+        let failed = navigate(&cfg, &stuck).expect("stuck");
+        // A stuck-unpressed sensor would veto every stance; after the fallback the strides are
+        // found again (the first few stance phases may be lost while the failure is detected).
+        assert!(
+            failed.strides + 6 >= healthy.strides,
+            "{stance}: {} vs {}",
+            failed.strides,
+            healthy.strides
+        );
+        assert!(failed.strides > 0);
+    }
+}
