@@ -2,6 +2,8 @@
 
 use std::path::PathBuf;
 
+use anyhow::Context;
+
 use indicatif::{ProgressBar, ProgressStyle};
 use plasys_core::nav::{NavConfig, StanceKind};
 use serde_json::json;
@@ -27,6 +29,13 @@ pub struct Args {
     /// Which parts: all, sim or real.
     #[arg(long, default_value = "all")]
     pub only: String,
+    /// Navigation configuration to evaluate instead of the defaults: a JSON `NavConfig`
+    /// (fields left out keep their defaults), e.g. `{"filter": {"zaru_gate_sigmas": 4}}`.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Only the EKF (no other methods, no smoother): quicker, for comparing configurations.
+    #[arg(long)]
+    pub ekf_only: bool,
 }
 
 /// The datasets folder: the flag, else `../shared/datasets` from the current directory, else
@@ -59,14 +68,26 @@ fn bar(len: u64, quiet: bool) -> ProgressBar {
 /// Runs `plasys eval`.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let dir = datasets_dir(args.datasets.clone());
+    let base = match &args.config {
+        Some(p) => {
+            let text = std::fs::read_to_string(p)
+                .with_context(|| format!("reading the configuration {}", p.display()))?;
+            let c: NavConfig = serde_json::from_str(&text)
+                .with_context(|| format!("parsing the configuration {}", p.display()))?;
+            c.validate()
+                .with_context(|| format!("checking the configuration {}", p.display()))?;
+            c
+        }
+        None => NavConfig::default(),
+    };
     let mut cfg = NavConfig {
         stance: args.stance,
-        ..NavConfig::default()
+        ..base
     };
     let mut report = serde_json::Map::new();
     let hidden = args.json;
     if args.only == "all" || args.only == "sim" {
-        let sim = crate::eval::sim::evaluate(&cfg, hidden)?;
+        let sim = crate::eval::sim::evaluate(&cfg, hidden, args.ekf_only)?;
         if !args.json {
             crate::eval::sim::print(&sim);
         }
@@ -83,6 +104,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 },
             ),
         ];
+        if args.ekf_only {
+            configs.truncate(1);
+        }
         if args.hdr {
             cfg.filter.hdr = true;
             configs.push(("ekf+hdr", cfg.clone()));

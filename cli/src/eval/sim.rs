@@ -71,10 +71,14 @@ fn methods() -> Vec<Method> {
     m
 }
 
-/// Runs the simulated protocol.
-pub fn evaluate(cfg: &NavConfig, quiet: bool) -> anyhow::Result<SimResults> {
+/// Runs the simulated protocol (every method, or only the EKF with `ekf_only`).
+pub fn evaluate(cfg: &NavConfig, quiet: bool, ekf_only: bool) -> anyhow::Result<SimResults> {
     let mut out = SimResults::default();
-    let ms = methods();
+    let ms = if ekf_only {
+        vec![Method::Ekf]
+    } else {
+        methods()
+    };
     let total = GAITS.len() as u64 * WALKS_PER_GAIT + 5;
     let pb = if quiet {
         ProgressBar::hidden()
@@ -137,12 +141,17 @@ pub fn evaluate(cfg: &NavConfig, quiet: bool) -> anyhow::Result<SimResults> {
         let walk = simulate(&WalkSpec::new(sc, d, gait, seed))?;
         let truth = walk.truth.distance_m;
         let tr = walk.truth.displacement_m;
-        for m in [
-            Method::Ekf,
-            Method::EkfSmoothed,
-            Method::KalmanZuptAupt,
-            Method::StepsThesis,
-        ] {
+        let long_methods: &[Method] = if ekf_only {
+            &[Method::Ekf]
+        } else {
+            &[
+                Method::Ekf,
+                Method::EkfSmoothed,
+                Method::KalmanZuptAupt,
+                Method::StepsThesis,
+            ]
+        };
+        for &m in long_methods {
             let c = NavConfig {
                 method: m,
                 height_m: walk.truth.height_m,

@@ -188,6 +188,10 @@ pub struct EkfParams {
     pub zaru_rate_weight: f64,
     /// Initial accelerometer bias uncertainty, m/s^2 (1 sigma).
     pub init_accel_bias_sigma_mps2: f64,
+    /// Model the set-up calibration's tilt and gravity magnitude as coming from the biased
+    /// still reading (tilt error correlated with the bias, gravity = |still mean - bias|), so
+    /// the bias can be learnt after each swing.
+    pub still_bias_coupling: bool,
     /// Initial gyroscope bias uncertainty after calibration, rad/s (1 sigma).
     pub init_gyro_bias_sigma_rad_s: f64,
     /// Initial roll/pitch uncertainty, rad (1 sigma).
@@ -201,8 +205,21 @@ pub struct EkfParams {
     pub hdr_sigma_rad: f64,
     /// A time step larger than this many nominal periods is a gap (not integrated across).
     pub gap_factor: f64,
-    /// ... and at least this long, s.
+    /// ... and at least this long, s. Shorter holes (lost frames) are integrated across: up to
+    /// about half a swing that is measured to cost less than giving up the rest of the stride
+    /// (simulated 60 m loops with 20 % of 5-sample frames lost: 1.1 m end error at 0.25 s,
+    /// 13 m at 0.05 s).
     pub gap_min_s: f64,
+    /// After a gap, the horizontal position uncertainty grows by this much per second not
+    /// observed (about a walking speed: a stride length per second), m/s (1 sigma).
+    pub gap_pos_sigma_m_s: f64,
+    /// ... the vertical position uncertainty by this much per second (stairs, slopes), m/s.
+    pub gap_up_sigma_m_s: f64,
+    /// ... and the yaw uncertainty by this much per second, rad/s (1 sigma).
+    pub gap_yaw_sigma_rad_s: f64,
+    /// Tilt uncertainty after re-levelling from the accelerometer at the first stance after a
+    /// gap, rad (1 sigma; the zero-velocity updates of that stance refine it).
+    pub gap_tilt_sigma_rad: f64,
 }
 
 impl Default for EkfParams {
@@ -219,13 +236,18 @@ impl Default for EkfParams {
             zaru_gate_min_rad_s: 0.005,
             zaru_rate_weight: 0.0,
             init_accel_bias_sigma_mps2: 0.05,
+            still_bias_coupling: false,
             init_gyro_bias_sigma_rad_s: 0.002,
             init_tilt_sigma_rad: 0.01,
             hdr: false,
             hdr_window_rad: 0.2,
             hdr_sigma_rad: 0.02,
             gap_factor: 10.0,
-            gap_min_s: 0.05,
+            gap_min_s: 0.25,
+            gap_pos_sigma_m_s: 1.5,
+            gap_up_sigma_m_s: 0.3,
+            gap_yaw_sigma_rad_s: 0.09,
+            gap_tilt_sigma_rad: 0.05,
         }
     }
 }
@@ -336,6 +358,10 @@ impl NavConfig {
         positive("filter.hdr_sigma_rad", f.hdr_sigma_rad)?;
         positive("filter.gap_factor", f.gap_factor)?;
         positive("filter.gap_min_s", f.gap_min_s)?;
+        positive("filter.gap_pos_sigma_m_s", f.gap_pos_sigma_m_s)?;
+        positive("filter.gap_up_sigma_m_s", f.gap_up_sigma_m_s)?;
+        positive("filter.gap_yaw_sigma_rad_s", f.gap_yaw_sigma_rad_s)?;
+        positive("filter.gap_tilt_sigma_rad", f.gap_tilt_sigma_rad)?;
         let s = &self.stance_params;
         positive("stance_params.accel_threshold_mps2", s.accel_threshold_mps2)?;
         positive(

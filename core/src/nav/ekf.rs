@@ -61,8 +61,11 @@ pub struct Transition {
     pub dt_s: f64,
     /// `-[R f]x dt` (velocity from attitude error).
     pub f_va: Matrix3<f64>,
-    /// `-R dt` (velocity from accelerometer bias and attitude from gyro bias).
+    /// `-R dt` (attitude from gyro bias).
     pub f_vb: Matrix3<f64>,
+    /// Velocity from accelerometer bias: `-R dt`, plus `z u^T dt` when the gravity magnitude is
+    /// taken from the still period's bias-corrected reading (`u` its direction, sensor frame).
+    pub f_vba: Matrix3<f64>,
 }
 
 impl Transition {
@@ -72,7 +75,7 @@ impl Transition {
         let vel = m.fixed_rows::<3>(VEL);
         let mut pos = a.fixed_rows_mut::<3>(POS);
         pos += vel * self.dt_s;
-        let dv = self.f_va * m.fixed_rows::<3>(ATT) + self.f_vb * m.fixed_rows::<3>(BA);
+        let dv = self.f_va * m.fixed_rows::<3>(ATT) + self.f_vba * m.fixed_rows::<3>(BA);
         let mut v = a.fixed_rows_mut::<3>(VEL);
         v += dv;
         let da = self.f_vb * m.fixed_rows::<3>(BG);
@@ -92,7 +95,7 @@ impl Transition {
             let a = Vector3::new(p[(ATT, c)], p[(ATT + 1, c)], p[(ATT + 2, c)]);
             let b = Vector3::new(p[(BA, c)], p[(BA + 1, c)], p[(BA + 2, c)]);
             let g = Vector3::new(p[(BG, c)], p[(BG + 1, c)], p[(BG + 2, c)]);
-            let dv = self.f_va * a + self.f_vb * b;
+            let dv = self.f_va * a + self.f_vba * b;
             let da = self.f_vb * g;
             for i in 0..3 {
                 p[(VEL + i, c)] += dv[i];
@@ -106,7 +109,7 @@ impl Transition {
             let a = Vector3::new(p[(r, ATT)], p[(r, ATT + 1)], p[(r, ATT + 2)]);
             let b = Vector3::new(p[(r, BA)], p[(r, BA + 1)], p[(r, BA + 2)]);
             let g = Vector3::new(p[(r, BG)], p[(r, BG + 1)], p[(r, BG + 2)]);
-            let dv = self.f_va * a + self.f_vb * b;
+            let dv = self.f_va * a + self.f_vba * b;
             let da = self.f_vb * g;
             for i in 0..3 {
                 p[(r, VEL + i)] += dv[i];
@@ -122,7 +125,7 @@ impl Transition {
         let mut pos = a.fixed_columns_mut::<3>(POS);
         pos += vel * self.dt_s;
         let dv = m.fixed_columns::<3>(ATT) * self.f_va.transpose()
-            + m.fixed_columns::<3>(BA) * self.f_vb.transpose();
+            + m.fixed_columns::<3>(BA) * self.f_vba.transpose();
         let mut v = a.fixed_columns_mut::<3>(VEL);
         v += dv;
         let da = m.fixed_columns::<3>(BG) * self.f_vb.transpose();
@@ -153,6 +156,9 @@ pub struct Ekf {
     zaru_rate_weight: f64,
     /// Previous bias-corrected rate and navigation-frame acceleration (trapezoid rule).
     prev: Option<(Vector3<f64>, Vector3<f64>)>,
+    /// The still period's mean accelerometer reading (sensor frame) when the gravity magnitude
+    /// follows the bias estimate (see [`Ekf::couple_accel_bias_to_still`]).
+    still_accel: Option<Vector3<f64>>,
 }
 
 impl Ekf {
@@ -196,6 +202,7 @@ impl Ekf {
             r_zaru: params.zaru_sigma_rad_s.powi(2),
             zupt_lever_m: params.zupt_lever_m,
             prev: None,
+            still_accel: None,
             zaru_gate_rad_s: f64::INFINITY,
             zaru_rate_weight: params.zaru_rate_weight,
         }
@@ -231,10 +238,19 @@ impl Ekf {
         self.x.vel_m_s += a_step * dt_s;
         self.x.pos_m += (v_old + self.x.vel_m_s) * (0.5 * dt_s);
 
+        let f_vb = r_mid * (-dt_s);
+        let f_vba = match self.still_accel {
+            Some(fs) => {
+                let u = (fs - self.x.accel_bias_mps2).normalize();
+                f_vb + Vector3::z() * u.transpose() * dt_s
+            }
+            None => f_vb,
+        };
         let tr = Transition {
             dt_s,
             f_va: skew(&f_n) * (-dt_s),
-            f_vb: r_mid * (-dt_s),
+            f_vb,
+            f_vba,
         };
         tr.propagate_cov(&mut self.p);
         for i in 0..3 {
@@ -324,6 +340,39 @@ impl Ekf {
         self.x.att = UnitQuaternion::from_scaled_axis(dth) * self.x.att;
         self.x.accel_bias_mps2 += dx.fixed_rows::<3>(BA);
         self.x.gyro_bias_rad_s += dx.fixed_rows::<3>(BG);
+        self.update_gravity();
+    }
+
+    fn update_gravity(&mut self) {
+        if let Some(fs) = self.still_accel {
+            self.gravity.z = (fs - self.x.accel_bias_mps2).norm();
+        }
+    }
+
+    /// Models what the set-up calibration really measured: the roll and pitch and the gravity
+    /// magnitude came from the still period's mean reading `still_accel_mps2` (sensor frame),
+    /// which contains the accelerometer bias. So the initial tilt error is correlated with the
+    /// horizontal bias (`dθ = z × (R b) / g`), and the gravity magnitude is
+    /// `|still_accel - b|`, following the bias estimate. With this the zero-velocity updates
+    /// after each swing (the sensor pitches by tens of degrees, separating the bias from the
+    /// tilt) can learn the bias instead of trusting a tilt that absorbed it.
+    pub fn couple_accel_bias_to_still(&mut self, still_accel_mps2: Vector3<f64>) {
+        let g = still_accel_mps2.norm();
+        if !(g.is_finite() && g > 0.0) {
+            return;
+        }
+        self.still_accel = Some(still_accel_mps2);
+        let r = self.x.att.to_rotation_matrix().into_inner();
+        let a = skew(&Vector3::z()) * r / g;
+        let pbb = self.p.fixed_view::<3, 3>(BA, BA).into_owned();
+        let ptb = a * pbb;
+        let ptt = self.p.fixed_view::<3, 3>(ATT, ATT).into_owned() + a * pbb * a.transpose();
+        self.p.fixed_view_mut::<3, 3>(ATT, BA).copy_from(&ptb);
+        self.p
+            .fixed_view_mut::<3, 3>(BA, ATT)
+            .copy_from(&ptb.transpose());
+        self.p.fixed_view_mut::<3, 3>(ATT, ATT).copy_from(&ptt);
+        self.update_gravity();
     }
 
     /// Sets the rate gate of ZARU, rad/s (see [`Ekf::zaru`]).
@@ -392,6 +441,41 @@ impl Ekf {
         }
     }
 
+    /// Re-levels the attitude from an accelerometer reading taken at rest (after a gap, when
+    /// the held attitude may be the one of a foot in mid-swing): the smallest rotation about a
+    /// horizontal axis that makes the bias-corrected reading point up, so the heading is kept.
+    /// The tilt's error covariance is replaced by `tilt_sigma_rad` (its correlations with the
+    /// other states are dropped: the old tilt is discarded). Returns the correction angle, rad.
+    pub fn relevel(&mut self, accel: &Vector3<f64>, tilt_sigma_rad: f64) -> f64 {
+        let f = accel - self.x.accel_bias_mps2;
+        let up = self.x.att * f;
+        let angle = match UnitQuaternion::rotation_between(&up, &Vector3::z()) {
+            Some(dq) => {
+                self.x.att = dq * self.x.att;
+                dq.angle()
+            }
+            // Pointing straight down (never at rest on a foot): leave it to the updates.
+            None => 0.0,
+        };
+        for k in ATT..ATT + 2 {
+            for i in 0..N {
+                self.p[(i, k)] = 0.0;
+                self.p[(k, i)] = 0.0;
+            }
+            self.p[(k, k)] = tilt_sigma_rad * tilt_sigma_rad;
+        }
+        angle
+    }
+
+    /// Grows the uncertainty for what a gap did not observe: independent position noise
+    /// (`pos_sigma_m` horizontal, `up_sigma_m` vertical) and yaw noise (`yaw_sigma_rad`).
+    pub fn inflate_unobserved(&mut self, pos_sigma_m: f64, up_sigma_m: f64, yaw_sigma_rad: f64) {
+        self.p[(POS, POS)] += pos_sigma_m * pos_sigma_m;
+        self.p[(POS + 1, POS + 1)] += pos_sigma_m * pos_sigma_m;
+        self.p[(POS + 2, POS + 2)] += up_sigma_m * up_sigma_m;
+        self.p[(ATT + 2, ATT + 2)] += yaw_sigma_rad * yaw_sigma_rad;
+    }
+
     /// True when the state and the covariance are finite. The covariance is checked through
     /// its trace (a NaN or infinity anywhere reaches the diagonal within a step).
     pub fn is_finite(&self) -> bool {
@@ -448,6 +532,7 @@ mod tests {
             dt_s: 0.01,
             f_va: skew(&Vector3::new(1.0, -2.0, 9.8)) * -0.01,
             f_vb: Matrix3::new(0.9, 0.1, 0.0, -0.1, 0.9, 0.2, 0.0, -0.2, 1.0) * -0.01,
+            f_vba: Matrix3::new(0.9, 0.1, 0.3, -0.1, 0.9, 0.2, 0.0, -0.2, 1.1) * -0.01,
         };
         let mut p = Cov::from_fn(|i, j| ((i * 7 + j * 3) % 11) as f64 * 0.01);
         p = p * p.transpose() + Cov::identity();
@@ -456,7 +541,7 @@ mod tests {
             f[(POS + i, VEL + i)] = 0.01;
         }
         f.fixed_view_mut::<3, 3>(VEL, ATT).copy_from(&tr.f_va);
-        f.fixed_view_mut::<3, 3>(VEL, BA).copy_from(&tr.f_vb);
+        f.fixed_view_mut::<3, 3>(VEL, BA).copy_from(&tr.f_vba);
         f.fixed_view_mut::<3, 3>(ATT, BG).copy_from(&tr.f_vb);
         let dense = f * p * f.transpose();
         let mut fast = p;

@@ -40,6 +40,8 @@ struct Running {
     last_t: f64,
     /// After a gap: integration paused until the next stance.
     waiting: bool,
+    /// Time of the last sample integrated before the current gap, s.
+    gap_from_t: f64,
     /// Current (debounced) stance state.
     in_stance: bool,
     raw_stance: bool,
@@ -157,6 +159,9 @@ impl Navigator {
             calib.gravity_mps2,
         );
         let mut ekf = ekf;
+        if self.cfg.filter.still_bias_coupling {
+            ekf.couple_accel_bias_to_still(Vector3::from(calib.accel_mean_mps2));
+        }
         // ZARU only while the gyro reads no more than its own noise at rest (the still
         // period's spread): a foot that still turns slowly on the ground is not bias.
         let sd = calib.gyro_deadband_rad_s.map(|d| d / 3.0);
@@ -187,6 +192,7 @@ impl Navigator {
             last_t: calib.still_to_s,
             nominal_dt,
             waiting: false,
+            gap_from_t: calib.still_to_s,
             in_stance: true,
             raw_stance: true,
             raw_stance_from: calib.still_from_s,
@@ -280,6 +286,9 @@ impl Navigator {
         let gap_limit = (cfg.filter.gap_factor * run.nominal_dt).max(cfg.filter.gap_min_s);
         if dt > gap_limit {
             self.gap_s += dt;
+            if !run.waiting {
+                run.gap_from_t = s.t_s - dt;
+            }
             run.waiting = true;
         } else if dt < 3.0 * run.nominal_dt {
             run.nominal_dt += (dt - run.nominal_dt) * 0.01;
@@ -294,7 +303,20 @@ impl Navigator {
                 return Ok(());
             }
             run.waiting = false;
-            run.ekf.reset_velocity(cfg.filter.zupt_sigma_m_s);
+            // Nothing was observed since the last integrated sample (the gap and the swing
+            // samples after it): the attitude held may be a foot's in mid-swing, so re-level
+            // from the accelerometer at rest (heading kept), and grow the uncertainty of what
+            // the foot may have done meanwhile.
+            let unobserved_s = (s.t_s - run.gap_from_t).max(0.0);
+            let f = &cfg.filter;
+            run.ekf.reset_velocity(f.zupt_sigma_m_s);
+            run.ekf
+                .relevel(&Vector3::from(s.accel_mps2), f.gap_tilt_sigma_rad);
+            run.ekf.inflate_unobserved(
+                f.gap_pos_sigma_m_s * unobserved_s,
+                f.gap_up_sigma_m_s * unobserved_s,
+                f.gap_yaw_sigma_rad_s * unobserved_s,
+            );
             if let Some(log) = run.log.as_mut() {
                 log.mark_break();
             }

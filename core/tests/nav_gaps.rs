@@ -1,0 +1,201 @@
+//! Link gaps (BLE disconnects, lost frames): what a user sees after the stream resumes.
+//! A disconnect in mid-swing must not corrupt the attitude (and with it every later stride),
+//! and the 1-sigma shown must grow for what was not observed.
+
+use plasys_core::nav::{navigate, NavConfig, NavSummary, StrideRecord};
+use plasys_core::sim::{simulate, Gait, Scenario, SimWalk, WalkSpec};
+use plasys_core::ImuSample;
+
+fn walk(scenario: Scenario, d: f64, gait: Gait, seed: u64) -> SimWalk {
+    simulate(&WalkSpec::new(scenario, d, gait, seed)).expect("valid spec")
+}
+
+/// Samples with `[from, from + len)` cut out.
+fn cut(w: &SimWalk, from: f64, len: f64) -> Vec<ImuSample> {
+    w.samples
+        .iter()
+        .copied()
+        .filter(|s| s.t_s < from || s.t_s >= from + len)
+        .collect()
+}
+
+/// Horizontal end-position error against the truth. Our frame has the first stride along +x,
+/// the simulator's first stride is along +east too (straight start), so they compare directly.
+fn end_error_m(s: &NavSummary, w: &SimWalk) -> f64 {
+    let [e, n, _] = s.final_position_m;
+    let [te, tn, _] = w.truth.displacement_m;
+    (e - te).hypot(n - tn)
+}
+
+fn horizontal_sigma(r: &StrideRecord) -> f64 {
+    r.sigma_m[0].hypot(r.sigma_m[1])
+}
+
+/// The true horizontal distance the module covered in `[a, b]` (from the truth path).
+fn truth_path_m(w: &SimWalk, a: f64, b: f64) -> f64 {
+    let pts: Vec<&[f64; 4]> = w
+        .truth
+        .path_m
+        .iter()
+        .filter(|p| p[0] >= a && p[0] <= b)
+        .collect();
+    pts.windows(2)
+        .map(|p| (p[1][1] - p[0][1]).hypot(p[1][2] - p[0][2]))
+        .sum()
+}
+
+/// A gap of `len` s starting `into_swing` s after a toe-off near `t`.
+fn gap_start(w: &SimWalk, t: f64, into_swing: f64) -> f64 {
+    let toe_off = w
+        .truth
+        .toe_off_s
+        .iter()
+        .copied()
+        .find(|&x| x >= t)
+        .expect("a toe-off after t");
+    toe_off + into_swing
+}
+
+#[test]
+fn a_disconnect_in_mid_swing_costs_about_the_missed_strides_only() {
+    let cfg = NavConfig::default();
+    for (scenario, d, gait, seed, t) in [
+        (Scenario::Loop, 60.0, Gait::Normal, 1u64, 12.0),
+        (Scenario::Straight, 40.0, Gait::Slow, 5, 15.0),
+        (Scenario::Loop, 60.0, Gait::Fast, 9, 10.0),
+    ] {
+        let w = walk(scenario, d, gait, seed);
+        let clean = navigate(&cfg, &w.samples).expect("navigates");
+        let clean_err = end_error_m(&clean, &w);
+        for into_swing in [0.1, 0.2, 0.3] {
+            let from = gap_start(&w, t, into_swing);
+            let len = 1.2;
+            let s = navigate(&cfg, &cut(&w, from, len)).expect("navigates");
+            let err = end_error_m(&s, &w);
+            // What the filter could not see: the walk from the gap start to the first stance
+            // after it (the module's path; the held position already contains the swing up to
+            // the gap).
+            let resume = w
+                .truth
+                .stance_s
+                .iter()
+                .find(|st| st[1] > from + len)
+                .map(|st| st[0].max(from + len))
+                .expect("a stance after the gap");
+            let missed = truth_path_m(&w, from, resume);
+            eprintln!(
+                "{scenario} {gait} gap at {from:.2} s: end error {err:.2} m (no gap {clean_err:.2} m), missed {missed:.2} m"
+            );
+            assert!(
+                err <= clean_err + missed + 0.5,
+                "{scenario} {gait} gap at {from:.2} s: end error {err:.2} m, without the gap \
+                 {clean_err:.2} m, missed {missed:.2} m"
+            );
+            assert!(s.gap_s > 1.1 && s.gap_s < 1.3, "gap {}", s.gap_s);
+        }
+    }
+}
+
+#[test]
+fn the_sigma_grows_across_a_gap_and_covers_the_error() {
+    let cfg = NavConfig::default();
+    let w = walk(Scenario::Loop, 60.0, Gait::Normal, 1);
+    let from = gap_start(&w, 12.0, 0.2);
+    let len = 1.2;
+    let s = navigate(&cfg, &cut(&w, from, len)).expect("navigates");
+    let before = s
+        .track
+        .iter()
+        .rev()
+        .find(|r| r.t_s < from)
+        .expect("a stride before the gap");
+    let after = s
+        .track
+        .iter()
+        .find(|r| r.t_s > from + len)
+        .expect("a stride after the gap");
+    let (sb, sa) = (horizontal_sigma(before), horizontal_sigma(after));
+    // About a stride length per second not observed (>= 1.2 s): at least a metre more.
+    assert!(
+        sa > sb + 1.0,
+        "horizontal sigma {sb:.2} m before the gap, {sa:.2} m after"
+    );
+    // Without a gap the sigma at the same place stays small.
+    let clean = navigate(&cfg, &w.samples).expect("navigates");
+    let same = clean
+        .track
+        .iter()
+        .find(|r| r.t_s > from + len)
+        .expect("a stride");
+    assert!(
+        horizontal_sigma(same) < sb + 0.3,
+        "{}",
+        horizontal_sigma(same)
+    );
+    // The sigma shown at the end is honest: the end error is within 3 sigma.
+    let last = s.track.last().expect("strides");
+    let err = end_error_m(&s, &w);
+    assert!(
+        err < 3.0 * horizontal_sigma(last),
+        "end error {err:.2} m, sigma {:.2} m",
+        horizontal_sigma(last)
+    );
+}
+
+/// `w`'s samples with whole frames of `frame` samples lost, each with probability `pct` %
+/// (a fixed pseudo-random pattern). Runs of lost frames make holes of 0.1-0.3 s.
+fn drop_frames(w: &SimWalk, frame: usize, pct: u64, seed: u64) -> Vec<ImuSample> {
+    let mut x = seed;
+    let keep: Vec<bool> = (0..w.samples.len() / frame + 1)
+        .map(|_| {
+            x = x
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            (x >> 33) % 100 >= pct
+        })
+        .collect();
+    w.samples
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| keep[i / frame])
+        .map(|(_, s)| *s)
+        .collect()
+}
+
+#[test]
+fn short_losses_below_the_gap_threshold_are_integrated_across() {
+    // The demo's link at 5 % lost notifications loses about 20 % of its 5-sample frames (a
+    // frame spans several notifications). Holes up to 0.25 s are integrated across (trapezoid
+    // rule): giving up the rest of the stride at each of them cost 13 m on this walk.
+    let cfg = NavConfig::default();
+    for (gait, seed) in [(Gait::Normal, 1u64), (Gait::Slow, 4), (Gait::Fast, 9)] {
+        let w = walk(Scenario::Loop, 60.0, gait, seed);
+        let clean = navigate(&cfg, &w.samples).expect("navigates");
+        let lossy = drop_frames(&w, 5, 20, 12_345 + seed);
+        assert!(lossy.len() < w.samples.len() * 85 / 100);
+        let s = navigate(&cfg, &lossy).expect("navigates");
+        let (e0, e1) = (end_error_m(&clean, &w), end_error_m(&s, &w));
+        eprintln!(
+            "{gait}: end error {e1:.2} m with losses, {e0:.2} m without; distance {:.2} vs {:.2} m; \
+             strides {} vs {}; gaps {:.2} s",
+            s.distance_m, clean.distance_m, s.strides, clean.strides, s.gap_s
+        );
+        assert!(s.gap_s < 0.5, "{gait}: gaps {:.2} s", s.gap_s);
+        assert!(
+            s.strides + 1 >= clean.strides,
+            "{gait}: strides {} vs {}",
+            s.strides,
+            clean.strides
+        );
+        assert!(
+            e1 < e0 + 1.2,
+            "{gait}: end error {e1:.2} m with losses, {e0:.2} m without"
+        );
+        assert!(
+            (s.distance_m - clean.distance_m).abs() < 0.05 * clean.distance_m,
+            "{gait}: distance {} vs {}",
+            s.distance_m,
+            clean.distance_m
+        );
+    }
+}
