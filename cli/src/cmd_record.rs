@@ -141,7 +141,7 @@ mod live {
         let start = tokio::time::Instant::now();
         tokio::spawn(async move {
             for fix in fixes {
-                let at = start + Duration::from_secs_f64((fix.t_s / pace).max(0.0));
+                let at = start + plasys_core::link::wait_duration(fix.t_s / pace);
                 tokio::time::sleep_until(at).await;
                 if !feeder.push(fix) {
                     return;

@@ -10,7 +10,6 @@ use plasys_core::link::ble::{self, BleTimeouts, BleTransport};
 use plasys_core::link::{FoundModule, Transport};
 use plasys_storage::Database;
 use std::path::Path;
-use std::time::Duration;
 
 /// A module the user has paired.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -33,7 +32,7 @@ pub async fn scan_modules(timeout_s: f64) -> Result<Vec<FoundModule>, ApiError> 
             reason: format!("scan timeout must be in (0, 600] s, got {timeout_s}"),
         });
     }
-    Ok(ble::scan(Duration::from_secs_f64(timeout_s)).await?)
+    Ok(ble::scan(plasys_core::link::wait_duration(timeout_s)).await?)
 }
 
 /// The paired modules, most recently seen first.

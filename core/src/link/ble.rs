@@ -124,7 +124,7 @@ async fn with_timeout<T>(
     limit_s: f64,
     fut: impl Future<Output = Result<T, btleplug::Error>>,
 ) -> Result<T, LinkError> {
-    let limit = Duration::from_secs_f64(limit_s.max(0.0));
+    let limit = super::wait_duration(limit_s);
     match tokio::time::timeout(limit, fut).await {
         Ok(r) => r.map_err(|e| map_btleplug_error(operation, device_id, e)),
         Err(_) => Err(LinkError::TimedOut {
@@ -276,7 +276,7 @@ impl BleTransport {
             .start_scan(filter)
             .await
             .map_err(|e| map_btleplug_error("start scanning", id, e))?;
-        let deadline = Instant::now() + Duration::from_secs_f64(self.timeouts.find_s.max(0.0));
+        let deadline = Instant::now() + super::wait_duration(self.timeouts.find_s);
         let found = loop {
             let ps = adapter
                 .peripherals()
@@ -404,7 +404,7 @@ impl BleTransport {
 }
 
 async fn disconnect_peripheral(p: &Peripheral, limit_s: f64) {
-    let limit = Duration::from_secs_f64(limit_s.max(0.0));
+    let limit = super::wait_duration(limit_s);
     match tokio::time::timeout(limit, p.disconnect()).await {
         Ok(Ok(())) => {}
         Ok(Err(e)) => tracing::debug!(error = %e, "disconnect failed"),

@@ -104,6 +104,20 @@ pub trait Transport: Send + 'static {
     fn disconnect(&mut self) -> BoxFuture<'_, ()>;
 }
 
+/// Longest wait the link ever schedules, s (a day): larger settings are clamped to it.
+pub const MAX_WAIT_S: f64 = 86_400.0;
+
+/// A wait of `s` seconds as a [`std::time::Duration`], never panicking: NaN and negative
+/// values are 0, values above [`MAX_WAIT_S`] (and infinity) are [`MAX_WAIT_S`].
+pub fn wait_duration(s: f64) -> std::time::Duration {
+    let s = if s.is_nan() {
+        0.0
+    } else {
+        s.clamp(0.0, MAX_WAIT_S)
+    };
+    std::time::Duration::from_secs_f64(s)
+}
+
 /// Checks what a module says about itself against what this build supports.
 ///
 /// # Errors

@@ -18,7 +18,7 @@ use serde::{Deserialize, Serialize};
 use std::sync::{Arc, Mutex, MutexGuard};
 use tokio::sync::watch;
 use tokio::task::JoinHandle;
-use tokio::time::{Duration, Instant};
+use tokio::time::Instant;
 
 /// One notification the module sends, at module time `t_s`.
 #[derive(Clone, Debug, PartialEq)]
@@ -247,7 +247,7 @@ impl SimulatedTransport {
         self.stop_task();
         let pace = self.pace();
         let connect_s = self.opts.connect_s.max(0.0);
-        tokio::time::sleep(Duration::from_secs_f64(connect_s / pace)).await;
+        tokio::time::sleep(super::wait_duration(connect_s / pace)).await;
         let start = *self.start.get_or_insert_with(Instant::now);
         let now_s = start.elapsed().as_secs_f64() * pace;
         let id = self.module.id();
@@ -313,7 +313,7 @@ impl Drop for SimulatedTransport {
 }
 
 async fn sleep_until_module_time(start: Instant, pace: f64, t_s: f64) {
-    let wall = Duration::from_secs_f64((t_s / pace).max(0.0));
+    let wall = super::wait_duration(t_s / pace);
     tokio::time::sleep_until(start + wall).await;
 }
 
@@ -430,6 +430,7 @@ impl Transport for SimulatedTransport {
 mod tests {
     use super::*;
     use crate::link::{Link, LinkEvent, ReconnectPolicy};
+    use tokio::time::Duration;
 
     /// 200 notifications, 100 per second, each carrying its index.
     fn module() -> SimulatedModule {

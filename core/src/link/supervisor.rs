@@ -6,7 +6,7 @@ use futures::StreamExt;
 use serde::{Deserialize, Serialize};
 use tokio::sync::{mpsc, oneshot};
 use tokio::task::JoinHandle;
-use tokio::time::{Duration, Instant};
+use tokio::time::Instant;
 
 /// How to reconnect after the link dropped: exponential backoff, optionally giving up.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -257,7 +257,7 @@ async fn run(
             }
             tokio::select! {
                 _ = &mut stop_rx => { transport.disconnect().await; return; }
-                _ = tokio::time::sleep(Duration::from_secs_f64(delay_s)) => {}
+                _ = tokio::time::sleep(super::wait_duration(delay_s)) => {}
             }
             let result = tokio::select! {
                 _ = &mut stop_rx => None,
@@ -329,6 +329,19 @@ mod tests {
         for a in [0, 1, 2, 1000, u32::MAX] {
             let d = p.delay_s(a);
             assert!(d.is_finite() && d >= 0.0, "attempt {a}: {d}");
+            let _ = crate::link::wait_duration(d);
         }
+        let huge = ReconnectPolicy {
+            initial_delay_s: 1e300,
+            factor: 1e300,
+            max_delay_s: 1e308,
+            give_up_after_s: None,
+        };
+        assert_eq!(
+            crate::link::wait_duration(huge.delay_s(3)).as_secs_f64(),
+            crate::link::MAX_WAIT_S
+        );
+        assert_eq!(crate::link::wait_duration(f64::NAN).as_secs_f64(), 0.0);
+        assert_eq!(crate::link::wait_duration(-1.0).as_secs_f64(), 0.0);
     }
 }
