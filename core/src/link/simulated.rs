@@ -561,6 +561,53 @@ mod tests {
     }
 
     #[tokio::test(start_paused = true)]
+    async fn a_policy_limit_gives_the_link_up_with_the_last_error() {
+        let transport = SimulatedTransport::new(
+            module(),
+            SimOptions {
+                faults: Faults {
+                    outages: vec![Outage {
+                        at_s: 0.5,
+                        for_s: 10.0,
+                    }],
+                    ..Faults::default()
+                },
+                ..SimOptions::default()
+            },
+        );
+        let policy = ReconnectPolicy {
+            give_up_after_s: Some(1.0),
+            ..ReconnectPolicy::default()
+        };
+        let mut link = Link::start(Box::new(transport), policy)
+            .await
+            .expect("connect");
+        let mut events = Vec::new();
+        while let Some(ev) = link.next_event().await {
+            if !matches!(ev, LinkEvent::Chunk(_)) {
+                events.push(ev);
+            }
+        }
+        // Connected, Disconnected, some attempts, then Lost with the module's absence.
+        assert!(matches!(events.first(), Some(LinkEvent::Connected { .. })));
+        assert!(
+            matches!(
+                events.last(),
+                Some(LinkEvent::Lost {
+                    error: LinkError::DeviceNotFound { .. }
+                })
+            ),
+            "{events:?}"
+        );
+        let attempts = events
+            .iter()
+            .filter(|e| matches!(e, LinkEvent::Reconnecting { .. }))
+            .count();
+        assert!((2..=5).contains(&attempts), "{attempts} attempts");
+        link.stop().await;
+    }
+
+    #[tokio::test(start_paused = true)]
     async fn loss_corruption_duplicates_and_jitter_are_applied_and_counted() {
         let r = run(SimOptions {
             faults: Faults {
