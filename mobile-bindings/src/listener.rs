@@ -6,6 +6,7 @@
 //! [`ListenerStats::positions_coalesced`]); steps and link states are rare and all delivered,
 //! in order. The trip writer is fed separately and never loses anything.
 
+use plasys_core::GpsFix;
 use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;
 use std::sync::{Arc, Condvar, Mutex, MutexGuard};
@@ -79,6 +80,10 @@ pub trait TripListener: Send + Sync + 'static {
     fn on_step(&self, step: StepUpdate);
     /// The link changed state or lost samples.
     fn on_link_status(&self, status: LinkStatus);
+    /// A GPS fix the app passed in, as it goes to the trip writer (in order; default: ignored).
+    fn on_gps_fix(&self, fix: GpsFix) {
+        let _ = fix;
+    }
 }
 
 /// A listener that ignores everything.
@@ -115,6 +120,7 @@ pub struct ListenerStats {
 pub(crate) enum Rare {
     Step(StepUpdate),
     Link(LinkStatus),
+    Gps(GpsFix),
 }
 
 #[derive(Default)]
@@ -246,6 +252,7 @@ fn dispatch(inner: &(Mutex<Inner>, Condvar), listener: &dyn TripListener) -> Del
             match ev {
                 Rare::Step(s) => listener.on_step(s),
                 Rare::Link(l) => listener.on_link_status(l),
+                Rare::Gps(f) => listener.on_gps_fix(f),
             }
         }
         if let Some((p, arrived)) = position {

@@ -476,7 +476,10 @@ impl Pipeline {
                     None => link_open = false,
                 },
                 cmd = cmd_rx.recv() => match cmd {
-                    Some(Cmd::Gps(fix)) => self.write(WriterMsg::Gps(fix)),
+                    Some(Cmd::Gps(fix)) => {
+                        self.write(WriterMsg::Gps(fix));
+                        self.outbox.rare(Rare::Gps(fix));
+                    }
                     Some(Cmd::Stop) | None => break,
                 },
                 _ = &mut alive => {

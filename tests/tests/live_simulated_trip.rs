@@ -19,6 +19,7 @@ struct Recorder {
     positions: Mutex<Vec<PositionUpdate>>,
     steps: Mutex<Vec<StepUpdate>>,
     links: Mutex<Vec<LinkStatus>>,
+    gps: Mutex<Vec<plasys_core::GpsFix>>,
 }
 
 fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
@@ -34,6 +35,9 @@ impl TripListener for Recorder {
     }
     fn on_link_status(&self, l: LinkStatus) {
         lock(&self.links).push(l);
+    }
+    fn on_gps_fix(&self, f: plasys_core::GpsFix) {
+        lock(&self.gps).push(f);
     }
 }
 
@@ -143,6 +147,11 @@ async fn ten_metre_walk_with_loss_and_a_disconnect_is_recorded_with_its_gap() {
     assert!((stored.gap_s - gap).abs() < 1e-9);
     let gps = db.gps_fixes(r.trip_id).expect("gps");
     assert!(!gps.is_empty(), "the simulated phone's GPS was fed in");
+    assert_eq!(
+        lock(&rec.gps).len(),
+        gps.len(),
+        "the listener saw every stored fix"
+    );
 
     // The listener heard it all.
     let positions = lock(&rec.positions).clone();
