@@ -10,6 +10,12 @@
 //! - [`listener`]: the listener trait and how updates reach it without slowing recording.
 //! - [`error`]: [`ApiError`], the one error type of the facade.
 
+#[cfg(not(feature = "ble"))]
+compile_error!(
+    "plasys-mobile needs its `ble` feature (plasys-core's link: the live session, the simulated \
+     module and the btleplug transport)"
+);
+
 pub mod devices;
 pub mod error;
 pub mod listener;
