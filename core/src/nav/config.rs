@@ -128,6 +128,9 @@ pub struct StanceParams {
     pub adaptive_valley_factor: f64,
     /// Adaptive: half-width of the look-around window, s (the detector's latency).
     pub adaptive_lag_s: f64,
+    /// Adaptive: weight of the rotation about the vertical in the statistic (1 = plain SHOE;
+    /// lower lets a foot pivoting flat on the ground during a turn still count as at rest).
+    pub adaptive_vertical_rate_weight: f64,
     /// A stance phase shorter than this is ignored, s.
     pub min_stance_s: f64,
     /// Two stance phases separated by less swing than this are merged, s.
@@ -149,6 +152,7 @@ impl Default for StanceParams {
             adaptive_tau_s: 2.0,
             adaptive_valley_factor: 2.0,
             adaptive_lag_s: 0.55,
+            adaptive_vertical_rate_weight: 1.0,
             min_stance_s: 0.02,
             min_swing_s: 0.3,
         }
@@ -174,6 +178,14 @@ pub struct EkfParams {
     pub zupt_lever_m: f64,
     /// Zero-angular-rate pseudo-measurement noise, rad/s (1 sigma).
     pub zaru_sigma_rad_s: f64,
+    /// ZARU is applied only while the bias-corrected rate is below this many times the gyro's
+    /// noise measured in the still period (norm of the per-axis standard deviations).
+    pub zaru_gate_sigmas: f64,
+    /// ... but the gate is at least this, rad/s.
+    pub zaru_gate_min_rad_s: f64,
+    /// The ZARU noise (1 sigma) grows by this factor times the residual rate (dimensionless;
+    /// 0 = fixed noise).
+    pub zaru_rate_weight: f64,
     /// Initial accelerometer bias uncertainty, m/s^2 (1 sigma).
     pub init_accel_bias_sigma_mps2: f64,
     /// Initial gyroscope bias uncertainty after calibration, rad/s (1 sigma).
@@ -203,6 +215,9 @@ impl Default for EkfParams {
             zupt_sigma_m_s: 0.01,
             zupt_lever_m: 0.05,
             zaru_sigma_rad_s: 0.02,
+            zaru_gate_sigmas: 3.0,
+            zaru_gate_min_rad_s: 0.005,
+            zaru_rate_weight: 0.0,
             init_accel_bias_sigma_mps2: 0.05,
             init_gyro_bias_sigma_rad_s: 0.002,
             init_tilt_sigma_rad: 0.01,
@@ -299,6 +314,15 @@ impl NavConfig {
         positive("filter.zupt_sigma_m_s", f.zupt_sigma_m_s)?;
         positive("filter.zaru_sigma_rad_s", f.zaru_sigma_rad_s)?;
         positive("filter.zupt_lever_m", f.zupt_lever_m)?;
+        positive("filter.zaru_gate_sigmas", f.zaru_gate_sigmas)?;
+        positive("filter.zaru_gate_min_rad_s", f.zaru_gate_min_rad_s)?;
+        if !(f.zaru_rate_weight.is_finite() && f.zaru_rate_weight >= 0.0) {
+            return Err(NavError::InvalidConfig {
+                field: "filter.zaru_rate_weight",
+                value: f.zaru_rate_weight,
+                reason: "must be finite and >= 0",
+            });
+        }
         positive(
             "filter.init_accel_bias_sigma_mps2",
             f.init_accel_bias_sigma_mps2,
@@ -337,6 +361,10 @@ impl NavConfig {
             s.adaptive_valley_factor,
         )?;
         positive("stance_params.adaptive_lag_s", s.adaptive_lag_s)?;
+        positive(
+            "stance_params.adaptive_vertical_rate_weight",
+            s.adaptive_vertical_rate_weight,
+        )?;
         positive("stance_params.min_stance_s", s.min_stance_s)?;
         positive("stance_params.min_swing_s", s.min_swing_s)?;
         positive("calib.min_still_s", self.calib.min_still_s)?;

@@ -81,6 +81,40 @@ impl Transition {
         a
     }
 
+    /// `P <- F P F^T` in place. Exact: each block row (column) update reads only blocks that
+    /// are updated later or never (POS reads VEL, VEL reads ATT and BA, ATT reads BG).
+    pub fn propagate_cov(&self, p: &mut Cov) {
+        let dt = self.dt_s;
+        for c in 0..N {
+            for i in 0..3 {
+                p[(POS + i, c)] += dt * p[(VEL + i, c)];
+            }
+            let a = Vector3::new(p[(ATT, c)], p[(ATT + 1, c)], p[(ATT + 2, c)]);
+            let b = Vector3::new(p[(BA, c)], p[(BA + 1, c)], p[(BA + 2, c)]);
+            let g = Vector3::new(p[(BG, c)], p[(BG + 1, c)], p[(BG + 2, c)]);
+            let dv = self.f_va * a + self.f_vb * b;
+            let da = self.f_vb * g;
+            for i in 0..3 {
+                p[(VEL + i, c)] += dv[i];
+                p[(ATT + i, c)] += da[i];
+            }
+        }
+        for r in 0..N {
+            for i in 0..3 {
+                p[(r, POS + i)] += dt * p[(r, VEL + i)];
+            }
+            let a = Vector3::new(p[(r, ATT)], p[(r, ATT + 1)], p[(r, ATT + 2)]);
+            let b = Vector3::new(p[(r, BA)], p[(r, BA + 1)], p[(r, BA + 2)]);
+            let g = Vector3::new(p[(r, BG)], p[(r, BG + 1)], p[(r, BG + 2)]);
+            let dv = self.f_va * a + self.f_vb * b;
+            let da = self.f_vb * g;
+            for i in 0..3 {
+                p[(r, VEL + i)] += dv[i];
+                p[(r, ATT + i)] += da[i];
+            }
+        }
+    }
+
     /// `M * F^T` for a 15x15 matrix.
     pub fn apply_right_t(&self, m: &Cov) -> Cov {
         let mut a = *m;
@@ -113,6 +147,10 @@ pub struct Ekf {
     r_zupt: f64,
     r_zaru: f64,
     zupt_lever_m: f64,
+    /// ZARU is applied only while the bias-corrected rate is below this, rad/s.
+    zaru_gate_rad_s: f64,
+    /// ZARU noise grows by this factor times the residual (soft down-weighting).
+    zaru_rate_weight: f64,
     /// Previous bias-corrected rate and navigation-frame acceleration (trapezoid rule).
     prev: Option<(Vector3<f64>, Vector3<f64>)>,
 }
@@ -132,7 +170,8 @@ impl Ekf {
             }
         };
         let t2 = params.init_tilt_sigma_rad.powi(2);
-        set(&mut p, POS, [0.0; 3]);
+        // Tiny, not zero: keeps the covariance invertible for the smoother.
+        set(&mut p, POS, [1e-8; 3]);
         set(&mut p, VEL, [1e-4; 3]);
         set(&mut p, ATT, [t2, t2, t2]);
         let ba2 = params.init_accel_bias_sigma_mps2.powi(2);
@@ -157,6 +196,8 @@ impl Ekf {
             r_zaru: params.zaru_sigma_rad_s.powi(2),
             zupt_lever_m: params.zupt_lever_m,
             prev: None,
+            zaru_gate_rad_s: f64::INFINITY,
+            zaru_rate_weight: params.zaru_rate_weight,
         }
     }
 
@@ -195,8 +236,7 @@ impl Ekf {
             f_va: skew(&f_n) * (-dt_s),
             f_vb: r_mid * (-dt_s),
         };
-        let fp = tr.apply_left::<N>(&self.p);
-        self.p = tr.apply_right_t(&fp);
+        tr.propagate_cov(&mut self.p);
         for i in 0..3 {
             self.p[(VEL + i, VEL + i)] += self.q_vel * dt_s;
             self.p[(ATT + i, ATT + i)] += self.q_att * dt_s;
@@ -229,9 +269,19 @@ impl Ekf {
         if !dx.iter().all(|v| v.is_finite()) {
             return Err(NavError::Numerical { stage, t_s });
         }
-        let kpt = k * ph.transpose();
-        let p_new = self.p - kpt - kpt.transpose() + k * s * k.transpose();
-        self.p = (p_new + p_new.transpose()) * 0.5;
+        // Joseph form, upper triangle only and mirrored (the result is symmetric):
+        // P_ij - (K Ph^T)_ij - (K Ph^T)_ji + (K S K^T)_ij.
+        let ks = k * s;
+        for i in 0..N {
+            for j in i..N {
+                let mut v = self.p[(i, j)];
+                for c in 0..3 {
+                    v += -k[(i, c)] * ph[(j, c)] - k[(j, c)] * ph[(i, c)] + ks[(i, c)] * k[(j, c)];
+                }
+                self.p[(i, j)] = v;
+                self.p[(j, i)] = v;
+            }
+        }
         self.inject(&dx);
         Ok(())
     }
@@ -268,6 +318,11 @@ impl Ekf {
         self.x.gyro_bias_rad_s += dx.fixed_rows::<3>(BG);
     }
 
+    /// Sets the rate gate of ZARU, rad/s (see [`Ekf::zaru`]).
+    pub fn set_zaru_gate(&mut self, gate_rad_s: f64) {
+        self.zaru_gate_rad_s = gate_rad_s;
+    }
+
     /// Zero-velocity pseudo-measurement (ZUPT). The noise grows with the angular rate
     /// (a foot rolling over at `w` moves the sensor at about `lever_m * |w|`).
     pub fn zupt(&mut self, gyro: &Vector3<f64>, t_s: f64) -> Result<(), NavError> {
@@ -283,6 +338,9 @@ impl Ekf {
     /// was applied.
     pub fn zaru(&mut self, gyro: &Vector3<f64>, t_s: f64) -> Result<bool, NavError> {
         let r = gyro - self.x.gyro_bias_rad_s;
+        if r.norm() > self.zaru_gate_rad_s {
+            return Ok(false);
+        }
         let s_diag = self.r_zaru
             + self.p[(BG, BG)]
                 .max(self.p[(BG + 1, BG + 1)])
@@ -290,7 +348,8 @@ impl Ekf {
         if r.norm_squared() / s_diag > 16.27 {
             return Ok(false);
         }
-        self.update3(BG, r, self.r_zaru, "zero-angular-rate update", t_s)?;
+        let var = self.r_zaru + (self.zaru_rate_weight * r.norm()).powi(2);
+        self.update3(BG, r, var, "zero-angular-rate update", t_s)?;
         Ok(true)
     }
 
@@ -325,12 +384,13 @@ impl Ekf {
         }
     }
 
-    /// True when the state and covariance are finite.
+    /// True when the state and the covariance are finite. The covariance is checked through
+    /// its trace (a NaN or infinity anywhere reaches the diagonal within a step).
     pub fn is_finite(&self) -> bool {
         self.x.pos_m.iter().all(|v| v.is_finite())
             && self.x.vel_m_s.iter().all(|v| v.is_finite())
             && self.x.att.coords.iter().all(|v| v.is_finite())
-            && self.p.iter().all(|v| v.is_finite())
+            && self.p.trace().is_finite()
     }
 }
 
@@ -372,6 +432,34 @@ mod tests {
         }
         assert!(ekf.x.vel_m_s.norm() < 0.02, "velocity {}", ekf.x.vel_m_s);
         assert!(ekf.x.att.angle_to(&q) < 1e-6);
+    }
+
+    #[test]
+    fn in_place_propagation_equals_dense_f_p_ft() {
+        let tr = Transition {
+            dt_s: 0.01,
+            f_va: skew(&Vector3::new(1.0, -2.0, 9.8)) * -0.01,
+            f_vb: Matrix3::new(0.9, 0.1, 0.0, -0.1, 0.9, 0.2, 0.0, -0.2, 1.0) * -0.01,
+        };
+        let mut p = Cov::from_fn(|i, j| ((i * 7 + j * 3) % 11) as f64 * 0.01);
+        p = p * p.transpose() + Cov::identity();
+        let mut f = Cov::identity();
+        for i in 0..3 {
+            f[(POS + i, VEL + i)] = 0.01;
+        }
+        f.fixed_view_mut::<3, 3>(VEL, ATT).copy_from(&tr.f_va);
+        f.fixed_view_mut::<3, 3>(VEL, BA).copy_from(&tr.f_vb);
+        f.fixed_view_mut::<3, 3>(ATT, BG).copy_from(&tr.f_vb);
+        let dense = f * p * f.transpose();
+        let mut fast = p;
+        tr.propagate_cov(&mut fast);
+        assert!((dense - fast).abs().max() < 1e-12);
+        assert!(
+            (tr.apply_right_t(&tr.apply_left::<N>(&p)) - dense)
+                .abs()
+                .max()
+                < 1e-12
+        );
     }
 
     #[test]
