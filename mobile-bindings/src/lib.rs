@@ -6,6 +6,8 @@
 //! - [`session`]: the live trip ([`LiveSession`]): transport -> decoder -> navigator -> trip
 //!   writer, with a [`TripListener`] for positions, steps and link status.
 //! - [`simulated`]: the same on the simulated shoe module ([`run_simulated_trip`]).
+//! - [`recorder`]: [`Recorder`], a blocking handle on a live trip with its own runtime (for
+//!   callers without tokio, e.g. the Kotlin app).
 //! - [`devices`]: scanning, pairing, finding the paired module.
 //! - [`listener`]: the listener trait and how updates reach it without slowing recording.
 //! - [`error`]: [`ApiError`], the one error type of the facade.
@@ -19,6 +21,7 @@ compile_error!(
 pub mod devices;
 pub mod error;
 pub mod listener;
+pub mod recorder;
 pub mod session;
 pub mod simulated;
 
@@ -27,6 +30,7 @@ pub use error::ApiError;
 pub use listener::{
     LinkState, LinkStatus, ListenerStats, NoListener, PositionUpdate, StepUpdate, TripListener,
 };
+pub use recorder::{ModuleChoice, Recorder};
 pub use session::{GpsFeeder, LinkReport, LiveSession, SessionConfig, TripResult};
 pub use simulated::{
     run_simulated_trip, run_simulated_trip_async, SimulatedSession, SimulatedTripOptions,
