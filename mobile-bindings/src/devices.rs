@@ -35,6 +35,20 @@ pub async fn scan_modules(timeout_s: f64) -> Result<Vec<FoundModule>, ApiError> 
     Ok(ble::scan(plasys_core::link::wait_duration(timeout_s)).await?)
 }
 
+/// [`scan_modules`] for callers without tokio (blocks; its own short-lived runtime).
+///
+/// # Errors
+/// See [`scan_modules`].
+pub fn scan_modules_blocking(timeout_s: f64) -> Result<Vec<FoundModule>, ApiError> {
+    let rt = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+        .map_err(|e| ApiError::Internal {
+            reason: format!("tokio runtime: {e}"),
+        })?;
+    rt.block_on(scan_modules(timeout_s))
+}
+
 /// The paired modules, most recently seen first.
 ///
 /// # Errors

@@ -25,7 +25,9 @@ pub mod recorder;
 pub mod session;
 pub mod simulated;
 
-pub use devices::{paired_modules, paired_transport, scan_modules, PairedModule};
+pub use devices::{
+    paired_modules, paired_transport, scan_modules, scan_modules_blocking, PairedModule,
+};
 pub use error::ApiError;
 pub use listener::{
     LinkState, LinkStatus, ListenerStats, NoListener, PositionUpdate, StepUpdate, TripListener,

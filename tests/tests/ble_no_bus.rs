@@ -18,6 +18,11 @@ fn no_system_bus_is_bluetooth_unavailable() {
         .enable_all()
         .build()
         .expect("tokio runtime");
+    // The facade's blocking scan says the same (the app's path).
+    match plasys_mobile::scan_modules_blocking(0.01) {
+        Err(plasys_mobile::ApiError::Link(LinkError::Unavailable { .. })) => {}
+        other => panic!("expected Unavailable, got {other:?}"),
+    }
     rt.block_on(async {
         for result in [
             ble::scan(Duration::from_millis(10)).await.map(|_| ()),
