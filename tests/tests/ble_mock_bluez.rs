@@ -279,6 +279,39 @@ fn btleplug_transport_against_mock_bluez() {
         assert_eq!(gaps.len(), 1, "{gaps:?}");
         assert_eq!(usize::from(gaps[0]), lost_frames, "{gaps:?}");
 
+        // Bluetooth switched off mid-trip: the link reports it, retries with the typed error,
+        // and comes back when Bluetooth is on again.
+        mock.cmd("power hci0 off").expect("power off");
+        match next_event(&mut link).await {
+            LinkEvent::Disconnected { reason, .. } => {
+                assert!(reason.contains("switched off"), "{reason}")
+            }
+            other => panic!("expected Disconnected, got {other:?}"),
+        }
+        let mut saw_off = false;
+        for _ in 0..20 {
+            if let LinkEvent::Reconnecting {
+                last_error: Some(e),
+                ..
+            } = next_event(&mut link).await
+            {
+                assert_eq!(e, LinkError::BluetoothOff);
+                saw_off = true;
+                break;
+            }
+        }
+        assert!(saw_off, "no attempt reported Bluetooth off");
+        mock.cmd("power hci0 on").expect("power on");
+        loop {
+            match next_event(&mut link).await {
+                LinkEvent::Reconnecting { .. } => continue,
+                LinkEvent::Connected {
+                    reconnect: true, ..
+                } => break,
+                other => panic!("expected reconnection, got {other:?}"),
+            }
+        }
+
         // Stop disconnects the module.
         link.stop().await;
         assert_eq!(

@@ -299,6 +299,12 @@ impl BleTransport {
     async fn connect_once(&mut self) -> Result<Connection, LinkError> {
         self.disconnect_now().await;
         let adapter = self.adapter().await?;
+        // The adapter may have been switched off since it was opened.
+        match adapter.adapter_state().await {
+            Ok(CentralState::PoweredOff) => return Err(LinkError::BluetoothOff),
+            Ok(_) => {}
+            Err(e) => return Err(map_btleplug_error("read the adapter state", "", e)),
+        }
         let p = self.find(&adapter).await?;
         let id = module_id(&p);
         let t = self.timeouts.clone();
