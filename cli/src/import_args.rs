@@ -8,12 +8,16 @@ use std::io::Read;
 use plasys_core::protocol::framelog::FRAMELOG_MAGIC;
 use plasys_core::recording::{
     decode_frame_log, import_csv, AccelUnit, ColumnMap, DecodedLog, GyroUnit, ImportOptions,
-    ImportReport, Recording, TimeUnit,
+    ImportReport, Preset, Recording, TimeUnit,
 };
 
 /// How to read a recording file (CSV of any IMU).
 #[derive(clap::Args, Debug, Clone, Default)]
 pub struct ImportArgs {
+    /// A known CSV layout instead of the flags below: plasys, ngimu, sensorconnect-scaled,
+    /// sensorconnect-estimated, gaitmap-left, gaitmap-right.
+    #[arg(long, value_name = "NAME", conflicts_with_all = ["accel_unit", "gyro_unit", "time_unit", "rate_hz", "columns"])]
+    pub preset: Option<Preset>,
     /// Accelerometer unit of the file: g or mps2.
     #[arg(long, value_name = "g|mps2", default_value = "mps2")]
     pub accel_unit: AccelUnit,
@@ -36,6 +40,9 @@ pub struct ImportArgs {
 impl ImportArgs {
     /// The importer options these flags mean.
     pub fn options(&self) -> ImportOptions {
+        if let Some(p) = self.preset {
+            return p.options();
+        }
         ImportOptions {
             accel_unit: self.accel_unit,
             gyro_unit: self.gyro_unit,

@@ -173,3 +173,61 @@ fn gaitmap_mocap_walk_and_stairs_load_with_flags() {
         assert!((median_rate(&rec) - 204.8).abs() < 0.5, "{file}");
     }
 }
+
+/// Each import preset reads its dataset exactly as the spelled-out flags do.
+#[test]
+fn presets_equal_the_flags() {
+    use plasys_core::recording::Preset;
+    let Some(d) = datasets() else { return };
+    let cases: [(&str, Preset, &str, ImportOptions); 4] = [
+        (
+            "xio-ngimu-loop-walks/short_walk.csv",
+            Preset::Ngimu,
+            "t=Time (s),ax=Accelerometer X (g),ay=Accelerometer Y (g),az=Accelerometer Z (g),\
+             gx=Gyroscope X (deg/s),gy=Gyroscope Y (deg/s),gz=Gyroscope Z (deg/s)",
+            ImportOptions {
+                accel_unit: AccelUnit::G,
+                gyro_unit: GyroUnit::Dps,
+                ..ImportOptions::default()
+            },
+        ),
+        (
+            "gdins-microstrain-gcp/raw/SensorConnectData_34.csv",
+            Preset::SensorconnectScaled,
+            "t=Time,ax=scaledAccelX,ay=scaledAccelY,az=scaledAccelZ,gx=scaledGyroX,gy=scaledGyroY,gz=scaledGyroZ",
+            ImportOptions {
+                accel_unit: AccelUnit::G,
+                ..ImportOptions::default()
+            },
+        ),
+        (
+            "gdins-microstrain-gcp/raw/SensorConnectData_45.csv",
+            Preset::SensorconnectEstimated,
+            "t=Time,ax=estCompensatedAccelX,ay=estCompensatedAccelY,az=estCompensatedAccelZ,\
+             gx=estAngularRateX,gy=estAngularRateY,gz=estAngularRateZ",
+            ImportOptions::default(),
+        ),
+        (
+            "gaitmap-mocap-2x20m/imu_sample.csv",
+            Preset::GaitmapRight,
+            "t=,ax=right_sensor/acc_x,ay=right_sensor/acc_y,az=right_sensor/acc_z,\
+             gx=right_sensor/gyr_x,gy=right_sensor/gyr_y,gz=right_sensor/gyr_z",
+            ImportOptions {
+                gyro_unit: GyroUnit::Dps,
+                rate_hz: Some(204.8),
+                ..ImportOptions::default()
+            },
+        ),
+    ];
+    for (file, preset, columns, base) in cases {
+        let path = d.join(file);
+        let flags = ImportOptions {
+            columns: Some(columns.parse().expect("spec")),
+            ..base
+        };
+        let a = load(&path, &preset.options());
+        let b = load(&path, &flags);
+        assert_eq!(a.samples.len(), b.samples.len(), "{file}");
+        assert!(a.samples == b.samples, "{file}: preset and flags differ");
+    }
+}

@@ -6,6 +6,7 @@
 pub mod csv_import;
 pub mod framelog_import;
 pub mod inspect;
+pub mod presets;
 
 pub use csv_import::{
     import_csv, AccelUnit, ColumnMap, GyroUnit, ImportError, ImportOptions, ImportReport,
@@ -13,3 +14,4 @@ pub use csv_import::{
 };
 pub use framelog_import::{decode_frame_log, DecodedLog, LogEvent};
 pub use inspect::{inspect, InspectReport};
+pub use presets::Preset;
