@@ -7,7 +7,8 @@ use plasys_core::nav::stance::StanceDetector;
 use plasys_core::nav::steps::{StepDetector, StepDetectorConfig, StepLengthModel, StepNav};
 use plasys_core::nav::thesis::{ThesisIns, ThesisMethod};
 use plasys_core::nav::{NavConfig, StanceKind};
-use plasys_core::recording::csv_import::{import_csv, AccelUnit, GyroUnit, ImportOptions};
+use plasys_core::recording::csv_import::{import_csv, ImportOptions};
+use plasys_core::recording::Preset;
 use plasys_core::ImuSample;
 use std::path::PathBuf;
 
@@ -40,28 +41,12 @@ fn load(path: &PathBuf, opts: &ImportOptions) -> Vec<ImuSample> {
 
 /// MicroStrain format A (exp 31-40): accelerometer in g, 200 Hz.
 fn format_a() -> ImportOptions {
-    ImportOptions {
-        accel_unit: AccelUnit::G,
-        columns: Some(
-            "t=Time,ax=scaledAccelX,ay=scaledAccelY,az=scaledAccelZ,gx=scaledGyroX,gy=scaledGyroY,gz=scaledGyroZ"
-                .parse()
-                .expect("spec"),
-        ),
-        ..ImportOptions::default()
-    }
+    Preset::SensorconnectScaled.options()
 }
 
 /// MicroStrain format B (exp 43, 45): m/s^2, 250 Hz.
 fn format_b() -> ImportOptions {
-    ImportOptions {
-        columns: Some(
-            "t=Time,ax=estCompensatedAccelX,ay=estCompensatedAccelY,az=estCompensatedAccelZ,\
-             gx=estAngularRateX,gy=estAngularRateY,gz=estAngularRateZ"
-                .parse()
-                .expect("spec"),
-        ),
-        ..ImportOptions::default()
-    }
+    Preset::SensorconnectEstimated.options()
 }
 
 fn count(samples: &[ImuSample]) -> u32 {
@@ -223,17 +208,10 @@ fn gaitmap_stride_counts() {
             .lines()
             .filter(|l| l.split(',').nth(1) == Some(foot))
             .count() as u32;
-        let opts = ImportOptions {
-            gyro_unit: GyroUnit::Dps,
-            rate_hz: Some(204.8),
-            columns: Some(
-                format!(
-                    "t=,ax={name}/acc_x,ay={name}/acc_y,az={name}/acc_z,gx={name}/gyr_x,gy={name}/gyr_y,gz={name}/gyr_z"
-                )
-                .parse()
-                .expect("spec"),
-            ),
-            ..ImportOptions::default()
+        let opts = if name == "left_sensor" {
+            Preset::GaitmapLeft.options()
+        } else {
+            Preset::GaitmapRight.options()
         };
         let n = count(&load(&root.join("imu_sample.csv"), &opts));
         println!("gaitmap {foot}: counted {n} strides, {labelled} hand-labelled (turn strides may be unlabelled)");
@@ -248,17 +226,7 @@ fn gaitmap_stride_counts() {
 #[test]
 fn xio_loops_at_400_hz() {
     let Some(d) = datasets() else { return };
-    let opts = ImportOptions {
-        accel_unit: AccelUnit::G,
-        gyro_unit: GyroUnit::Dps,
-        columns: Some(
-            "t=Time (s),ax=Accelerometer X (g),ay=Accelerometer Y (g),az=Accelerometer Z (g),\
-             gx=Gyroscope X (deg/s),gy=Gyroscope Y (deg/s),gz=Gyroscope Z (deg/s)"
-                .parse()
-                .expect("spec"),
-        ),
-        ..ImportOptions::default()
-    };
+    let opts = Preset::Ngimu.options();
     for (file, approx_m) in [("short_walk.csv", 25.0), ("long_walk.csv", 60.0)] {
         let samples = load(&d.join("xio-ngimu-loop-walks").join(file), &opts);
         let calib = calibrate(&samples).expect("a still period at the start");

@@ -7,7 +7,7 @@ use crate::session::{LiveSession, SessionConfig, TripResult};
 use plasys_core::link::simulated::{Faults, SimOptions, SimulatedModule, SimulatedTransport};
 use plasys_core::link::ReconnectPolicy;
 use plasys_core::nav::NavConfig;
-use plasys_core::protocol::{Encoder, DEFAULT_MTU_PAYLOAD};
+use plasys_core::protocol::DEFAULT_MTU_PAYLOAD;
 use plasys_core::sim::{self, Gait, Scenario, SimWalk, WalkSpec};
 use plasys_core::GpsFix;
 use std::path::Path;
@@ -57,18 +57,6 @@ impl SimulatedTripOptions {
     }
 }
 
-/// Encodes a simulated walk as the module's frames, `samples_per_frame` samples each.
-pub fn walk_frames(walk: &SimWalk, samples_per_frame: usize) -> Vec<Vec<u8>> {
-    let mut enc =
-        Encoder::new(walk.device_info.sample_rate_hz).with_samples_per_frame(samples_per_frame);
-    let spf = enc.samples_per_frame().max(1);
-    walk.raw
-        .chunks(spf)
-        .enumerate()
-        .map(|(k, chunk)| enc.encode(walk.timestamp_us(k * spf), chunk))
-        .collect()
-}
-
 /// Simulates the walk of `opts` and builds the module that sends it.
 ///
 /// # Errors
@@ -80,7 +68,7 @@ pub fn simulated_module(
     let walk = sim::simulate(&spec).map_err(|e| ApiError::Simulation {
         reason: e.to_string(),
     })?;
-    let frames = walk_frames(&walk, opts.samples_per_frame);
+    let frames = walk.frames(opts.samples_per_frame);
     let module = SimulatedModule::from_frames(
         walk.device_info.clone(),
         &frames,

@@ -11,7 +11,7 @@ use mock_bluez::{hex, MockBluez};
 use plasys_core::link::ble::{BleTimeouts, BleTransport};
 use plasys_core::link::{ids, ReconnectPolicy};
 use plasys_core::protocol::{notify_chunks_per_frame, DEFAULT_MTU_PAYLOAD};
-use plasys_mobile::simulated::{walk_frames, SimulatedTripOptions};
+use plasys_mobile::simulated::SimulatedTripOptions;
 use plasys_mobile::{LiveSession, NoListener, SessionConfig};
 use plasys_storage::{Database, TripState};
 use std::sync::Arc;
@@ -37,7 +37,7 @@ fn live_trip_over_btleplug_and_mock_bluez() {
     let (_, walk) =
         plasys_mobile::simulated::simulated_module(&SimulatedTripOptions::new(10.0, 11))
             .expect("simulate");
-    let frames = walk_frames(&walk, 4);
+    let frames = walk.frames(4);
     // Frame k is sent when its last sample is measured: 4 samples, 10 ms each.
     let per_frame: Vec<Vec<Vec<u8>>> = frames
         .iter()
