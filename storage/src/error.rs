@@ -161,6 +161,11 @@ impl From<Error> for StorageError {
             Error::NotFound { .. } | Error::InvalidInput(_) | Error::WrongState { .. } => {
                 tracing::debug!(error = %e, "storage request refused")
             }
+            // A file that is not ours (or is newer) is the caller's to report; it is refused
+            // untouched, nothing went wrong in storage.
+            Error::NotSqlite { .. } | Error::ForeignDatabase { .. } | Error::NewerSchema { .. } => {
+                tracing::info!(error = %e, "database file refused")
+            }
             _ => tracing::warn!(error = %e, "storage error"),
         }
         match e {
