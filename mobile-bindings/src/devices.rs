@@ -10,7 +10,6 @@ use plasys_core::link::ble::{self, BleTimeouts, BleTransport};
 use plasys_core::link::{FoundModule, Transport};
 use plasys_storage::Database;
 use std::path::Path;
-use std::time::Duration;
 
 /// A module the user has paired.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -33,7 +32,21 @@ pub async fn scan_modules(timeout_s: f64) -> Result<Vec<FoundModule>, ApiError> 
             reason: format!("scan timeout must be in (0, 600] s, got {timeout_s}"),
         });
     }
-    Ok(ble::scan(Duration::from_secs_f64(timeout_s)).await?)
+    Ok(ble::scan(plasys_core::link::wait_duration(timeout_s)).await?)
+}
+
+/// [`scan_modules`] for callers without tokio (blocks; its own short-lived runtime).
+///
+/// # Errors
+/// See [`scan_modules`].
+pub fn scan_modules_blocking(timeout_s: f64) -> Result<Vec<FoundModule>, ApiError> {
+    let rt = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+        .map_err(|e| ApiError::Internal {
+            reason: format!("tokio runtime: {e}"),
+        })?;
+    rt.block_on(scan_modules(timeout_s))
 }
 
 /// The paired modules, most recently seen first.

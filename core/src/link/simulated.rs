@@ -18,7 +18,7 @@ use serde::{Deserialize, Serialize};
 use std::sync::{Arc, Mutex, MutexGuard};
 use tokio::sync::watch;
 use tokio::task::JoinHandle;
-use tokio::time::{Duration, Instant};
+use tokio::time::Instant;
 
 /// One notification the module sends, at module time `t_s`.
 #[derive(Clone, Debug, PartialEq)]
@@ -247,7 +247,7 @@ impl SimulatedTransport {
         self.stop_task();
         let pace = self.pace();
         let connect_s = self.opts.connect_s.max(0.0);
-        tokio::time::sleep(Duration::from_secs_f64(connect_s / pace)).await;
+        tokio::time::sleep(super::wait_duration(connect_s / pace)).await;
         let start = *self.start.get_or_insert_with(Instant::now);
         let now_s = start.elapsed().as_secs_f64() * pace;
         let id = self.module.id();
@@ -313,7 +313,7 @@ impl Drop for SimulatedTransport {
 }
 
 async fn sleep_until_module_time(start: Instant, pace: f64, t_s: f64) {
-    let wall = Duration::from_secs_f64((t_s / pace).max(0.0));
+    let wall = super::wait_duration(t_s / pace);
     tokio::time::sleep_until(start + wall).await;
 }
 
@@ -430,6 +430,7 @@ impl Transport for SimulatedTransport {
 mod tests {
     use super::*;
     use crate::link::{Link, LinkEvent, ReconnectPolicy};
+    use tokio::time::Duration;
 
     /// 200 notifications, 100 per second, each carrying its index.
     fn module() -> SimulatedModule {
@@ -557,6 +558,53 @@ mod tests {
                 ..
             }
         )));
+    }
+
+    #[tokio::test(start_paused = true)]
+    async fn a_policy_limit_gives_the_link_up_with_the_last_error() {
+        let transport = SimulatedTransport::new(
+            module(),
+            SimOptions {
+                faults: Faults {
+                    outages: vec![Outage {
+                        at_s: 0.5,
+                        for_s: 10.0,
+                    }],
+                    ..Faults::default()
+                },
+                ..SimOptions::default()
+            },
+        );
+        let policy = ReconnectPolicy {
+            give_up_after_s: Some(1.0),
+            ..ReconnectPolicy::default()
+        };
+        let mut link = Link::start(Box::new(transport), policy)
+            .await
+            .expect("connect");
+        let mut events = Vec::new();
+        while let Some(ev) = link.next_event().await {
+            if !matches!(ev, LinkEvent::Chunk(_)) {
+                events.push(ev);
+            }
+        }
+        // Connected, Disconnected, some attempts, then Lost with the module's absence.
+        assert!(matches!(events.first(), Some(LinkEvent::Connected { .. })));
+        assert!(
+            matches!(
+                events.last(),
+                Some(LinkEvent::Lost {
+                    error: LinkError::DeviceNotFound { .. }
+                })
+            ),
+            "{events:?}"
+        );
+        let attempts = events
+            .iter()
+            .filter(|e| matches!(e, LinkEvent::Reconnecting { .. }))
+            .count();
+        assert!((2..=5).contains(&attempts), "{attempts} attempts");
+        link.stop().await;
     }
 
     #[tokio::test(start_paused = true)]
