@@ -176,6 +176,11 @@ pub struct EkfParams {
     pub zupt_sigma_m_s: f64,
     /// The zero-velocity noise grows by this lever arm times the angular rate, m.
     pub zupt_lever_m: f64,
+    /// Let zero-velocity updates correct the yaw. Yaw is only weakly observable through them
+    /// (horizontal acceleration in swing), so with a large yaw uncertainty (after a gap) they
+    /// turn accelerometer errors into heading errors; off, yaw is a "consider" state of the
+    /// zero-velocity update (its uncertainty counted, the yaw not corrected).
+    pub zupt_corrects_yaw: bool,
     /// Zero-angular-rate pseudo-measurement noise, rad/s (1 sigma).
     pub zaru_sigma_rad_s: f64,
     /// ZARU is applied only while the bias-corrected rate is below this many times the gyro's
@@ -231,6 +236,7 @@ impl Default for EkfParams {
             gyro_bias_rw: 1e-4,
             zupt_sigma_m_s: 0.01,
             zupt_lever_m: 0.05,
+            zupt_corrects_yaw: true,
             zaru_sigma_rad_s: 0.02,
             zaru_gate_sigmas: 3.0,
             zaru_gate_min_rad_s: 0.005,
@@ -246,7 +252,7 @@ impl Default for EkfParams {
             gap_min_s: 0.25,
             gap_pos_sigma_m_s: 1.5,
             gap_up_sigma_m_s: 0.3,
-            gap_yaw_sigma_rad_s: 0.09,
+            gap_yaw_sigma_rad_s: 0.035,
             gap_tilt_sigma_rad: 0.05,
         }
     }

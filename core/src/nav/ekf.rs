@@ -159,6 +159,8 @@ pub struct Ekf {
     /// The still period's mean accelerometer reading (sensor frame) when the gravity magnitude
     /// follows the bias estimate (see [`Ekf::couple_accel_bias_to_still`]).
     still_accel: Option<Vector3<f64>>,
+    /// Zero-velocity updates may correct the yaw (see `EkfParams::zupt_corrects_yaw`).
+    zupt_corrects_yaw: bool,
 }
 
 impl Ekf {
@@ -203,6 +205,7 @@ impl Ekf {
             zupt_lever_m: params.zupt_lever_m,
             prev: None,
             still_accel: None,
+            zupt_corrects_yaw: params.zupt_corrects_yaw,
             zaru_gate_rad_s: f64::INFINITY,
             zaru_rate_weight: params.zaru_rate_weight,
         }
@@ -266,11 +269,14 @@ impl Ekf {
     /// residual `r`, isotropic noise variance `var`. Joseph form:
     /// `P = (I-KH) P (I-KH)^T + K R K^T`, written out as
     /// `P - K Ph^T - Ph K^T + K (H P H^T + R) K^T` with `Ph = P H^T`.
+    /// With `frozen`, that state's gain row is zeroed (a Schmidt "consider" state: not corrected,
+    /// its uncertainty still counted; the Joseph form below is exact for any gain).
     fn update3(
         &mut self,
         off: usize,
         r: Vector3<f64>,
         var: f64,
+        frozen: Option<usize>,
         stage: &'static str,
         t_s: f64,
     ) -> Result<(), NavError> {
@@ -280,7 +286,10 @@ impl Ekf {
             .cholesky()
             .map(|c| c.inverse())
             .ok_or(NavError::Numerical { stage, t_s })?;
-        let k = ph * s_inv;
+        let mut k = ph * s_inv;
+        if let Some(i) = frozen {
+            k.row_mut(i).fill(0.0);
+        }
         let dx = k * r;
         if !dx.iter().all(|v| v.is_finite()) {
             return Err(NavError::Numerical { stage, t_s });
@@ -386,7 +395,8 @@ impl Ekf {
         let r = -self.x.vel_m_s;
         let w = (gyro - self.x.gyro_bias_rad_s).norm();
         let var = self.r_zupt + (self.zupt_lever_m * w).powi(2);
-        self.update3(VEL, r, var, "zero-velocity update", t_s)
+        let frozen = (!self.zupt_corrects_yaw).then_some(ATT + 2);
+        self.update3(VEL, r, var, frozen, "zero-velocity update", t_s)
     }
 
     /// Zero-angular-rate pseudo-measurement (ZARU): the gyro reads its bias. Gated: it is only
@@ -406,7 +416,7 @@ impl Ekf {
             return Ok(false);
         }
         let var = self.r_zaru + (self.zaru_rate_weight * r.norm()).powi(2);
-        self.update3(BG, r, var, "zero-angular-rate update", t_s)?;
+        self.update3(BG, r, var, None, "zero-angular-rate update", t_s)?;
         Ok(true)
     }
 
@@ -474,6 +484,11 @@ impl Ekf {
         self.p[(POS + 1, POS + 1)] += pos_sigma_m * pos_sigma_m;
         self.p[(POS + 2, POS + 2)] += up_sigma_m * up_sigma_m;
         self.p[(ATT + 2, ATT + 2)] += yaw_sigma_rad * yaw_sigma_rad;
+    }
+
+    /// Lets zero-velocity updates correct the yaw, or makes the yaw a consider state of them.
+    pub fn set_zupt_corrects_yaw(&mut self, on: bool) {
+        self.zupt_corrects_yaw = on;
     }
 
     /// True when the state and the covariance are finite. The covariance is checked through

@@ -8,7 +8,9 @@
 //!   counted the same way.
 //! - A time step larger than `gap_factor` nominal periods (and at least `gap_min_s`) is a gap:
 //!   nothing is integrated across it, the state is held, the gap is added to
-//!   [`NavSummary::gap_s`], and navigation resumes at the next stance phase.
+//!   [`NavSummary::gap_s`], and navigation resumes at the next stance phase: velocity reset,
+//!   attitude re-levelled from the accelerometer (heading kept), position and yaw uncertainty
+//!   grown for the time not observed. Shorter holes (lost frames) are integrated across.
 //!
 //! Output frame: ENU from the start, the origin at the foot's position during the initial still
 //! period, and the horizontal axes rotated so that the first stride's horizontal displacement
