@@ -132,6 +132,19 @@ fn the_sigma_grows_across_a_gap_and_covers_the_error() {
         "{}",
         horizontal_sigma(same)
     );
+    // The smoother breaks its chain at the gap and keeps the same strides.
+    let sm_cfg = NavConfig {
+        method: plasys_core::nav::Method::EkfSmoothed,
+        ..NavConfig::default()
+    };
+    let sm = navigate(&sm_cfg, &cut(&w, from, len)).expect("smoother navigates");
+    assert_eq!(sm.strides, s.strides);
+    assert!(
+        end_error_m(&sm, &w) < end_error_m(&s, &w) + 0.5,
+        "smoothed end error {:.2} m, filter {:.2} m",
+        end_error_m(&sm, &w),
+        end_error_m(&s, &w)
+    );
     // The sigma shown at the end is honest: the end error is within 3 sigma.
     let last = s.track.last().expect("strides");
     let err = end_error_m(&s, &w);
