@@ -93,16 +93,27 @@ pub fn start_private_bus(dir: &std::path::Path) -> Result<(Child, String), Strin
 impl MockBluez {
     /// Starts the bus and the mock, or explains why the tools are absent (`Ok(None)`: skip).
     /// `uuids`: (service, data characteristic, device info characteristic).
+    ///
+    /// Under CI (`CI` set, as `.ci/run` runs), where `.ci/run` installs the tools, their absence is
+    /// an error, never a silent skip.
     pub fn start(uuids: (String, String, String)) -> Result<Option<Self>, String> {
+        let skip = |why: &str| -> Result<Option<Self>, String> {
+            if std::env::var_os("CI").is_some() {
+                Err(format!(
+                    "{why}, but CI must run the mock BlueZ tests (.ci/run installs it)"
+                ))
+            } else {
+                eprintln!("SKIP: {why}");
+                Ok(None)
+            }
+        };
         if !have_dbus_daemon() {
-            eprintln!(
-                "SKIP: dbus-daemon not found (apt-get install -y dbus python3-dbusmock bluez)"
-            );
-            return Ok(None);
+            return skip("dbus-daemon not found (apt-get install -y dbus python3-dbusmock bluez)");
         }
         let Some(py) = python_with_dbusmock() else {
-            eprintln!("SKIP: python3 with dbus + dbusmock not found (apt-get install -y python3-dbusmock)");
-            return Ok(None);
+            return skip(
+                "python3 with dbus + dbusmock not found (apt-get install -y python3-dbusmock)",
+            );
         };
         let dir = tempfile::tempdir().map_err(|e| e.to_string())?;
         let (daemon, address) = start_private_bus(dir.path())?;
@@ -135,6 +146,27 @@ impl MockBluez {
             return Err(format!("mock_bluez.py did not start: {first:?}"));
         }
         Ok(Some(me))
+    }
+
+    /// Starts the mock with the PLASYS GATT UUIDs and points this process's system bus at it
+    /// (`None`: the tools are absent, skip). Each test binary that calls it must hold a single
+    /// test: libdbus caches the system bus address per process.
+    #[allow(dead_code)] // not every test binary that includes this file calls it
+    pub fn start_plasys() -> Option<Self> {
+        use plasys_core::link::ids;
+        let uuids = (
+            ids::service_uuid().to_string(),
+            ids::data_char_uuid().to_string(),
+            ids::device_info_char_uuid().to_string(),
+        );
+        let mock = match Self::start(uuids) {
+            Ok(Some(m)) => m,
+            Ok(None) => return None,
+            Err(e) => panic!("mock BlueZ did not start: {e}"),
+        };
+        // Sound in edition 2021: the calling test binary runs one test, before any bus use.
+        std::env::set_var("DBUS_SYSTEM_BUS_ADDRESS", &mock.address);
+        Some(mock)
     }
 
     fn read_line(&mut self) -> Result<String, String> {

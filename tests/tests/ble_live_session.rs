@@ -9,7 +9,7 @@ mod mock_bluez;
 
 use mock_bluez::{hex, MockBluez};
 use plasys_core::link::ble::{BleTimeouts, BleTransport};
-use plasys_core::link::{ids, ReconnectPolicy};
+use plasys_core::link::ReconnectPolicy;
 use plasys_core::protocol::{notify_chunks_per_frame, DEFAULT_MTU_PAYLOAD};
 use plasys_mobile::simulated::SimulatedTripOptions;
 use plasys_mobile::{LiveSession, NoListener, SessionConfig};
@@ -22,18 +22,9 @@ const OTHER: &str = "AA:BB:CC:DD:EE:11";
 
 #[test]
 fn live_trip_over_btleplug_and_mock_bluez() {
-    let uuids = (
-        ids::service_uuid().to_string(),
-        ids::data_char_uuid().to_string(),
-        ids::device_info_char_uuid().to_string(),
-    );
-    let mut mock = match MockBluez::start(uuids) {
-        Ok(Some(m)) => m,
-        Ok(None) => return,
-        Err(e) => panic!("mock BlueZ did not start: {e}"),
+    let Some(mut mock) = MockBluez::start_plasys() else {
+        return;
     };
-    // Safe in edition 2021: this test binary runs this one test only, before any bus use.
-    std::env::set_var("DBUS_SYSTEM_BUS_ADDRESS", &mock.address);
     let (_, walk) =
         plasys_mobile::simulated::simulated_module(&SimulatedTripOptions::new(10.0, 11))
             .expect("simulate");

@@ -10,9 +10,7 @@ mod mock_bluez;
 
 use mock_bluez::{hex, MockBluez};
 use plasys_core::link::ble::{self, BleTimeouts, BleTransport};
-use plasys_core::link::{
-    ids, Link, LinkError, LinkEvent, NotPlasysReason, ReconnectPolicy, Transport,
-};
+use plasys_core::link::{Link, LinkError, LinkEvent, NotPlasysReason, ReconnectPolicy, Transport};
 use plasys_core::protocol::{
     notify_chunks_per_frame, Decoder, DeviceInfo, Encoder, FrameError, DEFAULT_MTU_PAYLOAD,
 };
@@ -76,18 +74,9 @@ fn simulated_notifications() -> (DeviceInfo, Vec<Vec<u8>>, usize) {
 
 #[test]
 fn btleplug_transport_against_mock_bluez() {
-    let uuids = (
-        ids::service_uuid().to_string(),
-        ids::data_char_uuid().to_string(),
-        ids::device_info_char_uuid().to_string(),
-    );
-    let mut mock = match MockBluez::start(uuids) {
-        Ok(Some(m)) => m,
-        Ok(None) => return,
-        Err(e) => panic!("mock BlueZ did not start: {e}"),
+    let Some(mut mock) = MockBluez::start_plasys() else {
+        return;
     };
-    // Safe in edition 2021: this test binary runs this one test only, before any bus use.
-    std::env::set_var("DBUS_SYSTEM_BUS_ADDRESS", &mock.address);
     let rt = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
         .enable_all()

@@ -11,6 +11,10 @@ use std::time::Duration;
 #[test]
 fn bus_without_bluez_is_bluetooth_unavailable() {
     if !mock_bluez::have_dbus_daemon() {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "dbus-daemon not found, but CI must run this test (.ci/run installs dbus)"
+        );
         eprintln!("SKIP: dbus-daemon not found (apt-get install -y dbus)");
         return;
     }
