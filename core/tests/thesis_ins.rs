@@ -267,3 +267,27 @@ fn events_follow_the_stance_flag() {
         .iter()
         .all(|r| r.sigma_m.iter().all(|v| v.is_finite() && *v >= 0.0)));
 }
+
+/// Driven by the navigator's (adaptive) stance flag, the thesis's methods count the strides of
+/// a slow simulated walk exactly: a flicker of the flag during heel or toe roll, or the foot
+/// leaving the set-up still period, is not a stride.
+#[test]
+fn thesis_methods_count_strides_exactly_through_the_navigator() {
+    use plasys_core::nav::{navigate, Method, NavConfig};
+    use plasys_core::sim::{simulate, Gait, Scenario, WalkSpec};
+    for (gait, seed) in [(Gait::Slow, 5), (Gait::Slow, 9), (Gait::Normal, 3)] {
+        let walk = simulate(&WalkSpec::new(Scenario::Straight, 10.0, gait, seed)).expect("walk");
+        for method in [Method::InsZuptAupt, Method::KalmanZuptAupt] {
+            let cfg = NavConfig {
+                method,
+                ..NavConfig::default()
+            };
+            let summary = navigate(&cfg, &walk.samples).expect("navigates");
+            assert_eq!(
+                summary.strides, walk.truth.strides,
+                "{method} on a {gait} walk (seed {seed})"
+            );
+            assert_eq!(summary.track.len() as u32, summary.strides);
+        }
+    }
+}

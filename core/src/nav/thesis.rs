@@ -180,6 +180,10 @@ pub struct ThesisConfig {
     pub max_gap_s: f64,
     /// Optional continuous tilt fusion (off in the thesis's ladder).
     pub tilt_fusion: TiltFusion,
+    /// A stance that starts less than this after the previous one ended is the same stance
+    /// (a flicker of the stationary flag during heel or toe roll), not a new stride, s. The
+    /// same debounce as the EKF's stride bookkeeping (`StanceParams::min_swing_s`).
+    pub min_swing_s: f64,
 }
 
 impl Default for ThesisConfig {
@@ -192,6 +196,7 @@ impl Default for ThesisConfig {
             zupt_sigma_mps: 0.001,
             max_gap_s: 0.25,
             tilt_fusion: TiltFusion::None,
+            min_swing_s: 0.3,
         }
     }
 }
@@ -234,6 +239,8 @@ pub struct ThesisIns {
     tilt: TiltState,
     prev: Option<Prev>,
     was_stationary: bool,
+    /// When the last stance ended, s (for the swing debounce).
+    last_stance_end_s: Option<f64>,
     last_fix: Vector3<f64>,
     distance_m: f64,
     strides: u32,
@@ -336,6 +343,7 @@ impl ThesisIns {
             tilt,
             prev: None,
             was_stationary: true,
+            last_stance_end_s: None,
             last_fix: Vector3::zeros(),
             distance_m: 0.0,
             strides: 0,
@@ -454,6 +462,11 @@ impl ThesisIns {
                 acc_nav: acc,
             });
             self.was_stationary = stationary;
+            if !stationary {
+                // Navigation starts at the end of the set-up still period: the foot just left
+                // a stance.
+                self.last_stance_end_s = Some(s.t_s);
+            }
             self.samples += 1;
             self.first_t_s = Some(s.t_s);
             return;
@@ -564,9 +577,16 @@ impl ThesisIns {
         }
     }
 
-    /// Stance bookkeeping: a stride ends when the foot comes to rest.
+    /// Stance bookkeeping: a stride ends when the foot comes to rest after a swing of at
+    /// least `min_swing_s`.
     fn after_sample(&mut self, t_s: f64, stationary: bool) {
-        if stationary && !self.was_stationary {
+        if !stationary && self.was_stationary {
+            self.last_stance_end_s = Some(t_s);
+        }
+        let flicker = self
+            .last_stance_end_s
+            .is_some_and(|end| t_s - end < self.cfg.min_swing_s);
+        if stationary && !self.was_stationary && !flicker {
             let d = self.pos - self.last_fix;
             self.distance_m += d.x.hypot(d.y);
             self.last_fix = self.pos;
