@@ -250,3 +250,46 @@ fn a_stuck_force_sensor_is_detected_and_the_imu_takes_over() {
         assert!(failed.strides > 0);
     }
 }
+
+/// The simulated ADXL345 reads gravity 20-30 mg off. Taking that excess as the accelerometer's
+/// offset (known gravity) instead of as gravity keeps it out of the horizontal channel when the
+/// foot pitches in swing: on 10 m walks whose seeds `plasys eval` does not use, the mean
+/// distance error stays within the 1 % target, and clearly below the model without it.
+#[test]
+fn the_still_periods_gravity_excess_is_learnt_as_accelerometer_offset() {
+    let mean_abs_err = |cfg: &NavConfig| {
+        let mut sum = 0.0;
+        let mut n = 0.0;
+        for (gi, gait) in [Gait::Slow, Gait::Normal, Gait::Fast]
+            .into_iter()
+            .enumerate()
+        {
+            for k in 0..6u64 {
+                let w = walk(
+                    Scenario::Straight,
+                    10.0,
+                    gait,
+                    7000 + 100 * gi as u64 + k,
+                    100.0,
+                );
+                let s = navigate(cfg, &w.samples).expect("navigates");
+                assert_eq!(s.strides, w.truth.strides, "{gait} seed {k}: stride count");
+                sum += (s.distance_m - w.truth.distance_m).abs() / w.truth.distance_m;
+                n += 1.0;
+            }
+        }
+        100.0 * sum / n
+    };
+    let known = mean_abs_err(&NavConfig::default());
+    let mut folded_cfg = NavConfig::default();
+    folded_cfg.filter.known_gravity_mps2 = 0.0;
+    let folded = mean_abs_err(&folded_cfg);
+    eprintln!(
+        "mean |distance error|: known gravity {known:.2} %, from the still period {folded:.2} %"
+    );
+    assert!(known <= 1.0, "mean |distance error| {known:.2} % > 1 %");
+    assert!(
+        known < 0.8 * folded,
+        "known gravity {known:.2} % vs gravity from the still period {folded:.2} %"
+    );
+}

@@ -197,6 +197,12 @@ pub struct EkfParams {
     /// still reading (tilt error correlated with the bias, gravity = |still mean - bias|), so
     /// the bias can be learnt after each swing.
     pub still_bias_coupling: bool,
+    /// Local gravity magnitude, m/s^2 (default: standard gravity; the Earth's surface spans
+    /// 9.78-9.83), or 0 to take the still period's reading as gravity. When set, the still
+    /// period's excess over it (`|mean| - g`) is the accelerometer's offset along gravity and
+    /// starts the filter's accelerometer bias; otherwise the filter's gravity absorbs it, and
+    /// the offset then leaks into the horizontal channel whenever the foot pitches in swing.
+    pub known_gravity_mps2: f64,
     /// Initial gyroscope bias uncertainty after calibration, rad/s (1 sigma).
     pub init_gyro_bias_sigma_rad_s: f64,
     /// Initial roll/pitch uncertainty, rad (1 sigma).
@@ -243,6 +249,7 @@ impl Default for EkfParams {
             zaru_rate_weight: 0.0,
             init_accel_bias_sigma_mps2: 0.05,
             still_bias_coupling: false,
+            known_gravity_mps2: crate::types::STANDARD_GRAVITY_MPS2,
             init_gyro_bias_sigma_rad_s: 0.002,
             init_tilt_sigma_rad: 0.01,
             hdr: false,

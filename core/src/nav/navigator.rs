@@ -154,13 +154,31 @@ impl Navigator {
 
     fn start(&mut self, calib: SetupCalibration, out: &mut Vec<NavEvent>) {
         let att = attitude_from_gravity(calib.roll_rad, calib.pitch_rad);
-        let ekf = Ekf::new(
+        let g_known = self.cfg.filter.known_gravity_mps2;
+        let still = Vector3::from(calib.accel_mean_mps2);
+        let use_known = g_known > 0.0 && still.norm().is_finite() && still.norm() > 0.0;
+        let gravity = if use_known {
+            g_known
+        } else {
+            calib.gravity_mps2
+        };
+        let mut ekf = Ekf::new(
             &self.cfg.filter,
             att,
             Vector3::from(calib.gyro_bias_rad_s),
-            calib.gravity_mps2,
+            gravity,
         );
-        let mut ekf = ekf;
+        tracing::debug!(
+            still_norm_mps2 = still.norm(),
+            gravity_mps2 = gravity,
+            roll_rad = calib.roll_rad,
+            pitch_rad = calib.pitch_rad,
+            "set-up calibration"
+        );
+        if use_known {
+            let n = still.norm();
+            ekf.x.accel_bias_mps2 = still * ((n - g_known) / n);
+        }
         if self.cfg.filter.still_bias_coupling {
             ekf.couple_accel_bias_to_still(Vector3::from(calib.accel_mean_mps2));
         }
