@@ -175,11 +175,13 @@ fn print_real(label: &str, r: &real::RealResults) {
         r.footprints_a_count,
         r.footprints_a_mean_position_error_m
     );
-    println!("gaitmap motion-capture walk (truth: heel-marker horizontal path)");
+    println!(
+        "gaitmap motion-capture walk (truth: heel-marker stride lengths between foot-flat phases)"
+    );
     for m in &r.mocap {
         println!(
-            "  {:<5} truth {:.2} m, ours {:.2} m, error {:+.2}%, strides {} ({} labelled straight strides), closure {:.2} m",
-            m.foot, m.truth_distance_m, m.distance_m, m.distance_error_pct, m.strides, m.labelled_strides, m.closure_m
+            "  {:<5} truth {:.2} m ({} foot-flat phases; heel path {:.2} m), ours {:.2} m, error {:+.2}%, strides {} ({} labelled straight strides), closure {:.2} m",
+            m.foot, m.truth_distance_m, m.truth_stances, m.heel_path_m, m.distance_m, m.distance_error_pct, m.strides, m.labelled_strides, m.closure_m
         );
     }
 }

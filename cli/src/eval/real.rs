@@ -61,8 +61,15 @@ pub struct FootprintResult {
 pub struct MocapResult {
     /// left or right.
     pub foot: String,
-    /// Heel-marker horizontal path length from the motion capture, m.
+    /// Truth: the sum of the heel marker's horizontal displacements between consecutive
+    /// foot-flat phases of the motion capture (stride lengths, start and end standing
+    /// included), m. This is what our distance measures (see [`mocap_stride_distance`]).
     pub truth_distance_m: f64,
+    /// Foot-flat phases found in the motion capture (start and end standing included).
+    pub truth_stances: u32,
+    /// For reference: the heel marker's horizontal path length frame to frame at 100 Hz, m
+    /// (the truth until 15 Dec; longer by the swing's sideways curve and the marker jitter).
+    pub heel_path_m: f64,
     /// Our distance, m.
     pub distance_m: f64,
     /// Signed error, %.
@@ -202,6 +209,82 @@ pub fn footprint_errors(
     best
 }
 
+/// A foot is flat (at rest) in a motion-capture frame when every one of its markers moves
+/// horizontally slower than this, m/s.
+pub const MOCAP_FLAT_SPEED_MPS: f64 = 0.1;
+/// Foot-flat phases separated by less than this are one stance (as `min_swing_s`), s.
+pub const MOCAP_MIN_SWING_S: f64 = 0.3;
+
+/// Stride-length truth from motion capture: the sum of the horizontal displacements of the
+/// reference marker (`markers[..][0]`) between consecutive foot-flat phases, the quantity a
+/// zero-velocity-aided foot INS measures (and gaitmap's own stride length, from min_vel to
+/// min_vel). `markers[i]` holds the horizontal positions (m) of the foot's markers in frame
+/// `i`; a frame is foot-flat when each marker's central-difference speed is below
+/// [`MOCAP_FLAT_SPEED_MPS`]. Each phase is represented by its slowest frame; the walk's first
+/// and last frames stand for the standing start and end when the foot is flat there.
+/// Returns (distance, phases). The frame-to-frame path length is not this: it adds the
+/// swing's sideways curve and the marker jitter (about 2 % on the gaitmap walk).
+pub fn mocap_stride_distance(markers: &[Vec<[f64; 2]>], rate_hz: f64) -> (f64, u32) {
+    let n = markers.len();
+    if n < 3 {
+        return (0.0, 0);
+    }
+    let speed: Vec<f64> = (0..n)
+        .map(|i| {
+            let (a, b) = (i.saturating_sub(1), (i + 1).min(n - 1));
+            let dt = (b - a) as f64 / rate_hz;
+            markers[a]
+                .iter()
+                .zip(&markers[b])
+                .map(|(p, q)| (q[0] - p[0]).hypot(q[1] - p[1]) / dt)
+                .fold(0.0, f64::max)
+        })
+        .collect();
+    let min_gap = (MOCAP_MIN_SWING_S * rate_hz).round() as usize;
+    let mut phases: Vec<(usize, usize)> = Vec::new();
+    let mut i = 0;
+    while i < n {
+        if speed[i] < MOCAP_FLAT_SPEED_MPS {
+            let from = i;
+            while i < n && speed[i] < MOCAP_FLAT_SPEED_MPS {
+                i += 1;
+            }
+            match phases.last_mut() {
+                Some(last) if from - last.1 < min_gap => last.1 = i - 1,
+                _ => phases.push((from, i - 1)),
+            }
+        } else {
+            i += 1;
+        }
+    }
+    let mut frames: Vec<usize> = phases
+        .iter()
+        .map(|&(a, b)| {
+            (a..=b)
+                .min_by(|&x, &y| speed[x].total_cmp(&speed[y]))
+                .unwrap_or(a)
+        })
+        .collect();
+    if let (Some(f), Some(p)) = (frames.first_mut(), phases.first()) {
+        if p.0 == 0 {
+            *f = 0;
+        }
+    }
+    if let (Some(f), Some(p)) = (frames.last_mut(), phases.last()) {
+        if p.1 == n - 1 {
+            *f = n - 1;
+        }
+    }
+    let d = frames
+        .windows(2)
+        .map(|w| {
+            let (p, q) = (markers[w[0]][0], markers[w[1]][0]);
+            (q[0] - p[0]).hypot(q[1] - p[1])
+        })
+        .sum();
+    (d, frames.len() as u32)
+}
+
 fn run_nav(cfg: &NavConfig, s: &[ImuSample]) -> anyhow::Result<NavSummary> {
     Ok(navigate(cfg, s)?)
 }
@@ -308,17 +391,30 @@ pub fn evaluate(
         let label_text =
             std::fs::read_to_string(mdir.join("stride_borders_sample.csv")).unwrap_or_default();
         let _ = labels;
-        for (foot, col) in [("left", 7usize), ("right", 10usize)] {
+        // Columns after the index: L_TOE 1-3, R_TOE 4-6, L_FCC 7-9, R_FCC 10-12, R_FM5 13-15,
+        // L_FM5 16-18 (x, y, z in mm).
+        for (foot, heel, toe, fm5) in [("left", 7usize, 1usize, 16usize), ("right", 10, 4, 13)] {
             tick(&format!("mocap {foot}"));
-            let mut truth = 0.0;
+            let mut heel_path = 0.0;
             for w in rows.windows(2) {
-                if w[0].len() > col + 1 && w[1].len() > col + 1 {
-                    let d = (w[1][col] - w[0][col]).hypot(w[1][col + 1] - w[0][col + 1]);
+                if w[0].len() > heel + 1 && w[1].len() > heel + 1 {
+                    let d = (w[1][heel] - w[0][heel]).hypot(w[1][heel + 1] - w[0][heel + 1]);
                     if d.is_finite() {
-                        truth += d / 1000.0;
+                        heel_path += d / 1000.0;
                     }
                 }
             }
+            let markers: Vec<Vec<[f64; 2]>> = rows
+                .iter()
+                .filter(|r| r.len() > 18)
+                .map(|r| {
+                    [heel, toe, fm5]
+                        .iter()
+                        .map(|&c| [r[c] / 1000.0, r[c + 1] / 1000.0])
+                        .collect()
+                })
+                .collect();
+            let (truth, truth_stances) = mocap_stride_distance(&markers, 100.0);
             let s = run_nav(cfg, &load(&imu, &gaitmap_options(foot)?)?)?;
             let labelled = label_text
                 .lines()
@@ -327,6 +423,8 @@ pub fn evaluate(
             out.mocap.push(MocapResult {
                 foot: foot.into(),
                 truth_distance_m: truth,
+                truth_stances,
+                heel_path_m: heel_path,
                 distance_m: s.distance_m,
                 distance_error_pct: 100.0 * (s.distance_m / truth - 1.0),
                 strides: s.strides,
@@ -338,4 +436,47 @@ pub fn evaluate(
         out.missing.push(imu.display().to_string());
     }
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A heel that stands, then strides 1.4 m with a 3 cm sideways swing arc and 0.3 mm jitter
+    /// while flat: the truth is the stride lengths, not the (longer) frame-to-frame path.
+    #[test]
+    fn mocap_truth_is_the_stride_lengths_not_the_wiggly_path() {
+        let rate = 100.0;
+        let (stance, swing) = (40usize, 70usize);
+        let mut frames = Vec::new();
+        let mut x = 0.0;
+        let mut jitter = 0.0003;
+        for k in 0..=10 {
+            for _ in 0..stance {
+                jitter = -jitter;
+                let p = [x + jitter, jitter];
+                frames.push(vec![p, [p[0] + 0.2, p[1]], [p[0] + 0.15, p[1] - 0.04]]);
+            }
+            if k == 10 {
+                break;
+            }
+            for j in 1..=swing {
+                let u = j as f64 / swing as f64;
+                let p = [
+                    x + 1.4 * (u - (std::f64::consts::TAU * u).sin() / std::f64::consts::TAU),
+                    0.03 * (std::f64::consts::PI * u).sin(),
+                ];
+                frames.push(vec![p, [p[0] + 0.2, p[1]], [p[0] + 0.15, p[1] - 0.04]]);
+            }
+            x += 1.4;
+        }
+        let path: f64 = frames
+            .windows(2)
+            .map(|w| (w[1][0][0] - w[0][0][0]).hypot(w[1][0][1] - w[0][0][1]))
+            .sum();
+        let (d, phases) = mocap_stride_distance(&frames, rate);
+        assert_eq!(phases, 11);
+        assert!((d - 14.0).abs() < 0.005, "stride truth {d}");
+        assert!(path > 14.1, "path {path}");
+    }
 }
