@@ -81,3 +81,44 @@ fn xio_short_loop_closes() {
     );
     assert!(closure < 0.5, "closure {closure}");
 }
+
+/// The gaitmap walk ends with the subject standing for about 2 s. While the foot stands the
+/// filter's zero-rate updates revise the gyro bias, and with it the heading and the position of
+/// the whole walk (up to 1 m here): that moves the path, but nobody walked it, so it must not
+/// count as distance. Truth: the heel marker's horizontal displacements between consecutive
+/// foot-flat phases (what `plasys eval` computes from mocap_sample.csv): 40.83 m left,
+/// 40.85 m right.
+#[test]
+fn standing_at_the_end_adds_no_distance() {
+    let Some(d) = dir() else { return };
+    let path = d.join("gaitmap-mocap-2x20m/imu_sample.csv");
+    let distance_m = |preset: plasys_core::recording::Preset, cfg: &NavConfig| {
+        navigate(cfg, &load(&path, &preset.options()))
+            .expect("navigates")
+            .distance_m
+    };
+    let mut whole_stance = NavConfig::default();
+    whole_stance.stance_params.stand_after_s = f64::MAX;
+    for (preset, truth_m) in [
+        (plasys_core::recording::Preset::GaitmapLeft, 40.83),
+        (plasys_core::recording::Preset::GaitmapRight, 40.85),
+    ] {
+        let ours = distance_m(preset, &NavConfig::default());
+        let counted = distance_m(preset, &whole_stance);
+        println!(
+            "{}: {ours:.2} m, {counted:.2} m counting the stand's correction, truth {truth_m} m",
+            preset.name()
+        );
+        assert!(
+            (ours / truth_m - 1.0).abs() <= 0.01,
+            "{}: {ours:.2} m vs {truth_m} m",
+            preset.name()
+        );
+        assert!(
+            counted - ours > 0.2,
+            "{}: the stand moved the estimate by {:.2} m only",
+            preset.name(),
+            counted - ours
+        );
+    }
+}

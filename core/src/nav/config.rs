@@ -135,6 +135,10 @@ pub struct StanceParams {
     pub min_stance_s: f64,
     /// Two stance phases separated by less swing than this are merged, s.
     pub min_swing_s: f64,
+    /// A stance longer than this is a stand, s: the position at this point of it ends the
+    /// stride; what the filter corrects later in the stand (gyro bias, heading) moves the path
+    /// but is not walked distance.
+    pub stand_after_s: f64,
 }
 
 impl Default for StanceParams {
@@ -155,6 +159,7 @@ impl Default for StanceParams {
             adaptive_vertical_rate_weight: 1.0,
             min_stance_s: 0.02,
             min_swing_s: 0.3,
+            stand_after_s: 1.5,
         }
     }
 }
@@ -406,6 +411,7 @@ impl NavConfig {
         )?;
         positive("stance_params.min_stance_s", s.min_stance_s)?;
         positive("stance_params.min_swing_s", s.min_swing_s)?;
+        positive("stance_params.stand_after_s", s.stand_after_s)?;
         positive("calib.min_still_s", self.calib.min_still_s)?;
         positive("calib.gyro_dev_rad_s", self.calib.gyro_dev_rad_s)?;
         positive("calib.accel_dev_mps2", self.calib.accel_dev_mps2)?;

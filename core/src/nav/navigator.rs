@@ -52,6 +52,8 @@ struct Running {
     last_stance_end_t: f64,
     /// Position of the last stance phase (navigation frame), m.
     last_stance_pos: Vector3<f64>,
+    /// Position once the current stance has lasted `stand_after_s` (a stand), m.
+    stand_pos: Option<Vector3<f64>>,
     /// Rotation of the output frame about up, rad (set at the first stride).
     frame_rot: Option<f64>,
     /// Yaw of the filter at the first stride, rad.
@@ -219,6 +221,7 @@ impl Navigator {
             stance_qualified: true,
             last_stance_end_t: calib.still_to_s,
             last_stance_pos: Vector3::zeros(),
+            stand_pos: None,
             frame_rot: None,
             yaw0: 0.0,
             prev_stride_dir: None,
@@ -383,6 +386,14 @@ impl Navigator {
             run.raw_stance = true;
             run.raw_stance_from = s.t_s;
             run.stance_qualified = false;
+            run.stand_pos = None;
+        }
+        if still
+            && run.raw_stance
+            && run.stand_pos.is_none()
+            && s.t_s - run.raw_stance_from >= sp.stand_after_s
+        {
+            run.stand_pos = Some(run.ekf.x.pos_m);
         }
         if still
             && run.raw_stance
@@ -449,7 +460,9 @@ impl Navigator {
             if was_new {
                 out.push(NavEvent::StanceEnd { t_s });
             }
-            let d = pos - run.last_stance_pos;
+            // A stand ends the stride where it began; what is corrected later in it is not
+            // walked (and the next stride starts from the corrected position).
+            let d = run.stand_pos.take().unwrap_or(pos) - run.last_stance_pos;
             let dh = (d.x * d.x + d.y * d.y).sqrt();
             let p_pos = run.ekf.p.fixed_view::<3, 3>(POS, POS).into_owned();
             if was_new && !track_nav.is_empty() {
