@@ -81,3 +81,96 @@ fn xio_short_loop_closes() {
     );
     assert!(closure < 0.5, "closure {closure}");
 }
+
+fn xio_options() -> ImportOptions {
+    ImportOptions {
+        accel_unit: AccelUnit::G,
+        gyro_unit: GyroUnit::Dps,
+        columns: Some(
+            "t=Time (s),ax=Accelerometer X (g),ay=Accelerometer Y (g),az=Accelerometer Z (g),gx=Gyroscope X (deg/s),gy=Gyroscope Y (deg/s),gz=Gyroscope Z (deg/s)"
+                .parse()
+                .expect("columns"),
+        ),
+        ..ImportOptions::default()
+    }
+}
+
+fn footprint_options() -> ImportOptions {
+    ImportOptions {
+        accel_unit: AccelUnit::G,
+        columns: Some(
+            "t=Time,ax=scaledAccelX,ay=scaledAccelY,az=scaledAccelZ,gx=scaledGyroX,gy=scaledGyroY,gz=scaledGyroZ"
+                .parse()
+                .expect("columns"),
+        ),
+        ..ImportOptions::default()
+    }
+}
+
+/// In stance the foot rolls about a point of the sole on the ground, below the sensor, so the
+/// sensor moves at `ω × (h up)`. The zero-velocity update that expects this velocity
+/// (`filter.zupt_contact_height_m`, default 0.05 m) against one that expects the sensor itself
+/// to be still (h = 0): both x-io loops close better and the nine footprint walks (format A)
+/// measure their distance better, with every stride count still exact. Measured 15 Dec:
+/// closures 0.017 / 0.40 m against 0.049 / 0.49 m, footprints 0.97 % against 1.19 %.
+#[test]
+fn zupt_about_the_ground_contact_beats_a_still_sensor() {
+    let Some(d) = dir() else { return };
+    let contact = NavConfig::default();
+    assert!(contact.filter.zupt_contact_height_m > 0.0);
+    let mut still = NavConfig::default();
+    still.filter.zupt_contact_height_m = 0.0;
+
+    for walk in ["short_walk", "long_walk"] {
+        let p = d.join(format!("xio-ngimu-loop-walks/{walk}.csv"));
+        if !p.exists() {
+            println!("SKIPPED: {} not found", p.display());
+            return;
+        }
+        let samples = load(&p, &xio_options());
+        let closure = |cfg: &NavConfig| {
+            let s = navigate(cfg, &samples).expect("navigates");
+            s.final_position_m[0].hypot(s.final_position_m[1])
+        };
+        let (c, s) = (closure(&contact), closure(&still));
+        println!("x-io {walk}: closure {c:.3} m with the contact point, {s:.3} m without");
+        assert!(
+            c < 0.9 * s,
+            "{walk}: closure {c} m, still-sensor ZUPT {s} m"
+        );
+    }
+
+    let root = d.join("gdins-microstrain-gcp");
+    let Ok(exps) = std::fs::read_to_string(root.join("gcp/experiments.csv")) else {
+        println!("SKIPPED: footprint experiments not found");
+        return;
+    };
+    let (mut err_contact, mut err_still, mut n) = (0.0, 0.0, 0);
+    for line in exps.lines().skip(1) {
+        let f: Vec<f64> = line
+            .split(',')
+            .map(|x| x.trim().parse().unwrap_or(f64::NAN))
+            .collect();
+        if f.len() < 6 || !(f[0] >= 31.0 && f[0] <= 40.0) {
+            continue;
+        }
+        let (id, strides, truth_m) = (f[0] as u32, f[1] as u32, f[5]);
+        let p = root.join(format!("raw/SensorConnectData_{id}.csv"));
+        if !p.exists() {
+            continue;
+        }
+        let samples = load(&p, &footprint_options());
+        let a = navigate(&contact, &samples).expect("navigates");
+        let b = navigate(&still, &samples).expect("navigates");
+        assert_eq!(a.strides, strides, "walk {id}");
+        err_contact += (a.distance_m / truth_m - 1.0).abs();
+        err_still += (b.distance_m / truth_m - 1.0).abs();
+        n += 1;
+    }
+    assert_eq!(n, 9, "format-A footprint walks found");
+    let (a, b) = (100.0 * err_contact / 9.0, 100.0 * err_still / 9.0);
+    println!(
+        "footprints A: mean |distance error| {a:.2} % with the contact point, {b:.2} % without"
+    );
+    assert!(a < 0.9 * b, "footprints {a} % against {b} %");
+}

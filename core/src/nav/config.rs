@@ -176,6 +176,12 @@ pub struct EkfParams {
     pub zupt_sigma_m_s: f64,
     /// The zero-velocity noise grows by this lever arm times the angular rate, m.
     pub zupt_lever_m: f64,
+    /// Height of the sensor above the sole's contact with the ground, m. In stance the foot
+    /// rolls about a point on the ground below the sensor, so the sensor moves at
+    /// `ω × (h up)`; the zero-velocity update expects that velocity instead of zero
+    /// (0 = the sensor itself is at rest). Default 0.05: a shoe's sole plus a module on the
+    /// instep or heel (the simulated module is 7 cm above the ground).
+    pub zupt_contact_height_m: f64,
     /// Let zero-velocity updates correct the yaw. Yaw is only weakly observable through them
     /// (horizontal acceleration in swing), so with a large yaw uncertainty (after a gap) they
     /// turn accelerometer errors into heading errors; off, yaw is a "consider" state of the
@@ -242,6 +248,7 @@ impl Default for EkfParams {
             gyro_bias_rw: 1e-4,
             zupt_sigma_m_s: 0.01,
             zupt_lever_m: 0.05,
+            zupt_contact_height_m: 0.05,
             zupt_corrects_yaw: true,
             zaru_sigma_rad_s: 0.02,
             zaru_gate_sigmas: 3.0,
@@ -349,6 +356,13 @@ impl NavConfig {
         positive("filter.zupt_sigma_m_s", f.zupt_sigma_m_s)?;
         positive("filter.zaru_sigma_rad_s", f.zaru_sigma_rad_s)?;
         positive("filter.zupt_lever_m", f.zupt_lever_m)?;
+        if !(f.zupt_contact_height_m.is_finite() && f.zupt_contact_height_m.abs() <= 0.5) {
+            return Err(NavError::InvalidConfig {
+                field: "filter.zupt_contact_height_m",
+                value: f.zupt_contact_height_m,
+                reason: "must be finite and within +-0.5 m",
+            });
+        }
         positive("filter.zaru_gate_sigmas", f.zaru_gate_sigmas)?;
         positive("filter.zaru_gate_min_rad_s", f.zaru_gate_min_rad_s)?;
         if !(f.zaru_rate_weight.is_finite() && f.zaru_rate_weight >= 0.0) {

@@ -150,6 +150,8 @@ pub struct Ekf {
     r_zupt: f64,
     r_zaru: f64,
     zupt_lever_m: f64,
+    /// Height of the sensor above the point the foot rolls about during stance, m.
+    zupt_contact_height_m: f64,
     /// ZARU is applied only while the bias-corrected rate is below this, rad/s.
     zaru_gate_rad_s: f64,
     /// ZARU noise grows by this factor times the residual (soft down-weighting).
@@ -203,6 +205,7 @@ impl Ekf {
             r_zupt: params.zupt_sigma_m_s.powi(2),
             r_zaru: params.zaru_sigma_rad_s.powi(2),
             zupt_lever_m: params.zupt_lever_m,
+            zupt_contact_height_m: params.zupt_contact_height_m,
             prev: None,
             still_accel: None,
             zupt_corrects_yaw: params.zupt_corrects_yaw,
@@ -389,11 +392,24 @@ impl Ekf {
         self.zaru_gate_rad_s = gate_rad_s;
     }
 
-    /// Zero-velocity pseudo-measurement (ZUPT). The noise grows with the angular rate
-    /// (a foot rolling over at `w` moves the sensor at about `lever_m * |w|`).
+    /// Zero-velocity pseudo-measurement (ZUPT). A foot on the ground is not rigidly still: it
+    /// rolls (heel strike to foot flat, pronation, heel-off) about a point of the sole that is
+    /// on the ground, below the sensor. That point is at rest, so the sensor moves at
+    /// `ω × r`, with `r` from the contact point to the sensor. Its vertical part is known to be
+    /// the sensor's height above the sole (`zupt_contact_height_m`, `h`), so the expected
+    /// velocity is `ω_n × (h ẑ)` (`ω_n` the bias-corrected rate in the navigation frame); the
+    /// rest of `r` (heel or ball, which changes during stance) stays in the noise, which grows
+    /// with the angular rate (`zupt_lever_m * |ω|`). The expected velocity's dependence on the
+    /// attitude and gyro bias errors (of order `h |ω| δθ`) is neglected.
     pub fn zupt(&mut self, gyro: &Vector3<f64>, t_s: f64) -> Result<(), NavError> {
-        let r = -self.x.vel_m_s;
-        let w = (gyro - self.x.gyro_bias_rad_s).norm();
+        let wb = gyro - self.x.gyro_bias_rad_s;
+        let v_contact = if self.zupt_contact_height_m != 0.0 {
+            (self.x.att * wb).cross(&(Vector3::z() * self.zupt_contact_height_m))
+        } else {
+            Vector3::zeros()
+        };
+        let r = v_contact - self.x.vel_m_s;
+        let w = wb.norm();
         let var = self.r_zupt + (self.zupt_lever_m * w).powi(2);
         let frozen = (!self.zupt_corrects_yaw).then_some(ATT + 2);
         self.update3(VEL, r, var, frozen, "zero-velocity update", t_s)
