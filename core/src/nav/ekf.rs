@@ -304,18 +304,19 @@ impl Ekf {
         let (kk, hh, ss) = (k.as_slice(), ph.as_slice(), ks.as_slice());
         let p = self.p.as_mut_slice();
         for j in 0..N {
-            let (kj, hj) = (
-                [kk[j], kk[N + j], kk[2 * N + j]],
-                [hh[j], hh[N + j], hh[2 * N + j]],
-            );
-            for i in 0..=j {
-                let mut v = p[j * N + i];
-                for c in 0..3 {
-                    let (ki, hi, si) = (kk[c * N + i], hh[c * N + i], ss[c * N + i]);
-                    v += -ki * hj[c] - kj[c] * hi + si * kj[c];
-                }
-                p[j * N + i] = v;
-                p[i * N + j] = v;
+            let (k0, k1, k2) = (kk[j], kk[N + j], kk[2 * N + j]);
+            let (h0, h1, h2) = (hh[j], hh[N + j], hh[2 * N + j]);
+            let col = &mut p[j * N..j * N + j + 1];
+            for (i, v) in col.iter_mut().enumerate() {
+                *v += -kk[i] * h0 - kk[N + i] * h1 - kk[2 * N + i] * h2
+                    + (ss[i] - hh[i]) * k0
+                    + (ss[N + i] - hh[N + i]) * k1
+                    + (ss[2 * N + i] - hh[2 * N + i]) * k2;
+            }
+        }
+        for j in 0..N {
+            for i in 0..j {
+                p[i * N + j] = p[j * N + i];
             }
         }
         self.inject(&dx);
@@ -584,6 +585,37 @@ mod tests {
                 .max()
                 < 1e-12
         );
+    }
+
+    /// The in-place Joseph update equals the dense `(I - K H) P (I - K H)^T + K R K^T`, with
+    /// the optimal gain and with a row of the gain zeroed (a consider state).
+    #[test]
+    fn in_place_joseph_update_equals_the_dense_formula() {
+        let mut p0 = Cov::from_fn(|i, j| ((i * 5 + j * 2) % 13) as f64 * 0.01);
+        p0 = p0 * p0.transpose() + Cov::identity() * 0.1;
+        let r = Vector3::new(0.03, -0.02, 0.01);
+        let var = 1e-4;
+        for frozen in [None, Some(ATT + 2)] {
+            let mut ekf = Ekf::new(
+                &EkfParams::default(),
+                UnitQuaternion::identity(),
+                Vector3::zeros(),
+                9.81,
+            );
+            ekf.p = p0;
+            ekf.update3(VEL, r, var, frozen, "test", 0.0).expect("update");
+            let mut h = SMatrix::<f64, 3, N>::zeros();
+            h.fixed_view_mut::<3, 3>(0, VEL).fill_with_identity();
+            let s = h * p0 * h.transpose() + Matrix3::identity() * var;
+            let mut k = p0 * h.transpose() * s.try_inverse().expect("invertible");
+            if let Some(i) = frozen {
+                k.row_mut(i).fill(0.0);
+            }
+            let ikh = Cov::identity() - k * h;
+            let dense = ikh * p0 * ikh.transpose() + k * k.transpose() * var;
+            let err = (dense - ekf.p).abs().max();
+            assert!(err < 1e-12, "{frozen:?}: max difference {err}");
+        }
     }
 
     #[test]
