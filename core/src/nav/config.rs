@@ -190,7 +190,8 @@ pub struct EkfParams {
     /// Let zero-velocity updates correct the yaw. Yaw is only weakly observable through them
     /// (horizontal acceleration in swing), so with a large yaw uncertainty (after a gap) they
     /// turn accelerometer errors into heading errors; off, yaw is a "consider" state of the
-    /// zero-velocity update (its uncertainty counted, the yaw not corrected).
+    /// zero-velocity update (its uncertainty counted, the yaw not corrected). Off by default:
+    /// what they "observe" of the yaw is mostly the foot's own roll and twist in stance.
     pub zupt_corrects_yaw: bool,
     /// Zero-angular-rate pseudo-measurement noise, rad/s (1 sigma).
     pub zaru_sigma_rad_s: f64,
@@ -254,7 +255,7 @@ impl Default for EkfParams {
             zupt_sigma_m_s: 0.01,
             zupt_lever_m: 0.05,
             zupt_contact_height_m: 0.05,
-            zupt_corrects_yaw: true,
+            zupt_corrects_yaw: false,
             zaru_sigma_rad_s: 0.02,
             zaru_gate_sigmas: 3.0,
             zaru_gate_min_rad_s: 0.005,

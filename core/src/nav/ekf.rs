@@ -603,7 +603,8 @@ mod tests {
                 9.81,
             );
             ekf.p = p0;
-            ekf.update3(VEL, r, var, frozen, "test", 0.0).expect("update");
+            ekf.update3(VEL, r, var, frozen, "test", 0.0)
+                .expect("update");
             let mut h = SMatrix::<f64, 3, N>::zeros();
             h.fixed_view_mut::<3, 3>(0, VEL).fill_with_identity();
             let s = h * p0 * h.transpose() + Matrix3::identity() * var;
