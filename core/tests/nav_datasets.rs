@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 
 use plasys_core::nav::{navigate, NavConfig};
-use plasys_core::recording::{import_csv, AccelUnit, GyroUnit, ImportOptions};
+use plasys_core::recording::{import_csv, ImportOptions, Preset};
 
 fn dir() -> Option<PathBuf> {
     let d = PathBuf::from(concat!(
@@ -28,15 +28,7 @@ fn load(p: &std::path::Path, o: &ImportOptions) -> Vec<plasys_core::ImuSample> {
 #[test]
 fn footprint_walk_31_distance_and_strides() {
     let Some(d) = dir() else { return };
-    let o = ImportOptions {
-        accel_unit: AccelUnit::G,
-        columns: Some(
-            "t=Time,ax=scaledAccelX,ay=scaledAccelY,az=scaledAccelZ,gx=scaledGyroX,gy=scaledGyroY,gz=scaledGyroZ"
-                .parse()
-                .expect("columns"),
-        ),
-        ..ImportOptions::default()
-    };
+    let o = Preset::SensorconnectScaled.options();
     let s = navigate(
         &NavConfig::default(),
         &load(
@@ -57,16 +49,7 @@ fn footprint_walk_31_distance_and_strides() {
 #[test]
 fn xio_short_loop_closes() {
     let Some(d) = dir() else { return };
-    let o = ImportOptions {
-        accel_unit: AccelUnit::G,
-        gyro_unit: GyroUnit::Dps,
-        columns: Some(
-            "t=Time (s),ax=Accelerometer X (g),ay=Accelerometer Y (g),az=Accelerometer Z (g),gx=Gyroscope X (deg/s),gy=Gyroscope Y (deg/s),gz=Gyroscope Z (deg/s)"
-                .parse()
-                .expect("columns"),
-        ),
-        ..ImportOptions::default()
-    };
+    let o = Preset::Ngimu.options();
     let s = navigate(
         &NavConfig::default(),
         &load(&d.join("xio-ngimu-loop-walks/short_walk.csv"), &o),
@@ -92,17 +75,14 @@ fn xio_short_loop_closes() {
 fn standing_at_the_end_adds_no_distance() {
     let Some(d) = dir() else { return };
     let path = d.join("gaitmap-mocap-2x20m/imu_sample.csv");
-    let distance_m = |preset: plasys_core::recording::Preset, cfg: &NavConfig| {
+    let distance_m = |preset: Preset, cfg: &NavConfig| {
         navigate(cfg, &load(&path, &preset.options()))
             .expect("navigates")
             .distance_m
     };
     let mut whole_stance = NavConfig::default();
     whole_stance.stance_params.stand_after_s = f64::MAX;
-    for (preset, truth_m) in [
-        (plasys_core::recording::Preset::GaitmapLeft, 40.83),
-        (plasys_core::recording::Preset::GaitmapRight, 40.85),
-    ] {
+    for (preset, truth_m) in [(Preset::GaitmapLeft, 40.83), (Preset::GaitmapRight, 40.85)] {
         let ours = distance_m(preset, &NavConfig::default());
         let counted = distance_m(preset, &whole_stance);
         println!(
@@ -120,31 +100,6 @@ fn standing_at_the_end_adds_no_distance() {
             preset.name(),
             counted - ours
         );
-    }
-}
-
-fn xio_options() -> ImportOptions {
-    ImportOptions {
-        accel_unit: AccelUnit::G,
-        gyro_unit: GyroUnit::Dps,
-        columns: Some(
-            "t=Time (s),ax=Accelerometer X (g),ay=Accelerometer Y (g),az=Accelerometer Z (g),gx=Gyroscope X (deg/s),gy=Gyroscope Y (deg/s),gz=Gyroscope Z (deg/s)"
-                .parse()
-                .expect("columns"),
-        ),
-        ..ImportOptions::default()
-    }
-}
-
-fn footprint_options() -> ImportOptions {
-    ImportOptions {
-        accel_unit: AccelUnit::G,
-        columns: Some(
-            "t=Time,ax=scaledAccelX,ay=scaledAccelY,az=scaledAccelZ,gx=scaledGyroX,gy=scaledGyroY,gz=scaledGyroZ"
-                .parse()
-                .expect("columns"),
-        ),
-        ..ImportOptions::default()
     }
 }
 
@@ -169,7 +124,7 @@ fn zupt_about_the_ground_contact_beats_a_still_sensor() {
             println!("SKIPPED: {} not found", p.display());
             return;
         }
-        let samples = load(&p, &xio_options());
+        let samples = load(&p, &Preset::Ngimu.options());
         let closure = |cfg: &NavConfig| {
             let s = navigate(cfg, &samples).expect("navigates");
             s.final_position_m[0].hypot(s.final_position_m[1])
@@ -198,7 +153,7 @@ fn zupt_about_the_ground_contact_beats_a_still_sensor() {
         if !p.exists() {
             continue;
         }
-        let samples = load(&p, &footprint_options());
+        let samples = load(&p, &Preset::SensorconnectScaled.options());
         let a = navigate(&contact, &samples).expect("navigates");
         let b = navigate(&still, &samples).expect("navigates");
         assert_eq!(a.strides, strides, "walk {id}");

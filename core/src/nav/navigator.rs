@@ -24,7 +24,7 @@ use super::output::{Method, NavEvent, NavSummary, StrideRecord};
 use super::smoother::SmootherLog;
 use super::stance::StanceDetector;
 use super::steps::{StepDetectorConfig, StepLengthModel, StepNav};
-use super::thesis::{ThesisIns, ThesisMethod};
+use super::thesis::{ThesisConfig, ThesisIns, ThesisMethod};
 use crate::types::ImuSample;
 use nalgebra::{Matrix3, Vector3};
 
@@ -158,7 +158,8 @@ impl Navigator {
         let att = attitude_from_gravity(calib.roll_rad, calib.pitch_rad);
         let g_known = self.cfg.filter.known_gravity_mps2;
         let still = Vector3::from(calib.accel_mean_mps2);
-        let use_known = g_known > 0.0 && still.norm().is_finite() && still.norm() > 0.0;
+        let still_norm = still.norm();
+        let use_known = g_known > 0.0 && still_norm.is_finite() && still_norm > 0.0;
         let gravity = if use_known {
             g_known
         } else {
@@ -171,18 +172,17 @@ impl Navigator {
             gravity,
         );
         tracing::debug!(
-            still_norm_mps2 = still.norm(),
+            still_norm_mps2 = still_norm,
             gravity_mps2 = gravity,
             roll_rad = calib.roll_rad,
             pitch_rad = calib.pitch_rad,
             "set-up calibration"
         );
         if use_known {
-            let n = still.norm();
-            ekf.x.accel_bias_mps2 = still * ((n - g_known) / n);
+            ekf.x.accel_bias_mps2 = still * ((still_norm - g_known) / still_norm);
         }
         if self.cfg.filter.still_bias_coupling {
-            ekf.couple_accel_bias_to_still(Vector3::from(calib.accel_mean_mps2));
+            ekf.couple_accel_bias_to_still(still);
         }
         // ZARU only while the gyro reads no more than its own noise at rest (the still
         // period's spread): a foot that still turns slowly on the ground is not bias.
@@ -198,7 +198,11 @@ impl Navigator {
             0.01
         };
         if let Some(m) = ThesisMethod::from_method(self.cfg.method) {
-            self.thesis = Some(ThesisIns::new(m, &calib));
+            let thesis_cfg = ThesisConfig {
+                min_swing_s: self.cfg.stance_params.min_swing_s,
+                ..ThesisConfig::default()
+            };
+            self.thesis = Some(ThesisIns::with_config(m, &calib, thesis_cfg));
         }
         out.push(NavEvent::Calibrated(calib.clone()));
         self.track_nav.push((
