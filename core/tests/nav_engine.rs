@@ -89,6 +89,72 @@ fn streaming_equals_batch_and_emits_events_in_order() {
     }
 }
 
+/// Every method publishes one `Stride` event per stride with the running step count and
+/// distance, and the summary's distance is the last published one plus at most the stride the
+/// trip's end closes (the smoother may move it further: it re-estimates the whole track).
+#[test]
+fn every_method_publishes_one_stride_event_per_stride_with_the_running_distance() {
+    let w = walk(Scenario::Straight, 20.0, Gait::Normal, 21, 100.0);
+    for m in Method::ALL {
+        let cfg = NavConfig {
+            method: m,
+            height_m: w.truth.height_m,
+            ..NavConfig::default()
+        };
+        let mut nav = Navigator::new(cfg).expect("config");
+        let mut events = Vec::new();
+        for s in &w.samples {
+            nav.push(s, &mut events).expect("push");
+        }
+        let sum = nav.finish().expect("finish");
+        let strides: Vec<_> = events
+            .iter()
+            .filter_map(|e| match e {
+                NavEvent::Stride(st) => Some(*st),
+                _ => None,
+            })
+            .collect();
+        assert!(!strides.is_empty(), "{m}: no stride events");
+        for (k, st) in strides.iter().enumerate() {
+            assert_eq!(st.strides, k as u32 + 1, "{m}: stride numbering");
+            assert!(st.steps >= 2 * st.strides - 1, "{m}: {} steps", st.steps);
+            assert_eq!(st.record.is_some(), !m.name().starts_with("steps"), "{m}");
+        }
+        for pair in strides.windows(2) {
+            assert!(
+                pair[1].distance_m >= pair[0].distance_m,
+                "{m}: distance went down"
+            );
+        }
+        let last = strides[strides.len() - 1];
+        assert!(
+            sum.strides - last.strides <= 1,
+            "{m}: {} vs {}",
+            sum.strides,
+            last.strides
+        );
+        if m != Method::EkfSmoothed && sum.strides == last.strides && !m.name().starts_with("steps")
+        {
+            assert!(
+                (sum.distance_m - last.distance_m).abs() < 0.5,
+                "{m}: summary {} vs published {}",
+                sum.distance_m,
+                last.distance_m
+            );
+        }
+        let published = events.iter().rev().find_map(|e| match e {
+            NavEvent::Position { distance_m, .. } => Some(*distance_m),
+            _ => None,
+        });
+        if let Some(d) = published {
+            assert!(
+                d <= sum.distance_m + 1e-9 || m == Method::EkfSmoothed,
+                "{m}: {d}"
+            );
+        }
+    }
+}
+
 #[test]
 fn non_finite_and_repeated_samples_are_skipped_and_counted() {
     let w = walk(Scenario::Straight, 10.0, Gait::Normal, 11, 100.0);

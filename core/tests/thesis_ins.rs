@@ -256,10 +256,19 @@ fn events_follow_the_stance_flag() {
     assert_eq!(count(|e| matches!(e, NavEvent::StanceEnd { .. })), 5);
     assert_eq!(count(|e| matches!(e, NavEvent::StanceStart { .. })), 5);
     assert_eq!(count(|e| matches!(e, NavEvent::Stride(_))), 5);
-    assert_eq!(count(|e| matches!(e, NavEvent::Step { .. })), 10);
+    let last = ev.iter().rev().find_map(|e| match e {
+        NavEvent::Stride(st) => Some(*st),
+        _ => None,
+    });
+    let last = last.expect("a stride event");
+    assert_eq!((last.strides, last.steps), (5, 10));
     let sum = ins.summary();
     assert_eq!(sum.strides, 5);
     assert_eq!(sum.steps, 10);
+    assert_eq!(
+        last.distance_m, sum.distance_m,
+        "published = summary distance"
+    );
     assert_eq!(sum.track.len(), 5);
     assert!((sum.distance_m - g.distance_m()).abs() < 0.05);
     assert!(sum

@@ -238,8 +238,6 @@ impl LiveSession {
             start,
             last_stats: DecoderStats::default(),
             report: LinkReport::default(),
-            distance_m: 0.0,
-            last_stride_xy: [0.0, 0.0],
             down_since: None,
             state: LinkState::Connected {
                 module_id: module.id.clone(),
@@ -411,8 +409,6 @@ struct Pipeline {
     start: Instant,
     last_stats: DecoderStats,
     report: LinkReport,
-    distance_m: f64,
-    last_stride_xy: [f64; 2],
     down_since: Option<Instant>,
     state: LinkState,
     last_t_s: f64,
@@ -714,34 +710,33 @@ impl Pipeline {
                     t_s,
                     position_m,
                     sigma_m,
+                    distance_m,
                 } => self.outbox.position(
                     PositionUpdate {
                         t_s: *t_s,
                         position_m: *position_m,
                         sigma_m: *sigma_m,
-                        distance_m: self.distance_m,
+                        distance_m: *distance_m,
                     },
                     arrived.into_std(),
                 ),
-                NavEvent::Stride(r) => {
-                    let [x, y, _] = r.position_m;
-                    let [px, py] = self.last_stride_xy;
-                    self.distance_m += (x - px).hypot(y - py);
-                    self.last_stride_xy = [x, y];
-                    self.outbox.position(
-                        PositionUpdate {
-                            t_s: r.t_s,
-                            position_m: r.position_m,
-                            sigma_m: r.sigma_m,
-                            distance_m: self.distance_m,
-                        },
-                        arrived.into_std(),
-                    );
+                NavEvent::Stride(st) => {
+                    if let Some(r) = st.record {
+                        self.outbox.position(
+                            PositionUpdate {
+                                t_s: r.t_s,
+                                position_m: r.position_m,
+                                sigma_m: r.sigma_m,
+                                distance_m: st.distance_m,
+                            },
+                            arrived.into_std(),
+                        );
+                    }
+                    self.outbox.rare(Rare::Step(StepUpdate {
+                        t_s: st.t_s,
+                        steps: st.steps,
+                    }));
                 }
-                NavEvent::Step { t_s, steps } => self.outbox.rare(Rare::Step(StepUpdate {
-                    t_s: *t_s,
-                    steps: *steps,
-                })),
                 _ => {}
             }
         }

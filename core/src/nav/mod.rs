@@ -21,7 +21,7 @@ pub mod stance;
 pub use config::{NavConfig, StanceKind};
 pub use error::NavError;
 pub use navigator::{navigate, Navigator};
-pub use output::{Method, NavEvent, NavSummary, StrideRecord};
+pub use output::{Method, NavEvent, NavSummary, StrideEvent, StrideRecord};
 pub mod steps;
 pub mod thesis;
 pub mod tilt;

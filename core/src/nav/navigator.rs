@@ -20,7 +20,7 @@ use super::calib::{SetupCalibration, StillCalibrator};
 use super::config::NavConfig;
 use super::ekf::{attitude_from_gravity, wrap_pi, Ekf, POS};
 use super::error::NavError;
-use super::output::{Method, NavEvent, NavSummary, StrideRecord};
+use super::output::{Method, NavEvent, NavSummary, StrideEvent, StrideRecord};
 use super::smoother::SmootherLog;
 use super::stance::StanceDetector;
 use super::steps::{StepDetectorConfig, StepLengthModel, StepNav};
@@ -294,13 +294,7 @@ impl Navigator {
             let before = ins.strides();
             ins.push(s, still);
             if ins.strides() > before {
-                if let Some(r) = ins.track().last() {
-                    out.push(NavEvent::Stride(*r));
-                }
-                out.push(NavEvent::Step {
-                    t_s: s.t_s,
-                    steps: 2 * ins.strides(),
-                });
+                out.push(NavEvent::Stride(ins.stride_event(s.t_s)));
             }
             return Ok(());
         }
@@ -438,6 +432,7 @@ impl Navigator {
                         cov[(1, 1)].max(0.0).sqrt(),
                         cov[(2, 2)].max(0.0).sqrt(),
                     ],
+                    distance_m: self.distance_m,
                 });
             }
         }
@@ -491,14 +486,13 @@ impl Navigator {
                 run.prev_stride_dir = Some(dir);
                 let idx = run.log.as_ref().and_then(|l| l.len().checked_sub(1));
                 track_nav.push((t_s, pos, run.ekf.yaw_rad(), p_pos, idx));
-                let rec = record(run, track_nav.last());
-                if let Some(rec) = rec {
-                    out.push(NavEvent::Stride(rec));
-                    out.push(NavEvent::Step {
-                        t_s,
-                        steps: 2 * *strides,
-                    });
-                }
+                out.push(NavEvent::Stride(StrideEvent {
+                    t_s,
+                    strides: *strides,
+                    steps: 2 * *strides,
+                    distance_m: *distance_m,
+                    record: record(run, track_nav.last()),
+                }));
             } else if let Some(last) = track_nav.last_mut() {
                 // A merged stance: the last stance position moves with it.
                 *distance_m += dh;

@@ -109,6 +109,24 @@ pub struct StrideRecord {
     pub sigma_m: [f64; 3],
 }
 
+/// One stride of the instrumented foot, as every method publishes it (one event per stride,
+/// whatever the method: the EKF, the thesis's INS methods and the step counters alike).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StrideEvent {
+    /// When the stride was counted (the end of its stance phase for the EKF, the stance
+    /// onset for the thesis methods, the detected stride for the step counters), s.
+    pub t_s: f64,
+    /// Strides of the instrumented foot so far, this one included.
+    pub strides: u32,
+    /// Body steps so far (two per stride of the instrumented foot).
+    pub steps: u32,
+    /// The trip's running distance so far, m: the same number that [`NavSummary::distance_m`]
+    /// reports when the trip ends here (the step counters count complete 2 s windows).
+    pub distance_m: f64,
+    /// Where the stride ended, for methods that track a position (`None` for `steps-*`).
+    pub record: Option<StrideRecord>,
+}
+
 /// Something navigation noticed while samples went in.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub enum NavEvent {
@@ -124,15 +142,9 @@ pub enum NavEvent {
         /// Time, s.
         t_s: f64,
     },
-    /// A body step (two per stride of the instrumented foot).
-    Step {
-        /// Time, s.
-        t_s: f64,
-        /// Body steps so far.
-        steps: u32,
-    },
-    /// A stride ended: position fixed during the stance phase.
-    Stride(StrideRecord),
+    /// A stride of the instrumented foot was counted (exactly one event per stride for every
+    /// method), with the running step count and distance.
+    Stride(StrideEvent),
     /// A position update with its uncertainty (not every sample; implementations choose).
     Position {
         /// Time, s.
@@ -141,6 +153,8 @@ pub enum NavEvent {
         position_m: [f64; 3],
         /// 1-sigma uncertainty [east, north, up], m.
         sigma_m: [f64; 3],
+        /// The trip's running distance at this time, m (as in [`StrideEvent::distance_m`]).
+        distance_m: f64,
     },
 }
 

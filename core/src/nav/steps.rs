@@ -716,26 +716,25 @@ impl StepNav {
         }
     }
 
-    /// Feed one sample; returns a [`NavEvent::Step`](crate::nav::output::NavEvent::Step) for
-    /// each body step when a stride is detected (two per stride).
-    pub fn push(&mut self, s: &ImuSample) -> Vec<crate::nav::output::NavEvent> {
+    /// Feed one sample; returns one [`NavEvent::Stride`](crate::nav::output::NavEvent::Stride)
+    /// when a stride is detected (with the body steps so far and the running distance).
+    pub fn push(&mut self, s: &ImuSample) -> Option<crate::nav::output::NavEvent> {
         if s.t_s.is_finite() {
             self.first_t_s.get_or_insert(s.t_s);
             self.last_t_s = self.last_t_s.max(s.t_s);
         }
-        let Some(t) = self.detector.push(s) else {
-            return Vec::new();
-        };
+        let t = self.detector.push(s)?;
         self.distance.push_stride(t);
         self.stride_times_s.push(t);
-        let steps = self.detector.body_steps();
-        vec![
-            crate::nav::output::NavEvent::Step {
+        Some(crate::nav::output::NavEvent::Stride(
+            crate::nav::output::StrideEvent {
                 t_s: t,
-                steps: steps.saturating_sub(1),
+                strides: self.detector.strides(),
+                steps: self.detector.body_steps(),
+                distance_m: self.distance.distance_m(),
+                record: None,
             },
-            crate::nav::output::NavEvent::Step { t_s: t, steps },
-        ]
+        ))
     }
 
     /// Distance so far (complete windows), m.

@@ -50,7 +50,7 @@
 use nalgebra::{Rotation3, Vector3};
 
 use crate::nav::calib::SetupCalibration;
-use crate::nav::output::{Method, NavEvent, NavSummary, StrideRecord};
+use crate::nav::output::{Method, NavEvent, NavSummary, StrideEvent, StrideRecord};
 use crate::nav::tilt::{accel_roll_pitch_rad, ComplementaryFilter, TiltKalman, TiltKalmanConfig};
 use crate::nav::wiener::{WienerAxis, WienerModel, DIS, VEL};
 use crate::types::ImuSample;
@@ -551,8 +551,8 @@ impl ThesisIns {
     }
 
     /// [`ThesisIns::push`], and the events it caused appended to `out`: `StanceStart` /
-    /// `StanceEnd` on changes of the flag, and at each stance onset after motion a `Stride`
-    /// and two `Step` events (two body steps per stride of the instrumented foot).
+    /// `StanceEnd` on changes of the flag, and at each stance onset after motion one `Stride`
+    /// event (with the running distance and two body steps per stride).
     pub fn push_events(&mut self, s: &ImuSample, stationary: bool, out: &mut Vec<NavEvent>) {
         let (was, strides, accepted) = (self.was_stationary, self.strides, self.samples);
         self.push(s, stationary);
@@ -565,15 +565,18 @@ impl ThesisIns {
             out.push(NavEvent::StanceEnd { t_s: s.t_s });
         }
         if self.strides > strides {
-            if let Some(r) = self.track.last() {
-                out.push(NavEvent::Stride(*r));
-            }
-            let steps = self.strides.saturating_mul(2);
-            out.push(NavEvent::Step {
-                t_s: s.t_s,
-                steps: steps.saturating_sub(1),
-            });
-            out.push(NavEvent::Step { t_s: s.t_s, steps });
+            out.push(NavEvent::Stride(self.stride_event(s.t_s)));
+        }
+    }
+
+    /// The event for the stride just counted at `t_s`.
+    pub(crate) fn stride_event(&self, t_s: f64) -> StrideEvent {
+        StrideEvent {
+            t_s,
+            strides: self.strides,
+            steps: self.strides.saturating_mul(2),
+            distance_m: self.distance_m,
+            record: self.track.last().copied(),
         }
     }
 
