@@ -7,8 +7,6 @@ use plasys_core::nav::{Method, NavConfig, Navigator};
 use plasys_core::ImuSample;
 use serde_json::json;
 
-use crate::eval::real;
-
 /// Arguments of `plasys bench`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
@@ -57,7 +55,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         let rec = plasys_core::recording::import_csv(
             std::io::BufReader::new(f),
             &p.display().to_string(),
-            &real::xio_options()?,
+            &plasys_core::recording::Preset::Ngimu.options(),
         )?;
         ("xio long_walk (400 Hz)", rec.samples)
     } else {

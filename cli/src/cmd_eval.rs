@@ -1,4 +1,5 @@
-//! `plasys eval`: measure accuracy on the simulator and the real datasets.
+//! `plasys eval`: measure accuracy on the simulator and the real datasets. The evaluation is
+//! the `plasys-eval` library; this file parses the arguments and prints the tables.
 
 use std::path::PathBuf;
 
@@ -6,9 +7,8 @@ use anyhow::Context;
 
 use indicatif::{ProgressBar, ProgressStyle};
 use plasys_core::nav::{NavConfig, StanceKind};
-use serde_json::json;
-
-use crate::eval::real;
+use plasys_eval::sim::{SimResults, GAITS};
+use plasys_eval::{real, EvalOptions, Parts};
 
 /// Arguments of `plasys eval`.
 #[derive(clap::Args, Debug)]
@@ -27,8 +27,8 @@ pub struct Args {
     #[arg(long)]
     pub hdr: bool,
     /// Which parts: all, sim or real.
-    #[arg(long, default_value = "all")]
-    pub only: String,
+    #[arg(long, default_value = "all", value_parser = parse_parts)]
+    pub only: Parts,
     /// Navigation configuration to evaluate instead of the defaults: a JSON `NavConfig`
     /// (fields left out keep their defaults), e.g. `{"filter": {"zaru_gate_sigmas": 4}}`.
     #[arg(long)]
@@ -38,31 +38,19 @@ pub struct Args {
     pub ekf_only: bool,
 }
 
+fn parse_parts(s: &str) -> Result<Parts, String> {
+    match s {
+        "all" => Ok(Parts::All),
+        "sim" => Ok(Parts::Sim),
+        "real" => Ok(Parts::Real),
+        _ => Err(format!("expected all, sim or real, got {s:?}")),
+    }
+}
+
 /// The datasets folder: the flag, else `../shared/datasets` from the current directory, else
 /// from the workspace root.
 pub fn datasets_dir(flag: Option<PathBuf>) -> PathBuf {
-    if let Some(d) = flag {
-        return d;
-    }
-    let cwd = PathBuf::from("../shared/datasets");
-    if cwd.exists() {
-        return cwd;
-    }
-    PathBuf::from(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../shared/datasets"
-    ))
-}
-
-fn bar(len: u64, quiet: bool) -> ProgressBar {
-    if quiet {
-        return ProgressBar::hidden();
-    }
-    let pb = ProgressBar::new(len);
-    if let Ok(style) = ProgressStyle::with_template("{bar:30} {pos}/{len} {msg}") {
-        pb.set_style(style);
-    }
-    pb
+    plasys_eval::datasets_dir(flag)
 }
 
 /// Runs `plasys eval`.
@@ -80,57 +68,103 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         }
         None => NavConfig::default(),
     };
-    let mut cfg = NavConfig {
+    let cfg = NavConfig {
         stance: args.stance,
         ..base
     };
-    let mut report = serde_json::Map::new();
-    let hidden = args.json;
-    if args.only == "all" || args.only == "sim" {
-        let sim = crate::eval::sim::evaluate(&cfg, hidden, args.ekf_only)?;
-        if !args.json {
-            crate::eval::sim::print(&sim);
+    let opts = EvalOptions {
+        parts: args.only,
+        ekf_only: args.ekf_only,
+        hdr: args.hdr,
+    };
+    let pb = if args.json {
+        ProgressBar::hidden()
+    } else {
+        let pb = ProgressBar::new(0);
+        if let Ok(style) = ProgressStyle::with_template("{bar:30} {pos}/{len} {prefix} {msg}") {
+            pb.set_style(style);
         }
-        report.insert("simulator".into(), serde_json::to_value(&sim)?);
-    }
-    if args.only == "all" || args.only == "real" {
-        let mut configs = vec![
-            ("ekf", cfg.clone()),
-            (
-                "ekf-smoothed",
-                NavConfig {
-                    method: plasys_core::nav::Method::EkfSmoothed,
-                    ..cfg.clone()
-                },
-            ),
-        ];
-        if args.ekf_only {
-            configs.truncate(1);
+        pb
+    };
+    let mut part = String::new();
+    let report = plasys_eval::evaluate(&dir, &cfg, &opts, |p| {
+        if p.part != part {
+            part = p.part.to_owned();
+            pb.reset();
+            pb.set_length(p.total);
+            pb.set_prefix(part.clone());
         }
-        if args.hdr {
-            cfg.filter.hdr = true;
-            configs.push(("ekf+hdr", cfg.clone()));
-        }
-        let mut reals = serde_json::Map::new();
-        for (label, c) in configs {
-            let pb = bar(17, hidden);
-            let r = real::evaluate(&dir, &c, |m| {
-                pb.set_message(m.to_owned());
-                pb.inc(1);
-            })?;
-            pb.finish_and_clear();
-            if !args.json {
-                print_real(label, &r);
-            }
-            reals.insert(label.into(), serde_json::to_value(&r)?);
-        }
-        report.insert("real".into(), serde_json::Value::Object(reals));
-        report.insert("datasets".into(), json!(dir.display().to_string()));
-    }
+        pb.set_message(p.item.to_owned());
+        pb.inc(1);
+    })?;
+    pb.finish_and_clear();
     if args.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
+        return Ok(());
+    }
+    if let Some(sim) = &report.simulator {
+        print_sim(sim);
+    }
+    for label in &report.real_order {
+        if let Some(r) = report.real.get(label) {
+            print_real(label, r);
+        }
     }
     Ok(())
+}
+
+/// Prints the tables.
+fn print_sim(r: &SimResults) {
+    println!("== Simulator: the thesis's protocol (20 straight 10 m walks per gait) ==");
+    println!("  mean |distance error| %, exact stride counts in brackets; thesis Table 15 beside");
+    println!(
+        "  {:<22} {:>14} {:>14} {:>14} {:>10}",
+        "method", "slow", "normal", "fast", "thesis"
+    );
+    let mut names: Vec<&str> = Vec::new();
+    for c in &r.protocol {
+        if !names.contains(&c.method.as_str()) {
+            names.push(c.method.as_str());
+        }
+    }
+    for name in names {
+        let mut line = format!("  {name:<22}");
+        let mut thesis = None;
+        for g in GAITS {
+            if let Some(c) = r
+                .protocol
+                .iter()
+                .find(|c| c.method == name && c.gait == g.to_string())
+            {
+                line += &format!(
+                    " {:>7.2} ({:>2}/{:<2})",
+                    c.mean_abs_distance_error_pct, c.exact_strides, c.walks
+                );
+                thesis = c.thesis_pct;
+            }
+        }
+        line += &match thesis {
+            Some(t) => format!(" {t:>9.3}%"),
+            None => "         -".into(),
+        };
+        println!("{line}");
+    }
+    println!("  (thesis per gait for ZUPT+AUPT: 13.7 slow, 8.1 normal, 5.9 fast; best 8.172% with force-sensor stance)");
+    println!("== Simulator: longer walks ==");
+    println!("  scenario  gait    method              truth_m  ours_m   err%   end_err%  strides");
+    for w in &r.long_walks {
+        println!(
+            "  {:<9} {:<7} {:<18} {:>8.2} {:>7.2} {:>+6.2} {:>9.2} {:>+8}",
+            w.scenario,
+            w.gait,
+            w.method,
+            w.truth_distance_m,
+            w.distance_m,
+            w.distance_error_pct,
+            w.end_error_pct_of_distance,
+            w.stride_count_error
+        );
+    }
 }
 
 fn print_real(label: &str, r: &real::RealResults) {

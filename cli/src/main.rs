@@ -12,7 +12,6 @@ mod cmd_replay;
 mod cmd_scan;
 mod cmd_simulate;
 mod cmd_trips;
-mod eval;
 mod import_args;
 
 /// PLASYS: pedestrian inertial navigation from a foot-mounted shoe module.

@@ -1,13 +1,14 @@
-//! The real recordings in `../shared/datasets`: x-io loops, the MicroStrain footprint walks
+//! The real recordings in a datasets folder (`../shared/datasets` here): x-io loops, the MicroStrain footprint walks
 //! (ruler-measured ground control points) and the gaitmap motion-capture walk.
 
 use std::path::Path;
 
-use anyhow::Context;
 use plasys_core::nav::{navigate, NavConfig, NavSummary};
-use plasys_core::recording::{import_csv, AccelUnit, ColumnMap, GyroUnit, ImportOptions};
+use plasys_core::recording::{import_csv, ImportOptions, Preset};
 use plasys_core::ImuSample;
 use serde::Serialize;
+
+use crate::EvalError;
 
 /// One x-io loop walk.
 #[derive(Debug, Clone, Serialize)]
@@ -103,61 +104,47 @@ pub struct RealResults {
     pub missing: Vec<String>,
 }
 
-fn cols(spec: &str) -> anyhow::Result<Option<ColumnMap>> {
-    Ok(Some(spec.parse().map_err(|e| anyhow::anyhow!("{e}"))?))
-}
-
-fn load(path: &Path, opts: &ImportOptions) -> anyhow::Result<Vec<ImuSample>> {
-    let f = std::fs::File::open(path).with_context(|| format!("open {}", path.display()))?;
+fn load(path: &Path, opts: &ImportOptions) -> Result<Vec<ImuSample>, EvalError> {
+    let f = std::fs::File::open(path).map_err(|source| EvalError::Io {
+        path: path.to_owned(),
+        source,
+    })?;
     let rec = import_csv(
         std::io::BufReader::new(f),
         &path.display().to_string(),
         opts,
-    )?;
+    )
+    .map_err(|source| EvalError::Import {
+        path: path.to_owned(),
+        source,
+    })?;
     Ok(rec.samples)
 }
 
-/// Import options for the x-io files.
-pub fn xio_options() -> anyhow::Result<ImportOptions> {
-    Ok(ImportOptions {
-        accel_unit: AccelUnit::G,
-        gyro_unit: GyroUnit::Dps,
-        columns: cols("t=Time (s),ax=Accelerometer X (g),ay=Accelerometer Y (g),az=Accelerometer Z (g),gx=Gyroscope X (deg/s),gy=Gyroscope Y (deg/s),gz=Gyroscope Z (deg/s)")?,
-        ..ImportOptions::default()
-    })
-}
-
-/// Import options for a MicroStrain footprint walk.
-pub fn gdins_options(exp_id: u32) -> anyhow::Result<ImportOptions> {
-    Ok(if exp_id <= 40 {
-        ImportOptions {
-            accel_unit: AccelUnit::G,
-            columns: cols("t=Time,ax=scaledAccelX,ay=scaledAccelY,az=scaledAccelZ,gx=scaledGyroX,gy=scaledGyroY,gz=scaledGyroZ")?,
-            ..ImportOptions::default()
-        }
+/// Import options for a MicroStrain footprint walk: experiments up to 40 are format A
+/// (scaled outputs), the later ones format B (the filter's estimated outputs).
+pub fn gdins_preset(exp_id: u32) -> Preset {
+    if exp_id <= 40 {
+        Preset::SensorconnectScaled
     } else {
-        ImportOptions {
-            columns: cols("t=Time,ax=estCompensatedAccelX,ay=estCompensatedAccelY,az=estCompensatedAccelZ,gx=estAngularRateX,gy=estAngularRateY,gz=estAngularRateZ")?,
-            ..ImportOptions::default()
-        }
-    })
+        Preset::SensorconnectEstimated
+    }
 }
 
-/// Import options for one foot of the gaitmap walk.
-pub fn gaitmap_options(foot: &str) -> anyhow::Result<ImportOptions> {
-    let s = format!("{foot}_sensor");
-    Ok(ImportOptions {
-        gyro_unit: GyroUnit::Dps,
-        rate_hz: Some(204.8),
-        columns: cols(&format!(
-            "t=,ax={s}/acc_x,ay={s}/acc_y,az={s}/acc_z,gx={s}/gyr_x,gy={s}/gyr_y,gz={s}/gyr_z"
-        ))?,
-        ..ImportOptions::default()
-    })
+/// The import preset for one foot (`left` or `right`) of the gaitmap walk.
+pub fn gaitmap_preset(foot: &str) -> Preset {
+    if foot == "left" {
+        Preset::GaitmapLeft
+    } else {
+        Preset::GaitmapRight
+    }
 }
 
-fn read_rows(path: &Path, skip: usize) -> anyhow::Result<Vec<Vec<f64>>> {
-    let text = std::fs::read_to_string(path).with_context(|| format!("read {}", path.display()))?;
+fn read_rows(path: &Path, skip: usize) -> Result<Vec<Vec<f64>>, EvalError> {
+    let text = std::fs::read_to_string(path).map_err(|source| EvalError::Io {
+        path: path.to_owned(),
+        source,
+    })?;
     Ok(text
         .lines()
         .skip(skip)
@@ -285,16 +272,24 @@ pub fn mocap_stride_distance(markers: &[Vec<[f64; 2]>], rate_hz: f64) -> (f64, u
     (d, frames.len() as u32)
 }
 
-fn run_nav(cfg: &NavConfig, s: &[ImuSample]) -> anyhow::Result<NavSummary> {
-    Ok(navigate(cfg, s)?)
+fn run_nav(cfg: &NavConfig, what: &Path, s: &[ImuSample]) -> Result<NavSummary, EvalError> {
+    navigate(cfg, s).map_err(|source| EvalError::Nav {
+        what: what.display().to_string(),
+        source,
+    })
 }
 
-/// Runs every real recording found under `dir` with `cfg`.
+/// How many recordings [`evaluate`] runs when every one is present (for progress bars).
+pub const RECORDINGS: u64 = 17;
+
+/// Runs every real recording found under `dir` with `cfg`; `tick` is called with the name of
+/// each recording before it runs. Recordings that are absent are listed in
+/// [`RealResults::missing`], not an error.
 pub fn evaluate(
     dir: &Path,
     cfg: &NavConfig,
     mut tick: impl FnMut(&str),
-) -> anyhow::Result<RealResults> {
+) -> Result<RealResults, EvalError> {
     let mut out = RealResults::default();
     // x-io loops.
     let xdir = dir.join("xio-ngimu-loop-walks");
@@ -305,7 +300,7 @@ pub fn evaluate(
             continue;
         }
         tick(name);
-        let s = run_nav(cfg, &load(&p, &xio_options()?)?)?;
+        let s = run_nav(cfg, &p, &load(&p, &Preset::Ngimu.options())?)?;
         let c = s.final_position_m[0].hypot(s.final_position_m[1]);
         out.xio.push(LoopResult {
             name: name.into(),
@@ -336,7 +331,7 @@ pub fn evaluate(
                 continue;
             }
             tick(&format!("footprints {id}"));
-            let s = run_nav(cfg, &load(&raw, &gdins_options(id)?)?)?;
+            let s = run_nav(cfg, &raw, &load(&raw, &gdins_preset(id).options())?)?;
             let truth: Vec<[f64; 2]> = read_rows(&gcp, 1)?
                 .iter()
                 .filter(|r| r.len() >= 3)
@@ -415,7 +410,7 @@ pub fn evaluate(
                 })
                 .collect();
             let (truth, truth_stances) = mocap_stride_distance(&markers, 100.0);
-            let s = run_nav(cfg, &load(&imu, &gaitmap_options(foot)?)?)?;
+            let s = run_nav(cfg, &imu, &load(&imu, &gaitmap_preset(foot).options())?)?;
             let labelled = label_text
                 .lines()
                 .filter(|l| l.split(',').nth(1) == Some(foot))

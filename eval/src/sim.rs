@@ -1,11 +1,12 @@
 //! The simulator part of `plasys eval`: the thesis's protocol (20 straight 10 m walks at each
 //! of slow, normal and fast, every method) and longer walks (turns, loop, stairs, running).
 
-use indicatif::{ProgressBar, ProgressStyle};
 use plasys_core::nav::thesis::ThesisMethod;
-use plasys_core::nav::{navigate, Method, NavConfig, StanceKind};
-use plasys_core::sim::{simulate, Gait, Scenario, WalkSpec};
+use plasys_core::nav::{navigate, Method, NavConfig};
+use plasys_core::sim::{simulate, Gait, Scenario, SimWalk, WalkSpec};
 use serde::Serialize;
+
+use crate::EvalError;
 
 /// Walks per gait in the thesis protocol.
 pub const WALKS_PER_GAIT: u64 = 20;
@@ -59,7 +60,8 @@ pub struct SimResults {
     pub long_walks: Vec<LongWalk>,
 }
 
-const GAITS: [Gait; 3] = [Gait::Slow, Gait::Normal, Gait::Fast];
+/// The thesis protocol's gaits.
+pub const GAITS: [Gait; 3] = [Gait::Slow, Gait::Normal, Gait::Fast];
 
 fn methods() -> Vec<Method> {
     let mut m: Vec<Method> = Method::ALL.into_iter().collect();
@@ -71,31 +73,49 @@ fn methods() -> Vec<Method> {
     m
 }
 
-/// Runs the simulated protocol (every method, or only the EKF with `ekf_only`).
-pub fn evaluate(cfg: &NavConfig, quiet: bool, ekf_only: bool) -> anyhow::Result<SimResults> {
+/// The longer walks: scenario, distance (m), gait, seed.
+pub const LONG_WALKS: [(Scenario, f64, Gait, u64); 5] = [
+    (Scenario::Turns, 100.0, Gait::Normal, 7001),
+    (Scenario::Loop, 60.0, Gait::Normal, 7002),
+    (Scenario::Stairs, 12.0, Gait::Normal, 7003),
+    (Scenario::Straight, 100.0, Gait::Run, 7004),
+    (Scenario::Loop, 60.0, Gait::Fast, 7005),
+];
+
+/// Simulated walks [`evaluate`] runs (for progress bars).
+pub const WALKS: u64 = GAITS.len() as u64 * WALKS_PER_GAIT + LONG_WALKS.len() as u64;
+
+fn sim(spec: &WalkSpec) -> Result<SimWalk, EvalError> {
+    simulate(spec).map_err(|source| EvalError::Sim {
+        what: format!(
+            "{} {} m {} seed {}",
+            spec.scenario, spec.distance_m, spec.gait, spec.seed
+        ),
+        source,
+    })
+}
+
+/// Runs the simulated protocol (every method, or only the EKF with `ekf_only`); `tick` is
+/// called with the name of each walk before it runs. A method that fails on a walk is counted
+/// in [`ProtocolCell::failed`], not an error.
+pub fn evaluate(
+    cfg: &NavConfig,
+    ekf_only: bool,
+    mut tick: impl FnMut(&str),
+) -> Result<SimResults, EvalError> {
     let mut out = SimResults::default();
     let ms = if ekf_only {
         vec![Method::Ekf]
     } else {
         methods()
     };
-    let total = GAITS.len() as u64 * WALKS_PER_GAIT + 5;
-    let pb = if quiet {
-        ProgressBar::hidden()
-    } else {
-        let pb = ProgressBar::new(total);
-        if let Ok(st) = ProgressStyle::with_template("{bar:30} {pos}/{len} simulated walks {msg}") {
-            pb.set_style(st);
-        }
-        pb
-    };
     for (gi, gait) in GAITS.into_iter().enumerate() {
         // sums per method: (sum abs err, exact, n, failed)
         let mut acc = vec![(0.0f64, 0u32, 0u32, 0u32); ms.len()];
         for k in 0..WALKS_PER_GAIT {
-            pb.set_message(format!("{gait} #{k}"));
+            tick(&format!("{gait} #{k}"));
             let seed = 1000 * (gi as u64 + 1) + k;
-            let walk = simulate(&WalkSpec::new(Scenario::Straight, 10.0, gait, seed))?;
+            let walk = sim(&WalkSpec::new(Scenario::Straight, 10.0, gait, seed))?;
             let truth = walk.truth.distance_m;
             for (mi, m) in ms.iter().enumerate() {
                 let c = NavConfig {
@@ -114,7 +134,6 @@ pub fn evaluate(cfg: &NavConfig, quiet: bool, ekf_only: bool) -> anyhow::Result<
                     Err(_) => acc[mi].3 += 1,
                 }
             }
-            pb.inc(1);
         }
         for (mi, m) in ms.iter().enumerate() {
             let (sum, exact, n, failed) = acc[mi];
@@ -129,16 +148,9 @@ pub fn evaluate(cfg: &NavConfig, quiet: bool, ekf_only: bool) -> anyhow::Result<
             });
         }
     }
-    let long = [
-        (Scenario::Turns, 100.0, Gait::Normal, 7001u64),
-        (Scenario::Loop, 60.0, Gait::Normal, 7002),
-        (Scenario::Stairs, 12.0, Gait::Normal, 7003),
-        (Scenario::Straight, 100.0, Gait::Run, 7004),
-        (Scenario::Loop, 60.0, Gait::Fast, 7005),
-    ];
-    for (sc, d, gait, seed) in long {
-        pb.set_message(format!("{sc} {d} m {gait}"));
-        let walk = simulate(&WalkSpec::new(sc, d, gait, seed))?;
+    for (sc, d, gait, seed) in LONG_WALKS {
+        tick(&format!("{sc} {d} m {gait}"));
+        let walk = sim(&WalkSpec::new(sc, d, gait, seed))?;
         let truth = walk.truth.distance_m;
         let tr = walk.truth.displacement_m;
         let long_methods: &[Method] = if ekf_only {
@@ -180,63 +192,6 @@ pub fn evaluate(cfg: &NavConfig, quiet: bool, ekf_only: bool) -> anyhow::Result<
                 });
             }
         }
-        pb.inc(1);
     }
-    pb.finish_and_clear();
-    let _ = StanceKind::Adaptive;
     Ok(out)
-}
-
-/// Prints the tables.
-pub fn print(r: &SimResults) {
-    println!("== Simulator: the thesis's protocol (20 straight 10 m walks per gait) ==");
-    println!("  mean |distance error| %, exact stride counts in brackets; thesis Table 15 beside");
-    println!(
-        "  {:<22} {:>14} {:>14} {:>14} {:>10}",
-        "method", "slow", "normal", "fast", "thesis"
-    );
-    let mut names: Vec<&str> = Vec::new();
-    for c in &r.protocol {
-        if !names.contains(&c.method.as_str()) {
-            names.push(c.method.as_str());
-        }
-    }
-    for name in names {
-        let mut line = format!("  {name:<22}");
-        let mut thesis = None;
-        for g in GAITS {
-            if let Some(c) = r
-                .protocol
-                .iter()
-                .find(|c| c.method == name && c.gait == g.to_string())
-            {
-                line += &format!(
-                    " {:>7.2} ({:>2}/{:<2})",
-                    c.mean_abs_distance_error_pct, c.exact_strides, c.walks
-                );
-                thesis = c.thesis_pct;
-            }
-        }
-        line += &match thesis {
-            Some(t) => format!(" {t:>9.3}%"),
-            None => "         -".into(),
-        };
-        println!("{line}");
-    }
-    println!("  (thesis per gait for ZUPT+AUPT: 13.7 slow, 8.1 normal, 5.9 fast; best 8.172% with force-sensor stance)");
-    println!("== Simulator: longer walks ==");
-    println!("  scenario  gait    method              truth_m  ours_m   err%   end_err%  strides");
-    for w in &r.long_walks {
-        println!(
-            "  {:<9} {:<7} {:<18} {:>8.2} {:>7.2} {:>+6.2} {:>9.2} {:>+8}",
-            w.scenario,
-            w.gait,
-            w.method,
-            w.truth_distance_m,
-            w.distance_m,
-            w.distance_error_pct,
-            w.end_error_pct_of_distance,
-            w.stride_count_error
-        );
-    }
 }
