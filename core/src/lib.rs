@@ -17,6 +17,8 @@
 pub mod types;
 pub use types::{GpsFix, ImuSample};
 
+pub mod geo;
+pub mod learn;
 pub mod nav;
 pub mod protocol;
 pub mod recording;

@@ -1,88 +1,163 @@
-//! Simulated phone GPS: 1 Hz fixes of the true path with Gauss-Markov correlated error, a
-//! reported accuracy, occasional outliers and (outdoor) outages. WGS84 geodesy for ENU <-> lat/lon.
+//! Simulated phone GPS: 1 Hz fixes of the true path with the errors real receivers make.
+//!
+//! The error of a fix is the sum of
+//! - a **correlated (multipath) error**: a first-order Gauss-Markov process per axis with time
+//!   constant [`GpsQuality::tau_s`] (tens of seconds) and 1-sigma [`GpsQuality::sigma_m`], not
+//!   white noise;
+//! - a small **white** part (10 % of the sigma);
+//! - **outliers**: a fraction [`GpsQuality::outlier_rate`] of fixes displaced by 15-50 m (the
+//!   reported accuracy does not know);
+//! - **re-acquisition jumps**: after an outage the receiver comes back with a fresh error and an
+//!   extra offset of [`GpsQuality::reacquire_jump_m`] that fades with the time constant;
+//! - **stationary wander**: while the walker stands, the fixes drift (a slow Gauss-Markov of
+//!   2 x sigma, 120 s) and snap back once walking;
+//! - **urban canyon**: an optional bias of [`GpsQuality::urban_canyon_m`] in a direction that
+//!   changes every 60-200 s (street by street), which the reported accuracy does not include;
+//! - **outages**: random ones (outdoor), explicit windows, and an on/off duty cycle.
+//!
+//! Geodesy (ENU <-> WGS84) is [`crate::geo`]'s.
 
 use rand::Rng;
 use rand_chacha::ChaCha20Rng;
 use rand_distr::{Distribution, StandardNormal};
+use serde::{Deserialize, Serialize};
 
+use crate::geo::{GeoPoint, LocalFrame};
 use crate::types::GpsFix;
-
-const WGS84_A_M: f64 = 6_378_137.0;
-const WGS84_F: f64 = 1.0 / 298.257_223_563;
 
 fn normal(rng: &mut ChaCha20Rng) -> f64 {
     StandardNormal.sample(rng)
 }
 
-fn e2() -> f64 {
-    WGS84_F * (2.0 - WGS84_F)
-}
-
-/// Geodetic (lat deg, lon deg, h m) to ECEF, m.
-pub fn geodetic_to_ecef(lat_deg: f64, lon_deg: f64, alt_m: f64) -> [f64; 3] {
-    let (sl, cl) = lat_deg.to_radians().sin_cos();
-    let (so, co) = lon_deg.to_radians().sin_cos();
-    let n = WGS84_A_M / (1.0 - e2() * sl * sl).sqrt();
-    [
-        (n + alt_m) * cl * co,
-        (n + alt_m) * cl * so,
-        (n * (1.0 - e2()) + alt_m) * sl,
-    ]
-}
-
-/// ECEF (m) to geodetic (lat deg, lon deg, h m), iterative (converges to < 1 mm in a few rounds).
-pub fn ecef_to_geodetic(p: [f64; 3]) -> [f64; 3] {
-    let lon = p[1].atan2(p[0]);
-    let r = (p[0] * p[0] + p[1] * p[1]).sqrt();
-    let mut lat = p[2].atan2(r * (1.0 - e2()));
-    let mut h = 0.0;
-    for _ in 0..8 {
-        let sl = lat.sin();
-        let n = WGS84_A_M / (1.0 - e2() * sl * sl).sqrt();
-        h = if lat.cos().abs() > 1e-9 {
-            r / lat.cos() - n
-        } else {
-            p[2].abs() - n * (1.0 - e2())
-        };
-        lat = p[2].atan2(r * (1.0 - e2() * n / (n + h)));
-    }
-    [lat.to_degrees(), lon.to_degrees(), h]
-}
-
-/// ENU offset (m) from `origin` (lat deg, lon deg, alt m) to geodetic.
+/// ENU offset (m) from `origin` (lat deg, lon deg, alt m) to geodetic `[lat deg, lon deg, alt m]`
+/// (through [`crate::geo`]).
 pub fn enu_to_geodetic(origin: [f64; 3], enu: [f64; 3]) -> [f64; 3] {
-    let o = geodetic_to_ecef(origin[0], origin[1], origin[2]);
-    let (sl, cl) = origin[0].to_radians().sin_cos();
-    let (so, co) = origin[1].to_radians().sin_cos();
-    let [e, n, u] = enu;
-    let dx = -so * e - sl * co * n + cl * co * u;
-    let dy = co * e - sl * so * n + cl * so * u;
-    let dz = cl * n + sl * u;
-    ecef_to_geodetic([o[0] + dx, o[1] + dy, o[2] + dz])
+    let f = LocalFrame::new(GeoPoint {
+        lat_deg: origin[0],
+        lon_deg: origin[1],
+        alt_m: origin[2],
+    });
+    let p = f.to_geo(enu);
+    [p.lat_deg, p.lon_deg, p.alt_m]
 }
 
-/// Geodetic to ENU offset (m) from `origin`.
+/// Geodetic `[lat deg, lon deg, alt m]` to the ENU offset (m) from `origin` (through
+/// [`crate::geo`]).
 pub fn geodetic_to_enu(origin: [f64; 3], p: [f64; 3]) -> [f64; 3] {
-    let o = geodetic_to_ecef(origin[0], origin[1], origin[2]);
-    let x = geodetic_to_ecef(p[0], p[1], p[2]);
-    let d = [x[0] - o[0], x[1] - o[1], x[2] - o[2]];
-    let (sl, cl) = origin[0].to_radians().sin_cos();
-    let (so, co) = origin[1].to_radians().sin_cos();
-    [
-        -so * d[0] + co * d[1],
-        -sl * co * d[0] - sl * so * d[1] + cl * d[2],
-        cl * co * d[0] + cl * so * d[1] + sl * d[2],
-    ]
+    let f = LocalFrame::new(GeoPoint {
+        lat_deg: origin[0],
+        lon_deg: origin[1],
+        alt_m: origin[2],
+    });
+    f.to_enu(GeoPoint {
+        lat_deg: p[0],
+        lon_deg: p[1],
+        alt_m: p[2],
+    })
+}
+
+/// How good the simulated GPS is. [`GpsQuality::default`] is an ordinary phone under open sky.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct GpsQuality {
+    /// 1-sigma per axis of the correlated horizontal error, m; `None`: drawn from the seed
+    /// (1.2-3.0 m). The vertical error is 1.6 times it.
+    pub sigma_m: Option<f64>,
+    /// Time constant of the correlated error, s (1-600).
+    pub tau_s: f64,
+    /// Fraction of fixes that are outliers, 0-0.5.
+    pub outlier_rate: f64,
+    /// 1-sigma of the extra offset after an outage (re-acquisition jump), m.
+    pub reacquire_jump_m: f64,
+    /// Fixes wander while the walker stands still.
+    pub stationary_wander: bool,
+    /// Urban-canyon bias magnitude, m (0 = open sky).
+    pub urban_canyon_m: f64,
+    /// Outage windows `[start, end]`, s, in addition to the random ones.
+    pub outages_s: Vec<[f64; 2]>,
+    /// Duty cycle `[on_s, off_s]`: GPS for `on_s`, then none for `off_s`, repeating from t = 0.
+    pub duty_s: Option<[f64; 2]>,
+}
+
+impl Default for GpsQuality {
+    fn default() -> Self {
+        Self {
+            sigma_m: None,
+            tau_s: 30.0,
+            outlier_rate: 0.01,
+            reacquire_jump_m: 3.0,
+            stationary_wander: true,
+            urban_canyon_m: 0.0,
+            outages_s: Vec::new(),
+            duty_s: None,
+        }
+    }
+}
+
+impl GpsQuality {
+    /// Checks the ranges; `Err((field, value, expected))`.
+    pub(crate) fn check(&self) -> Result<(), (&'static str, f64, &'static str)> {
+        let within = |field, v: f64, lo: f64, hi: f64, exp| {
+            if v.is_finite() && v >= lo && v <= hi {
+                Ok(())
+            } else {
+                Err((field, v, exp))
+            }
+        };
+        if let Some(s) = self.sigma_m {
+            within("gps sigma_m", s, 0.0, 100.0, "0 <= sigma_m <= 100")?;
+        }
+        within("gps tau_s", self.tau_s, 1.0, 600.0, "1 <= tau_s <= 600")?;
+        within(
+            "gps outlier_rate",
+            self.outlier_rate,
+            0.0,
+            0.5,
+            "0 <= outlier_rate <= 0.5",
+        )?;
+        within(
+            "gps reacquire_jump_m",
+            self.reacquire_jump_m,
+            0.0,
+            200.0,
+            "0 <= reacquire_jump_m <= 200",
+        )?;
+        within(
+            "gps urban_canyon_m",
+            self.urban_canyon_m,
+            0.0,
+            200.0,
+            "0 <= urban_canyon_m <= 200",
+        )?;
+        for o in &self.outages_s {
+            within("gps outage start_s", o[0], 0.0, 1e6, "0 <= start <= end")?;
+            within("gps outage end_s", o[1], o[0], 1e6, "start <= end")?;
+        }
+        if let Some([on, off]) = self.duty_s {
+            within("gps duty on_s", on, 1.0, 1e6, "on_s >= 1")?;
+            within("gps duty off_s", off, 0.0, 1e6, "off_s >= 0")?;
+        }
+        Ok(())
+    }
+
+    fn duty_off(&self, t: f64) -> bool {
+        match self.duty_s {
+            Some([on, off]) if off > 0.0 => (t % (on + off)) >= on,
+            _ => false,
+        }
+    }
 }
 
 /// What the GPS model drew, for the truth record.
 #[derive(Clone, Debug, Default)]
 pub(crate) struct GpsRun {
     pub fixes: Vec<GpsFix>,
-    /// Outages `[start, end]`, s.
+    /// Outages `[start, end]`, s (random and explicit; not the duty cycle's).
     pub outages_s: Vec<[f64; 2]>,
     /// Times of the fixes made outliers, s.
     pub outlier_t_s: Vec<f64>,
+    /// The drawn sigma of the correlated error, m.
+    pub sigma_m: f64,
 }
 
 /// Generates 1 Hz fixes over `[0, end_s]` from `truth_enu(t)`.
@@ -90,14 +165,15 @@ pub(crate) fn simulate_gps(
     rng: &mut ChaCha20Rng,
     origin: [f64; 3],
     end_s: f64,
-    outages: bool,
+    random_outages: bool,
+    q: &GpsQuality,
     truth_enu: impl Fn(f64) -> [f64; 3],
 ) -> GpsRun {
-    const TAU_S: f64 = 30.0;
-    let sigma_h = rng.random_range(1.2..3.0); // per axis, m
+    let drawn_sigma = rng.random_range(1.2..3.0);
+    let sigma_h = q.sigma_m.unwrap_or(drawn_sigma); // per axis, m
     let sigma_v = 1.6 * sigma_h;
-    let mut outages_s = Vec::new();
-    if outages && end_s > 60.0 {
+    let mut outages_s = q.outages_s.clone();
+    if random_outages && end_s > 60.0 {
         // One outage per ~4 minutes, at least one, each 15-60 s, not in the first 30 s.
         let count = ((end_s / 240.0).round() as usize).max(1);
         for k in 0..count {
@@ -107,8 +183,10 @@ pub(crate) fn simulate_gps(
             outages_s.push([start, start + len]);
         }
     }
+    outages_s.sort_by(|a, b| a[0].total_cmp(&b[0]));
     let mut run = GpsRun {
         outages_s,
+        sigma_m: sigma_h,
         ..GpsRun::default()
     };
     let phase = rng.random_range(0.0..1.0);
@@ -117,28 +195,78 @@ pub(crate) fn simulate_gps(
         sigma_h * normal(rng),
         sigma_v * normal(rng),
     ];
-    let a = (-1.0 / TAU_S).exp();
+    let a = (-1.0 / q.tau_s).exp();
     let b = (1.0 - a * a).sqrt();
+    let mut jump = [0.0f64; 2];
+    let mut wander = [0.0f64; 2];
+    let mut canyon = [0.0f64; 2];
+    let mut canyon_until = 0.0;
+    let mut last_fix_t = f64::NEG_INFINITY;
+    let mut prev_pos = truth_enu(phase);
+    let mut still_s = 0.0;
     let mut t = phase;
     while t <= end_s {
         for (e, s) in err.iter_mut().zip([sigma_h, sigma_h, sigma_v]) {
             *e = a * *e + b * s * normal(rng);
+        }
+        for j in &mut jump {
+            *j *= a;
+        }
+        let p = truth_enu(t);
+        let moved = (p[0] - prev_pos[0]).hypot(p[1] - prev_pos[1]);
+        prev_pos = p;
+        still_s = if moved < 0.1 { still_s + 1.0 } else { 0.0 };
+        if q.stationary_wander {
+            if still_s > 3.0 {
+                let (aw, sw) = ((-1.0f64 / 120.0).exp(), 2.0 * sigma_h);
+                let bw = (1.0 - aw * aw).sqrt();
+                for w in &mut wander {
+                    *w = aw * *w + bw * sw * normal(rng);
+                }
+            } else {
+                let aw = (-1.0f64 / 5.0).exp();
+                for w in &mut wander {
+                    *w *= aw;
+                }
+            }
+        }
+        if q.urban_canyon_m > 0.0 && t >= canyon_until {
+            let az = rng.random_range(0.0..std::f64::consts::TAU);
+            let m = q.urban_canyon_m * rng.random_range(0.5..1.0);
+            canyon = [m * az.cos(), m * az.sin()];
+            canyon_until = t + rng.random_range(60.0..200.0);
         }
         let near_outage = run
             .outages_s
             .iter()
             .map(|o| (o[0] - t).max(t - o[1]))
             .fold(f64::INFINITY, f64::min);
-        let in_outage = near_outage < 0.0;
+        let in_outage = near_outage < 0.0 || q.duty_off(t);
         // Accuracy degrades close to an outage (the receiver loses satellites).
         let degrade = if near_outage < 10.0 {
             1.0 + (10.0 - near_outage.max(0.0)) / 5.0
         } else {
             1.0
         };
-        let outlier = rng.random_bool(0.01);
+        let outlier = q.outlier_rate > 0.0 && rng.random_bool(q.outlier_rate);
         if !in_outage {
-            let mut d = [err[0] * degrade, err[1] * degrade, err[2] * degrade];
+            if t - last_fix_t > 10.0 && last_fix_t.is_finite() {
+                // Re-acquisition: a fresh correlated error and a jump that fades.
+                for (e, s) in err.iter_mut().zip([sigma_h, sigma_h, sigma_v]) {
+                    *e = s * normal(rng);
+                }
+                jump = [
+                    q.reacquire_jump_m * normal(rng),
+                    q.reacquire_jump_m * normal(rng),
+                ];
+            }
+            last_fix_t = t;
+            let white = 0.1 * sigma_h;
+            let mut d = [
+                err[0] * degrade + jump[0] + wander[0] + canyon[0] + white * normal(rng),
+                err[1] * degrade + jump[1] + wander[1] + canyon[1] + white * normal(rng),
+                err[2] * degrade,
+            ];
             if outlier {
                 let r = rng.random_range(15.0..50.0);
                 let az = rng.random_range(0.0..std::f64::consts::TAU);
@@ -146,11 +274,10 @@ pub(crate) fn simulate_gps(
                 d[1] += r * az.sin();
                 run.outlier_t_s.push(t);
             }
-            let p = truth_enu(t);
             let llh = enu_to_geodetic(origin, [p[0] + d[0], p[1] + d[1], p[2] + d[2]]);
-            // Reported 1-sigma horizontal accuracy: the radial error scale, itself uncertain.
-            let h_acc_m =
-                sigma_h * std::f64::consts::SQRT_2 * degrade * rng.random_range(0.8..1.25);
+            // Reported horizontal accuracy (68 % radius, as Android's getAccuracy()): the radial
+            // error scale of the correlated error, itself uncertain; urban-canyon bias unknown.
+            let h_acc_m = (sigma_h * 1.51 * degrade * rng.random_range(0.8..1.25)).max(0.5);
             run.fixes.push(GpsFix {
                 t_s: t,
                 lat_deg: llh[0],
@@ -167,6 +294,7 @@ pub(crate) fn simulate_gps(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use rand::SeedableRng;
 
     #[test]
     fn enu_round_trip_is_millimetre_exact() {
@@ -182,8 +310,70 @@ mod tests {
                 assert!((back[i] - enu[i]).abs() < 1e-3, "{origin:?} {back:?}");
             }
         }
-        // 1 degree of latitude is about 111 km.
-        let d = geodetic_to_enu([45.0, 0.0, 0.0], [46.0, 0.0, 0.0]);
-        assert!((d[1] - 111_141.0).abs() < 200.0, "{d:?}");
+    }
+
+    fn errors_of(q: &GpsQuality, seed: u64, speed_mps: f64) -> (Vec<[f64; 2]>, GpsRun) {
+        let origin = [41.0, -8.0, 100.0];
+        let mut rng = ChaCha20Rng::seed_from_u64(seed);
+        let run = simulate_gps(&mut rng, origin, 3600.0, false, q, |t| {
+            [speed_mps * t, 0.0, 0.0]
+        });
+        let errs = run
+            .fixes
+            .iter()
+            .map(|f| {
+                let p = geodetic_to_enu(origin, [f.lat_deg, f.lon_deg, f.alt_m]);
+                [p[0] - speed_mps * f.t_s, p[1]]
+            })
+            .collect();
+        (errs, run)
+    }
+
+    #[test]
+    fn correlated_error_has_the_configured_sigma_and_memory() {
+        let q = GpsQuality {
+            sigma_m: Some(3.0),
+            outlier_rate: 0.0,
+            ..GpsQuality::default()
+        };
+        let (e, _) = errors_of(&q, 3, 1.3);
+        let n = e.len() as f64;
+        let rms = (e.iter().map(|d| d[0] * d[0]).sum::<f64>() / n).sqrt();
+        assert!((rms - 3.0).abs() < 1.0, "rms {rms}");
+        // Lag-1 autocorrelation close to exp(-1/30): not white.
+        let c1: f64 = e.windows(2).map(|w| w[0][0] * w[1][0]).sum::<f64>() / n;
+        let c0: f64 = e.iter().map(|d| d[0] * d[0]).sum::<f64>() / n;
+        assert!(c1 / c0 > 0.9, "lag-1 correlation {}", c1 / c0);
+    }
+
+    #[test]
+    fn outlier_rate_and_duty_cycle_are_honoured() {
+        let q = GpsQuality {
+            sigma_m: Some(2.0),
+            outlier_rate: 0.3,
+            duty_s: Some([300.0, 600.0]),
+            ..GpsQuality::default()
+        };
+        let (_, run) = errors_of(&q, 4, 1.3);
+        let frac = run.outlier_t_s.len() as f64 / run.fixes.len() as f64;
+        assert!((frac - 0.3).abs() < 0.05, "outliers {frac}");
+        // 4 cycles of 15 min, 5 min on each: about 1200 fixes.
+        assert!((1150..=1250).contains(&run.fixes.len()), "{}", run.fixes.len());
+        assert!(run.fixes.iter().all(|f| f.t_s % 900.0 < 300.0));
+    }
+
+    #[test]
+    fn standing_walker_fixes_wander() {
+        let q = GpsQuality {
+            sigma_m: Some(1.0),
+            outlier_rate: 0.0,
+            ..GpsQuality::default()
+        };
+        let (e_still, _) = errors_of(&q, 5, 0.0);
+        let (e_walk, _) = errors_of(&q, 5, 1.3);
+        let rms = |e: &[[f64; 2]]| {
+            (e.iter().map(|d| d[0] * d[0] + d[1] * d[1]).sum::<f64>() / e.len() as f64).sqrt()
+        };
+        assert!(rms(&e_still) > 1.5 * rms(&e_walk), "{} vs {}", rms(&e_still), rms(&e_walk));
     }
 }

@@ -239,6 +239,16 @@ pub struct WalkSpec {
     /// Multiplier of the heel-strike impact transients (1 = typical for the gait: ~2-4 g
     /// walking, ~8 g running; 0 = none). Only with `sensor_errors`.
     pub impact_scale: f64,
+    /// Seed of the shoe module's persistent errors (scale factors, misalignment, 60 % of the
+    /// gyroscope bias) and of the way it sits on this user's shoe (mounting, with +-2 degrees
+    /// of walk-to-walk jitter): the same module seed on several walk seeds is the same module
+    /// and user on several walks, which is what a learned profile can learn. `None`: every
+    /// error comes from the walk seed (a new module each walk).
+    #[serde(default)]
+    pub module_seed: Option<u64>,
+    /// The GPS's quality (sigma, correlation, outliers, outages, urban canyon).
+    #[serde(default)]
+    pub gps_quality: gps::GpsQuality,
 }
 
 impl WalkSpec {
@@ -260,6 +270,8 @@ impl WalkSpec {
             gps_outages: scenario == Scenario::Outdoor,
             force_sensors: true,
             impact_scale: 1.0,
+            module_seed: None,
+            gps_quality: gps::GpsQuality::default(),
         }
     }
 
@@ -311,6 +323,13 @@ impl WalkSpec {
             10.0,
             "0 <= impact_scale <= 10",
         )?;
+        if let Err((field, got, expected)) = self.gps_quality.check() {
+            return Err(SimError::InvalidSpec {
+                field,
+                got,
+                expected,
+            });
+        }
         if let Some([r, p, y]) = self.mounting_rpy_deg {
             check("mounting roll_deg", r, -180.0, 180.0, "-180 <= roll <= 180")?;
             check("mounting pitch_deg", p, -90.0, 90.0, "-90 <= pitch <= 90")?;
@@ -369,6 +388,10 @@ pub struct Truth {
     pub gps_outages_s: Vec<[f64; 2]>,
     /// Times of GPS fixes that are outliers, s.
     pub gps_outlier_t_s: Vec<f64>,
+    /// 1-sigma per axis of the GPS's correlated error, m (0 without GPS).
+    pub gps_sigma_m: f64,
+    /// The module seed (`None`: errors from the walk seed).
+    pub module_seed: Option<u64>,
 }
 
 impl Truth {
@@ -458,6 +481,10 @@ mod stream {
     pub const DEVICE: u64 = 10;
     pub const DEVICE_CLOCK: u64 = 11;
     pub const GPS_ORIGIN: u64 = 12;
+    /// Drawn from the module seed.
+    pub const MODULE: u64 = 13;
+    pub const MODULE_MOUNTING: u64 = 14;
+    pub const MOUNTING_JITTER: u64 = 15;
 }
 
 fn normal(rng: &mut ChaCha20Rng) -> f64 {
@@ -490,12 +517,21 @@ pub fn simulate(spec: &WalkSpec) -> Result<SimWalk, SimError> {
     }
 
     let mounting_rpy_deg = spec.mounting_rpy_deg.unwrap_or_else(|| {
-        let mut r = rng_stream(spec.seed, stream::MOUNTING);
-        [
-            r.random_range(-10.0..10.0),
-            r.random_range(-20.0..20.0),
-            r.random_range(-30.0..30.0),
-        ]
+        let draw = |mut r: ChaCha20Rng| -> [f64; 3] {
+            [
+                r.random_range(-10.0..10.0),
+                r.random_range(-20.0..20.0),
+                r.random_range(-30.0..30.0),
+            ]
+        };
+        match spec.module_seed {
+            None => draw(rng_stream(spec.seed, stream::MOUNTING)),
+            Some(m) => {
+                let base = draw(rng_stream(m, stream::MODULE_MOUNTING));
+                let mut j = rng_stream(spec.seed, stream::MOUNTING_JITTER);
+                base.map(|b| b + 2.0 * j.random_range(-1.0..1.0))
+            }
+        }
     });
     let mount = mounting_rpy_deg.map(f64::to_radians);
 
@@ -524,7 +560,14 @@ pub fn simulate(spec: &WalkSpec) -> Result<SimWalk, SimError> {
     };
 
     let mut sensor_params_rng = rng_stream(spec.seed, stream::SENSOR_PARAMS);
-    let errors = SensorErrors::draw(&mut sensor_params_rng, spec.rate_hz);
+    let errors = match spec.module_seed {
+        None => SensorErrors::draw(&mut sensor_params_rng, spec.rate_hz),
+        Some(m) => SensorErrors::draw_for_module(
+            &mut rng_stream(m, stream::MODULE),
+            &mut sensor_params_rng,
+            spec.rate_hz,
+        ),
+    };
     let fsr = [
         ForceSensor::draw(&mut sensor_params_rng, adc_bits, spec.sensor_errors),
         ForceSensor::draw(&mut sensor_params_rng, adc_bits, spec.sensor_errors),
@@ -642,6 +685,7 @@ pub fn simulate(spec: &WalkSpec) -> Result<SimWalk, SimError> {
             gps_origin,
             motion.end_s,
             spec.gps_outages,
+            &spec.gps_quality,
             |t| motion.eval(t).pos,
         )
     } else {
@@ -814,5 +858,7 @@ fn build_truth(
         force_sensors: spec.force_sensors.then_some(fsr),
         gps_outages_s: gps_run.outages_s.clone(),
         gps_outlier_t_s: gps_run.outlier_t_s.clone(),
+        gps_sigma_m: gps_run.sigma_m,
+        module_seed: spec.module_seed,
     }
 }

@@ -91,6 +91,34 @@ impl SensorErrors {
     }
 }
 
+impl SensorErrors {
+    /// Draws the errors of a walk on a module whose persistent errors come from `module_rng`
+    /// (the same module seed gives the same module on every walk): accelerometer and gyroscope
+    /// scale factors, gyroscope misalignment and 60 % of the gyroscope bias (the part that
+    /// repeats from one power-up to the next). `walk_rng` draws the rest: accelerometer bias
+    /// (temperature), the turn-on part of the gyroscope bias, the bias walk.
+    pub(crate) fn draw_for_module(
+        module_rng: &mut ChaCha20Rng,
+        walk_rng: &mut ChaCha20Rng,
+        rate_hz: f64,
+    ) -> Self {
+        let module = Self::draw(module_rng, rate_hz);
+        let walk = Self::draw(walk_rng, rate_hz);
+        let gyro_bias_rad_s =
+            std::array::from_fn(|i| 0.6 * module.gyro_bias_rad_s[i] + 0.4 * walk.gyro_bias_rad_s[i]);
+        Self {
+            accel_bias_mps2: walk.accel_bias_mps2,
+            accel_scale_error: module.accel_scale_error,
+            accel_noise_mps2: walk.accel_noise_mps2,
+            gyro_bias_rad_s,
+            gyro_bias_walk_rad_s_per_sqrt_s: walk.gyro_bias_walk_rad_s_per_sqrt_s,
+            gyro_scale_error: module.gyro_scale_error,
+            gyro_misalignment: module.gyro_misalignment,
+            gyro_noise_rad_s: walk.gyro_noise_rad_s,
+        }
+    }
+}
+
 /// The running state of the error models (noise streams, bias walk).
 pub(crate) struct SensorState {
     errors: SensorErrors,

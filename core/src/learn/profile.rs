@@ -1,0 +1,595 @@
+//! What a user and shoe module teach across trips: a versioned JSON profile.
+//!
+//! Every value carries its 1-sigma, the walks and metres behind it. A walk's estimate `(v,
+//! sigma_w)` updates a value `(p, sigma_p)` recursively with forgetting (shoes and gait change):
+//! `var = sigma_p^2 / lambda`, `K = var / (var + sigma_w^2)`, `p += K (v - p)`,
+//! `sigma_p^2 = (1 - K) var`, with `lambda` = [`Profile::forgetting`] and a floor
+//! ([`LearnedValue::update`]). Only walks with enough good GPS teach ([`Profile::learn`]).
+
+use std::collections::BTreeMap;
+
+use serde::{Deserialize, Serialize};
+
+use super::fusion::{Estimate, FusionResult, Priors, StepSample};
+
+/// The profile format this build writes.
+pub const PROFILE_VERSION: u32 = 1;
+/// Good-GPS metres a walk needs to teach.
+pub const MIN_TEACHING_DISTANCE_M: f64 = 150.0;
+
+/// Cadence bands (body steps per second) with their own distance scale.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize, PartialOrd, Ord)]
+#[serde(rename_all = "lowercase")]
+pub enum CadenceBand {
+    /// Below 1.65 steps/s.
+    Slow,
+    /// 1.65-1.95 steps/s.
+    Normal,
+    /// 1.95-2.4 steps/s.
+    Fast,
+    /// Above 2.4 steps/s (running).
+    Run,
+}
+
+impl CadenceBand {
+    /// All bands, slowest first.
+    pub const ALL: [CadenceBand; 4] = [
+        CadenceBand::Slow,
+        CadenceBand::Normal,
+        CadenceBand::Fast,
+        CadenceBand::Run,
+    ];
+
+    /// The band of a cadence, body steps/s.
+    pub fn of(cadence_steps_per_s: f64) -> CadenceBand {
+        match cadence_steps_per_s {
+            c if c < 1.65 => CadenceBand::Slow,
+            c if c < 1.95 => CadenceBand::Normal,
+            c if c < 2.4 => CadenceBand::Fast,
+            _ => CadenceBand::Run,
+        }
+    }
+
+    /// Position in [`CadenceBand::ALL`].
+    pub fn index(self) -> usize {
+        self as usize
+    }
+
+    /// Lowercase name.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            CadenceBand::Slow => "slow",
+            CadenceBand::Normal => "normal",
+            CadenceBand::Fast => "fast",
+            CadenceBand::Run => "run",
+        }
+    }
+}
+
+/// One learned value.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LearnedValue {
+    /// The value.
+    pub value: f64,
+    /// 1-sigma.
+    pub sigma: f64,
+    /// Walks behind it.
+    pub walks: u32,
+    /// Metres (with good GPS, or measured) behind it.
+    pub metres: f64,
+}
+
+impl LearnedValue {
+    /// Nothing learned yet: `value` with the default `sigma`.
+    pub fn unknown(value: f64, sigma: f64) -> Self {
+        Self {
+            value,
+            sigma,
+            walks: 0,
+            metres: 0.0,
+        }
+    }
+
+    /// Folds in one walk's estimate (see the module docs). `floor`: the smallest sigma kept.
+    pub fn update(&mut self, walk: Estimate, metres: f64, forgetting: f64, floor: f64) {
+        if !(walk.value.is_finite() && walk.sigma.is_finite() && walk.sigma > 0.0) {
+            return;
+        }
+        let sw2 = walk.sigma.max(floor).powi(2);
+        if self.walks == 0 {
+            self.value = walk.value;
+            self.sigma = sw2.sqrt();
+        } else {
+            let var = self.sigma.powi(2) / forgetting;
+            let k = var / (var + sw2);
+            self.value += k * (walk.value - self.value);
+            self.sigma = ((1.0 - k) * var).sqrt().max(floor);
+        }
+        self.walks += 1;
+        self.metres += metres;
+    }
+
+    /// As a prior for the filter: the value, its sigma widened by one walk of forgetting.
+    pub fn as_prior(&self, forgetting: f64) -> Estimate {
+        Estimate {
+            value: self.value,
+            sigma: self.sigma / forgetting.sqrt(),
+        }
+    }
+}
+
+/// Step length = `a + b x cadence` (body steps/s), fitted by recursive least squares with
+/// forgetting in information form (`info` = inverse covariance of (a, b), `info_vec` = info x
+/// (a, b)), starting from a weak prior.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StepModel {
+    /// Intercept, m.
+    pub a_m: f64,
+    /// Slope, m per (step/s).
+    pub b_m_s: f64,
+    /// 1-sigma of a, m.
+    pub sigma_a_m: f64,
+    /// 1-sigma of b.
+    pub sigma_b_m_s: f64,
+    /// Information matrix of (a, b), row-major.
+    pub info: [[f64; 2]; 2],
+    /// Information vector.
+    pub info_vec: [f64; 2],
+    /// Walks behind it.
+    pub walks: u32,
+    /// Metres behind it.
+    pub metres: f64,
+}
+
+impl Default for StepModel {
+    fn default() -> Self {
+        // Prior: a = -0.1 +- 0.3 m, b = 0.45 +- 0.15 (step length ~ 0.41 H x cadence-ish for
+        // a 1.75 m walker); weak enough for one walk to move it.
+        let (a, sa, b, sb) = (-0.1, 0.3, 0.45, 0.15);
+        let info = [[1.0 / (sa * sa), 0.0], [0.0, 1.0 / (sb * sb)]];
+        let mut m = Self {
+            a_m: a,
+            b_m_s: b,
+            sigma_a_m: sa,
+            sigma_b_m_s: sb,
+            info,
+            info_vec: [a * info[0][0], b * info[1][1]],
+            walks: 0,
+            metres: 0.0,
+        };
+        m.solve();
+        m
+    }
+}
+
+impl StepModel {
+    fn solve(&mut self) {
+        let [[a, b], [c, d]] = self.info;
+        let det = a * d - b * c;
+        if det.abs() < 1e-18 || !det.is_finite() {
+            return;
+        }
+        let inv = [[d / det, -b / det], [-c / det, a / det]];
+        self.a_m = inv[0][0] * self.info_vec[0] + inv[0][1] * self.info_vec[1];
+        self.b_m_s = inv[1][0] * self.info_vec[0] + inv[1][1] * self.info_vec[1];
+        self.sigma_a_m = inv[0][0].max(0.0).sqrt();
+        self.sigma_b_m_s = inv[1][1].max(0.0).sqrt();
+    }
+
+    /// Folds in one walk's steps. Each walk counts as at most 20 independent steps of 3 cm
+    /// (its steps are strongly correlated through the scale), so one walk cannot freeze it.
+    pub fn update(&mut self, samples: &[StepSample], metres: f64, forgetting: f64) {
+        let good: Vec<&StepSample> = samples
+            .iter()
+            .filter(|s| {
+                s.cadence_steps_per_s.is_finite()
+                    && s.step_length_m.is_finite()
+                    && (0.5..4.0).contains(&s.cadence_steps_per_s)
+                    && (0.1..2.0).contains(&s.step_length_m)
+            })
+            .collect();
+        if good.is_empty() {
+            return;
+        }
+        let w = 20.0 / good.len().max(20) as f64 / 0.03f64.powi(2);
+        for row in &mut self.info {
+            for v in row {
+                *v *= forgetting;
+            }
+        }
+        for v in &mut self.info_vec {
+            *v *= forgetting;
+        }
+        for s in good {
+            let c = s.cadence_steps_per_s;
+            self.info[0][0] += w;
+            self.info[0][1] += w * c;
+            self.info[1][0] += w * c;
+            self.info[1][1] += w * c * c;
+            self.info_vec[0] += w * s.step_length_m;
+            self.info_vec[1] += w * c * s.step_length_m;
+        }
+        self.walks += 1;
+        self.metres += metres;
+        self.solve();
+    }
+
+    /// Step length at a cadence, m.
+    pub fn step_length_m(&self, cadence_steps_per_s: f64) -> f64 {
+        (self.a_m + self.b_m_s * cadence_steps_per_s).max(0.0)
+    }
+}
+
+/// A learned profile of one user with one shoe module.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Profile {
+    /// Format version ([`PROFILE_VERSION`]).
+    pub version: u32,
+    /// Distance scale correction per cadence band (true = (1 + s) x INS).
+    pub scale_by_band: BTreeMap<CadenceBand, LearnedValue>,
+    /// Heading drift rate, rad/s.
+    pub drift_rad_s: LearnedValue,
+    /// Heading error per radian turned.
+    pub turn_gain: LearnedValue,
+    /// Step-length model for the `steps-*` methods and for bridging link gaps.
+    pub step_model: StepModel,
+    /// Forgetting factor per walk (0 < lambda <= 1; 1 = never forget).
+    pub forgetting: f64,
+    /// Walks that taught it.
+    pub walks: u32,
+    /// Metres that taught it.
+    pub metres: f64,
+    /// GPS-aided walks that were offered but did not teach (not enough good GPS).
+    pub walks_refused: u32,
+}
+
+impl Default for Profile {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+/// Why a profile could not be read.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum ProfileError {
+    /// Not JSON, or not a profile.
+    #[error("profile is not valid: {reason}")]
+    Corrupt {
+        /// The parser's complaint.
+        reason: String,
+    },
+    /// Written by a newer build.
+    #[error("profile version {got} is newer than this build's {expected}")]
+    Version {
+        /// Version found.
+        got: u32,
+        /// [`PROFILE_VERSION`].
+        expected: u32,
+    },
+}
+
+/// What [`Profile::learn`] did with a walk.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", tag = "outcome")]
+pub enum LearnOutcome {
+    /// The walk taught the profile.
+    Learned,
+    /// Not enough good GPS.
+    NotEnoughGps {
+        /// Good-GPS metres in the walk.
+        gps_distance_m: f64,
+        /// Needed.
+        needed_m: f64,
+    },
+}
+
+impl Profile {
+    /// A profile that knows nothing (the filter's default priors).
+    pub fn new() -> Self {
+        let p = Priors::default();
+        Self {
+            version: PROFILE_VERSION,
+            scale_by_band: BTreeMap::new(),
+            drift_rad_s: LearnedValue::unknown(0.0, p.drift_rad_s.sigma),
+            turn_gain: LearnedValue::unknown(0.0, p.turn_gain.sigma),
+            step_model: StepModel::default(),
+            forgetting: 0.85,
+            walks: 0,
+            metres: 0.0,
+            walks_refused: 0,
+        }
+    }
+
+    /// True when nothing was learned yet.
+    pub fn is_empty(&self) -> bool {
+        self.walks == 0
+    }
+
+    /// The filter's priors from this profile. A band never walked takes the nearest learned
+    /// band's scale with 1 % more sigma (gaits differ), or the default.
+    pub fn priors(&self) -> Priors {
+        let mut p = Priors::default();
+        if self.is_empty() {
+            return p;
+        }
+        for band in CadenceBand::ALL {
+            let own = self.scale_by_band.get(&band);
+            let est = match own {
+                Some(v) if v.walks > 0 => Some(v.as_prior(self.forgetting)),
+                _ => self
+                    .scale_by_band
+                    .iter()
+                    .filter(|(_, v)| v.walks > 0)
+                    .min_by_key(|(b, _)| (b.index() as i32 - band.index() as i32).abs())
+                    .map(|(_, v)| {
+                        let e = v.as_prior(self.forgetting);
+                        Estimate {
+                            value: e.value,
+                            sigma: (e.sigma.powi(2) + 0.01f64.powi(2)).sqrt(),
+                        }
+                    }),
+            };
+            if let Some(e) = est {
+                p.scale_by_band[band.index()] = e;
+            }
+        }
+        if self.drift_rad_s.walks > 0 {
+            p.drift_rad_s = self.drift_rad_s.as_prior(self.forgetting);
+        }
+        if self.turn_gain.walks > 0 {
+            p.turn_gain = self.turn_gain.as_prior(self.forgetting);
+        }
+        p.from_profile = true;
+        p
+    }
+
+    /// Teaches the profile one GPS-aided walk (the filter run with [`Priors::default`], so
+    /// that the walk's estimate is independent of the profile). Walks with less than
+    /// [`MIN_TEACHING_DISTANCE_M`] of good GPS do not teach.
+    pub fn learn(&mut self, walk: &FusionResult) -> LearnOutcome {
+        if walk.gps_distance_m < MIN_TEACHING_DISTANCE_M || walk.frame.is_none() {
+            self.walks_refused += 1;
+            return LearnOutcome::NotEnoughGps {
+                gps_distance_m: walk.gps_distance_m,
+                needed_m: MIN_TEACHING_DISTANCE_M,
+            };
+        }
+        let m = walk.gps_distance_m;
+        let e = &walk.estimate;
+        let lambda = self.forgetting;
+        self.scale_by_band
+            .entry(e.band)
+            .or_insert_with(|| LearnedValue::unknown(0.0, 0.03))
+            .update(e.scale, m, lambda, 5e-4);
+        self.drift_rad_s.update(e.drift_rad_s, m, lambda, 1e-6);
+        self.turn_gain.update(e.turn_gain, m, lambda, 5e-4);
+        self.step_model.update(&walk.step_samples, m, lambda);
+        self.walks += 1;
+        self.metres += m;
+        LearnOutcome::Learned
+    }
+
+    /// Teaches the profile a walk of known length without GPS: the distance scale of its
+    /// cadence band and the step model.
+    pub fn learn_known_distance(&mut self, r: &super::calibration::KnownDistanceResult) {
+        let lambda = self.forgetting;
+        self.scale_by_band
+            .entry(r.band)
+            .or_insert_with(|| LearnedValue::unknown(0.0, 0.03))
+            .update(r.scale, r.true_distance_m, lambda, 5e-4);
+        self.step_model
+            .update(&[r.step], r.true_distance_m, lambda);
+        self.walks += 1;
+        self.metres += r.true_distance_m;
+    }
+
+    /// Reads a profile; checks the version and the numbers.
+    pub fn from_json(s: &str) -> Result<Self, ProfileError> {
+        let v: serde_json::Value =
+            serde_json::from_str(s).map_err(|e| ProfileError::Corrupt {
+                reason: e.to_string(),
+            })?;
+        let version = v.get("version").and_then(|x| x.as_u64()).unwrap_or(0) as u32;
+        if version > PROFILE_VERSION {
+            return Err(ProfileError::Version {
+                got: version,
+                expected: PROFILE_VERSION,
+            });
+        }
+        let p: Profile = serde_json::from_value(v).map_err(|e| ProfileError::Corrupt {
+            reason: e.to_string(),
+        })?;
+        p.check()?;
+        Ok(p)
+    }
+
+    fn check(&self) -> Result<(), ProfileError> {
+        let bad = |what: &str| {
+            Err(ProfileError::Corrupt {
+                reason: format!("{what} is not a usable number"),
+            })
+        };
+        let ok = |v: &LearnedValue| {
+            v.value.is_finite() && v.sigma.is_finite() && v.sigma >= 0.0 && v.metres >= 0.0
+        };
+        if !(self.forgetting > 0.0 && self.forgetting <= 1.0) {
+            return bad("forgetting");
+        }
+        if !ok(&self.drift_rad_s) {
+            return bad("drift_rad_s");
+        }
+        if !ok(&self.turn_gain) {
+            return bad("turn_gain");
+        }
+        if self.scale_by_band.values().any(|v| !ok(v) || v.value <= -0.5) {
+            return bad("scale_by_band");
+        }
+        let s = &self.step_model;
+        if ![s.a_m, s.b_m_s, s.sigma_a_m, s.sigma_b_m_s]
+            .iter()
+            .all(|v| v.is_finite())
+        {
+            return bad("step_model");
+        }
+        Ok(())
+    }
+
+    /// The profile as JSON.
+    pub fn to_json(&self) -> String {
+        serde_json::to_string_pretty(self).unwrap_or_else(|_| String::from("{}"))
+    }
+}
+
+/// What `users.model_json` holds: a profile per shoe module of the user.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct UserModel {
+    /// Format version ([`PROFILE_VERSION`]).
+    pub version: u32,
+    /// Profiles by module id (16 hex digits, or "default" when the module is not known).
+    pub profiles: BTreeMap<String, Profile>,
+}
+
+impl UserModel {
+    /// The key of recordings whose module is not known.
+    pub const DEFAULT_MODULE: &'static str = "default";
+
+    /// Empty.
+    pub fn new() -> Self {
+        Self {
+            version: PROFILE_VERSION,
+            profiles: BTreeMap::new(),
+        }
+    }
+
+    /// Reads `users.model_json` (version and every profile checked).
+    pub fn from_json(s: &str) -> Result<Self, ProfileError> {
+        let v: serde_json::Value =
+            serde_json::from_str(s).map_err(|e| ProfileError::Corrupt {
+                reason: e.to_string(),
+            })?;
+        let version = v.get("version").and_then(|x| x.as_u64()).unwrap_or(0) as u32;
+        if version > PROFILE_VERSION {
+            return Err(ProfileError::Version {
+                got: version,
+                expected: PROFILE_VERSION,
+            });
+        }
+        let m: UserModel = serde_json::from_value(v).map_err(|e| ProfileError::Corrupt {
+            reason: e.to_string(),
+        })?;
+        for p in m.profiles.values() {
+            p.check()?;
+        }
+        Ok(m)
+    }
+
+    /// As JSON.
+    pub fn to_json(&self) -> String {
+        serde_json::to_string_pretty(self).unwrap_or_else(|_| String::from("{}"))
+    }
+
+    /// The profile of a module (empty if none yet).
+    pub fn profile(&self, module: &str) -> Profile {
+        self.profiles.get(module).cloned().unwrap_or_default()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn recursive_update_converges_and_forgets() {
+        let mut v = LearnedValue::unknown(0.0, 0.03);
+        for _ in 0..10 {
+            v.update(
+                Estimate {
+                    value: 0.02,
+                    sigma: 0.005,
+                },
+                500.0,
+                0.85,
+                5e-4,
+            );
+        }
+        assert!((v.value - 0.02).abs() < 1e-9);
+        assert!(v.sigma < 0.005 && v.sigma >= 5e-4, "{}", v.sigma);
+        assert_eq!(v.walks, 10);
+        assert_eq!(v.metres, 5000.0);
+        // The module changes: a few walks move the value most of the way (forgetting).
+        for _ in 0..4 {
+            v.update(
+                Estimate {
+                    value: 0.04,
+                    sigma: 0.005,
+                },
+                500.0,
+                0.85,
+                5e-4,
+            );
+        }
+        assert!(v.value > 0.03, "{}", v.value);
+        // Garbage estimates are ignored.
+        let before = v;
+        v.update(
+            Estimate {
+                value: f64::NAN,
+                sigma: 0.01,
+            },
+            1.0,
+            0.85,
+            5e-4,
+        );
+        assert_eq!(v, before);
+    }
+
+    #[test]
+    fn json_round_trip_version_and_corruption() {
+        let mut m = UserModel::new();
+        let mut p = Profile::new();
+        p.drift_rad_s.update(
+            Estimate {
+                value: 1e-4,
+                sigma: 1e-5,
+            },
+            300.0,
+            0.85,
+            1e-6,
+        );
+        p.walks = 1;
+        m.profiles.insert("default".into(), p.clone());
+        let back = UserModel::from_json(&m.to_json()).unwrap();
+        assert_eq!(back, m);
+        assert!(matches!(
+            UserModel::from_json("{not json"),
+            Err(ProfileError::Corrupt { .. })
+        ));
+        let newer = m.to_json().replacen("\"version\": 1", "\"version\": 99", 1);
+        assert!(matches!(
+            UserModel::from_json(&newer),
+            Err(ProfileError::Version { got: 99, .. })
+        ));
+        let nan = p.to_json().replacen("\"forgetting\": 0.85", "\"forgetting\": -3", 1);
+        assert!(Profile::from_json(&nan).is_err());
+    }
+
+    #[test]
+    fn step_model_learns_two_paces() {
+        let mut m = StepModel::default();
+        let truth = |c: f64| -0.2 + 0.5 * c;
+        let walk = |c: f64| -> Vec<StepSample> {
+            (0..200)
+                .map(|_| StepSample {
+                    cadence_steps_per_s: c,
+                    step_length_m: truth(c),
+                })
+                .collect()
+        };
+        m.update(&walk(1.5), 300.0, 0.85);
+        m.update(&walk(2.1), 300.0, 0.85);
+        for c in [1.5, 1.8, 2.1] {
+            let e = (m.step_length_m(c) - truth(c)).abs() / truth(c);
+            assert!(e < 0.01, "cadence {c}: {e}");
+        }
+    }
+}
