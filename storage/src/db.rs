@@ -1,20 +1,19 @@
 //! Opening the database (with the checks that keep a foreign or newer file untouched), the
 //! `write(|tx| ..)` helper, and the queries for review.
 
-use crate::error::{Error, Result, StorageResult};
+use crate::error::{Error, Result, StorageError, StorageResult};
+use crate::files;
+use crate::lock::{self, WriterLock};
 use crate::model::*;
 use crate::schema;
-use crate::writer::{self, TripWriter};
+use crate::sql::{self, upsert_device_tx, BUSY_TIMEOUT};
+use crate::writer::TripWriter;
 use plasys_core::nav::{NavSummary, StrideRecord};
 use plasys_core::protocol::DeviceInfo;
 use plasys_core::GpsFix;
 use rusqlite::{params, Connection, OpenFlags, OptionalExtension, Row, Transaction};
 use std::io::Read;
 use std::path::{Path, PathBuf};
-use std::time::Duration;
-
-/// How long a statement waits for another connection's write lock.
-const BUSY_TIMEOUT: Duration = Duration::from_secs(5);
 
 /// The 16-byte header every SQLite 3 database file starts with.
 const SQLITE_MAGIC: &[u8; 16] = b"SQLite format 3\0";
@@ -24,12 +23,27 @@ const SQLITE_MAGIC: &[u8; 16] = b"SQLite format 3\0";
 pub struct Database {
     conn: Connection,
     path: PathBuf,
+    /// Opened read-only (asked for, or the file is not writable): every change is refused.
+    read_only: bool,
+}
+
+/// How [`Database::open_with`] treats the path.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum OpenMode {
+    /// Create the database (and its directories) if missing: for recording.
+    Create,
+    /// Refuse a missing or empty file: for reviewing, exporting, deleting.
+    Existing,
+    /// Like `Existing`, and never write (no migration, no recovery of abandoned trips).
+    ReadOnly,
 }
 
 /// What a file's first bytes say.
 enum FileKind {
-    /// No file, or an empty one: a new database.
-    New,
+    /// No file.
+    Missing,
+    /// An empty file.
+    Empty,
     /// A SQLite database (header fields as found; the WAL may hold newer values).
     Sqlite { application_id: i32 },
 }
@@ -37,7 +51,7 @@ enum FileKind {
 fn inspect_file(path: &Path) -> Result<FileKind> {
     let mut f = match std::fs::File::open(path) {
         Ok(f) => f,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(FileKind::New),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(FileKind::Missing),
         Err(source) => {
             return Err(Error::Io {
                 path: path.to_owned(),
@@ -54,7 +68,7 @@ fn inspect_file(path: &Path) -> Result<FileKind> {
             source,
         })?;
     if header.is_empty() {
-        return Ok(FileKind::New);
+        return Ok(FileKind::Empty);
     }
     if header.len() < 100 || &header[..16] != SQLITE_MAGIC {
         header.truncate(16);
@@ -79,27 +93,6 @@ fn sql_to_open_error(path: &Path, e: rusqlite::Error) -> Error {
     }
 }
 
-/// Opens a connection with the settings every PLASYS connection uses.
-pub(crate) fn connect(path: &Path) -> Result<Connection> {
-    let conn = Connection::open_with_flags(
-        path,
-        OpenFlags::SQLITE_OPEN_READ_WRITE | OpenFlags::SQLITE_OPEN_NO_MUTEX,
-    )?;
-    configure(&conn)?;
-    Ok(conn)
-}
-
-fn configure(conn: &Connection) -> Result<()> {
-    conn.busy_timeout(BUSY_TIMEOUT)?;
-    conn.pragma_update(None, "foreign_keys", true)?;
-    // WAL + NORMAL: a commit is in the WAL (the OS has it) when it returns, so it survives the
-    // process being killed at any moment; the WAL is fsynced at checkpoints, so a power cut
-    // may lose the last commits but never corrupts the file. FULL would fsync every commit,
-    // ~3 ms here, which caps bulk ingest (a commit per second of data) far below target.
-    conn.pragma_update(None, "synchronous", "NORMAL")?;
-    Ok(())
-}
-
 impl Database {
     /// Opens (or creates) the PLASYS database at `path`.
     ///
@@ -107,12 +100,63 @@ impl Database {
     /// another application (`application_id`, or no id but tables of its own), a database of a
     /// newer schema version. An older schema is migrated forward. Trips left `recording` by a
     /// writer that is no longer alive are marked `interrupted` (their frames stay readable).
+    ///
+    /// A new database and the directories created for it are private (`0600` / `0700`); an
+    /// existing database file (and its `-wal`/`-shm`) readable by others is tightened to
+    /// owner-only, with a warning. A file that cannot be written (permissions, read-only file
+    /// system) is opened read-only: reading works, changes fail with
+    /// [`StorageError::ReadOnly`] naming the file.
     pub fn open(path: impl AsRef<Path>) -> StorageResult<Self> {
-        Ok(Self::open_inner(path.as_ref())?)
+        Self::open_with(path.as_ref(), OpenMode::Create)
     }
 
-    fn open_inner(path: &Path) -> Result<Self> {
+    /// Opens the PLASYS database at `path` only if it exists: a missing (or empty) file is
+    /// refused with [`StorageError::NoDatabase`] and nothing is created, neither the file nor
+    /// its directories. For commands that review, export or change stored trips. Otherwise as
+    /// [`Database::open`].
+    pub fn open_existing(path: impl AsRef<Path>) -> StorageResult<Self> {
+        Self::open_with(path.as_ref(), OpenMode::Existing)
+    }
+
+    /// Opens an existing PLASYS database for reading only: nothing is written (no migration, no
+    /// recovery of abandoned recordings); every change is refused with
+    /// [`StorageError::ReadOnly`]. A database of an older schema is refused (it would need
+    /// migrating). Missing files as in [`Database::open_existing`].
+    pub fn open_read_only(path: impl AsRef<Path>) -> StorageResult<Self> {
+        Self::open_with(path.as_ref(), OpenMode::ReadOnly)
+    }
+
+    fn open_with(path: &Path, mode: OpenMode) -> StorageResult<Self> {
+        Self::open_inner(path, mode).map_err(|e| StorageError::from(e.at(path)))
+    }
+
+    /// True when this database was opened read-only (asked for, or the file is not writable).
+    pub fn is_read_only(&self) -> bool {
+        self.read_only
+    }
+
+    fn open_inner(path: &Path, mode: OpenMode) -> Result<Self> {
         let kind = inspect_file(path)?;
+        match kind {
+            FileKind::Missing | FileKind::Empty if mode != OpenMode::Create => {
+                return Err(Error::NoDatabase {
+                    path: path.to_owned(),
+                })
+            }
+            FileKind::Missing => {
+                if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+                    files::create_dir_all_inner(dir)?;
+                }
+                files::create_private_file(path)?;
+            }
+            FileKind::Empty | FileKind::Sqlite { .. } => {
+                if let Err(e) = files::tighten_database_files(path) {
+                    // Not ours to change (another owner, a read-only file system): say so and go
+                    // on, the data is readable either way.
+                    tracing::warn!(error = %e, "could not make the database private");
+                }
+            }
+        }
         if let FileKind::Sqlite { application_id } = kind {
             if application_id != 0 && application_id != schema::APPLICATION_ID {
                 return Err(Error::ForeignDatabase {
@@ -122,20 +166,17 @@ impl Database {
                 });
             }
         }
-        if matches!(kind, FileKind::New) {
-            if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-                std::fs::create_dir_all(dir).map_err(|source| Error::Io {
-                    path: dir.to_owned(),
-                    source,
-                })?;
-            }
-        }
-        let flags = OpenFlags::SQLITE_OPEN_READ_WRITE
-            | OpenFlags::SQLITE_OPEN_CREATE
-            | OpenFlags::SQLITE_OPEN_NO_MUTEX;
+        let flags = match mode {
+            // The file exists now (created private above if it was missing): never let SQLite
+            // create it with its own default mode.
+            OpenMode::Create | OpenMode::Existing => OpenFlags::SQLITE_OPEN_READ_WRITE,
+            OpenMode::ReadOnly => OpenFlags::SQLITE_OPEN_READ_ONLY,
+        } | OpenFlags::SQLITE_OPEN_NO_MUTEX;
         let mut conn =
             Connection::open_with_flags(path, flags).map_err(|e| sql_to_open_error(path, e))?;
         conn.busy_timeout(BUSY_TIMEOUT)?;
+        // SQLite falls back to read-only when the file is not writable.
+        let read_only = conn.is_readonly(rusqlite::MAIN_DB)?;
 
         // Authoritative values (the WAL, if any, is read now).
         let read_ids = |c: &Connection| -> rusqlite::Result<(i32, u32, i64)> {
@@ -167,7 +208,17 @@ impl Database {
                 detail: "PLASYS application id but no schema version".to_owned(),
             });
         }
-        configure(&conn)?;
+        sql::configure(&conn)?;
+        if read_only && (fresh || version < schema::VERSION) {
+            return Err(Error::ReadOnly {
+                path: path.to_owned(),
+                needed: if fresh {
+                    "a new database cannot be created in it"
+                } else {
+                    "its schema needs upgrading before this build can use it"
+                },
+            });
+        }
         if fresh {
             // Stamp id and version in rollback-journal mode, so that the file header carries them
             // before WAL mode starts.
@@ -181,15 +232,23 @@ impl Database {
             tx.commit()?;
             tracing::info!(from = version, to = schema::VERSION, "upgraded database");
         }
-        let mode: String =
-            conn.pragma_update_and_check(None, "journal_mode", "WAL", |r| r.get(0))?;
-        if !mode.eq_ignore_ascii_case("wal") {
-            tracing::warn!(mode = %mode, "database not in WAL mode");
+        if read_only {
+            tracing::info!(file = %path.display(), "database opened read-only");
+        } else {
+            let mode: String =
+                conn.pragma_update_and_check(None, "journal_mode", "WAL", |r| r.get(0))?;
+            if !mode.eq_ignore_ascii_case("wal") {
+                tracing::warn!(mode = %mode, "database not in WAL mode");
+            }
         }
         let mut db = Database {
             conn,
             path: path.to_owned(),
+            read_only,
         };
+        if read_only {
+            return Ok(db);
+        }
         let n = db.recover_abandoned_inner()?;
         if n > 0 {
             tracing::info!(trips = n, "marked abandoned recordings as interrupted");
@@ -203,11 +262,19 @@ impl Database {
     }
 
     /// Runs `f` in a transaction that is committed only if `f` returns `Ok` (rolled back
-    /// otherwise, also on panic).
+    /// otherwise, also on panic). On a read-only database it fails at once with SQLite's
+    /// `SQLITE_READONLY`.
     pub fn write<T, E>(&mut self, f: impl FnOnce(&Transaction<'_>) -> Result<T, E>) -> Result<T, E>
     where
         E: From<rusqlite::Error>,
     {
+        if self.read_only {
+            return Err(rusqlite::Error::SqliteFailure(
+                rusqlite::ffi::Error::new(rusqlite::ffi::SQLITE_READONLY),
+                Some("the database was opened read-only".to_owned()),
+            )
+            .into());
+        }
         let tx = self
             .conn
             .transaction_with_behavior(rusqlite::TransactionBehavior::Immediate)?;
@@ -247,13 +314,13 @@ impl Database {
             }
             Ok(())
         };
-        Ok(check()?)
+        check().map_err(|e| self.fail(e))
     }
 
     /// Marks trips left `recording` by a writer that is no longer alive as `interrupted`.
     /// Returns how many. Runs on every open; safe while live writers record (theirs are kept).
     pub fn recover_abandoned(&mut self) -> StorageResult<usize> {
-        Ok(self.recover_abandoned_inner()?)
+        self.recover_abandoned_inner().map_err(|e| self.fail(e))
     }
 
     fn recover_abandoned_inner(&mut self) -> Result<usize> {
@@ -272,7 +339,7 @@ impl Database {
             // (lock names are unique anyway).
             let probe = match &lock {
                 Some(name) => {
-                    match writer::WriterLock::try_acquire(&writer::lock_path(&self.path, name))? {
+                    match WriterLock::try_acquire(&lock::lock_path(&self.path, name))? {
                         Some(p) => Some(p),
                         None => continue, // a live writer holds it
                     }
@@ -307,13 +374,13 @@ impl Database {
         } else {
             dir
         };
-        let prefix = format!("{}.writer-", file.to_string_lossy());
+        let file = file.to_string_lossy();
         let Ok(entries) = std::fs::read_dir(dir) else {
             return;
         };
         for entry in entries.flatten() {
             let name = entry.file_name().to_string_lossy().into_owned();
-            if !(name.starts_with(&prefix) && name.ends_with(".lock")) {
+            if !lock::is_lock_name(&file, &name) {
                 continue;
             }
             let referenced: rusqlite::Result<Option<i64>> = self
@@ -327,7 +394,7 @@ impl Database {
             if !matches!(referenced, Ok(None)) {
                 continue;
             }
-            if let Ok(Some(lock)) = writer::WriterLock::try_acquire(&entry.path()) {
+            if let Ok(Some(lock)) = WriterLock::try_acquire(&entry.path()) {
                 lock.release_and_remove();
             }
         }
@@ -336,7 +403,7 @@ impl Database {
     /// Starts recording a trip: inserts the trip (state `recording`) and returns its writer,
     /// which has its own connection and may move to another thread.
     pub fn start_trip(&mut self, new: &NewTrip) -> StorageResult<TripWriter> {
-        Ok(TripWriter::start(self, new)?)
+        TripWriter::start(&mut self.conn, &self.path, new).map_err(|e| self.fail(e))
     }
 
     /// Inserts or updates a paired shoe module (keyed by its device id). Returns its row id.
@@ -346,7 +413,8 @@ impl Database {
         name: &str,
         last_seen_unix_s: f64,
     ) -> StorageResult<i64> {
-        Ok(self.write(|tx| upsert_device_tx(tx, info, name, last_seen_unix_s))?)
+        self.write(|tx| upsert_device_tx(tx, info, name, last_seen_unix_s))
+            .map_err(|e| self.fail(e))
     }
 
     /// Every paired module, most recently seen first.
@@ -373,7 +441,7 @@ impl Database {
                 })
                 .collect()
         };
-        Ok(run()?)
+        run().map_err(|e| self.fail(e))
     }
 
     /// Adds a user profile. Returns its id.
@@ -391,7 +459,7 @@ impl Database {
                 return Err(Error::InvalidInput(format!("height {h} m outside 0.3..3.0 m")).into());
             }
         }
-        Ok(self.write(|tx| -> Result<i64> {
+        self.write(|tx| -> Result<i64> {
             let taken: Option<i64> = tx
                 .query_row("SELECT id FROM users WHERE name = ?1", [name], |r| r.get(0))
                 .optional()?;
@@ -405,13 +473,14 @@ impl Database {
                 params![name, height_m, created_at_unix_s],
             )?;
             Ok(tx.last_insert_rowid())
-        })?)
+        })
+        .map_err(|e| self.fail(e))
     }
 
     /// Stores the user's calibrated step-length model and learned corrections (JSON).
     pub fn set_user_model(&mut self, user: i64, model: &serde_json::Value) -> StorageResult<()> {
         let json = serde_json::to_string(model).map_err(Error::from)?;
-        Ok(self.write(|tx| -> Result<()> {
+        self.write(|tx| -> Result<()> {
             let n = tx.execute(
                 "UPDATE users SET model_json = ?2 WHERE id = ?1",
                 params![user, json],
@@ -423,7 +492,8 @@ impl Database {
                 });
             }
             Ok(())
-        })?)
+        })
+        .map_err(|e| self.fail(e))
     }
 
     /// Every user, by name.
@@ -451,7 +521,7 @@ impl Database {
                 })
                 .collect()
         };
-        Ok(run()?)
+        run().map_err(|e| self.fail(e))
     }
 
     /// Records a calibration walk. Returns its id.
@@ -471,7 +541,7 @@ impl Database {
             .map(serde_json::to_string)
             .transpose()
             .map_err(Error::from)?;
-        Ok(self.write(|tx| -> Result<i64> {
+        self.write(|tx| -> Result<i64> {
             tx.execute(
                 "INSERT INTO calibration_walks
                  (user_ref, trip_ref, walked_at, true_distance_m, measured_distance_m, result_json)
@@ -486,7 +556,8 @@ impl Database {
                 ],
             )?;
             Ok(tx.last_insert_rowid())
-        })?)
+        })
+        .map_err(|e| self.fail(e))
     }
 
     /// The user's calibration walks, oldest first.
@@ -526,7 +597,7 @@ impl Database {
                 })
                 .collect()
         };
-        Ok(run()?)
+        run().map_err(|e| self.fail(e))
     }
 
     /// Trips, newest first: `limit` rows after skipping `offset`.
@@ -541,7 +612,7 @@ impl Database {
                 .collect::<rusqlite::Result<Vec<_>>>()?;
             rows.into_iter().collect()
         };
-        Ok(run()?)
+        run().map_err(|e| self.fail(e))
     }
 
     /// Number of trips stored.
@@ -555,12 +626,12 @@ impl Database {
 
     /// One trip's row.
     pub fn trip_row(&self, id: TripId) -> StorageResult<TripRow> {
-        Ok(trip_row_conn(&self.conn, id)?)
+        trip_row_conn(&self.conn, id).map_err(|e| self.fail(e))
     }
 
     /// One trip with its counts and tracks.
     pub fn trip(&mut self, id: TripId) -> StorageResult<TripDetail> {
-        Ok(self.read(|tx| {
+        self.read(|tx| {
             let trip = trip_row_conn(tx, id)?;
             let info: Option<String> =
                 tx.query_row("SELECT device_info FROM trips WHERE id = ?1", [id], |r| {
@@ -600,13 +671,14 @@ impl Database {
                 gps_fixes: gps_fixes.max(0) as u64,
                 tracks,
             })
-        })?)
+        })
+        .map_err(|e| self.fail(e))
     }
 
     /// Deletes a trip and everything that belongs to it (frames, events, GPS fixes, tracks and
     /// their points; calibration walks keep their numbers but lose the link).
     pub fn delete_trip(&mut self, id: TripId) -> StorageResult<()> {
-        Ok(self.write(|tx| -> Result<()> {
+        self.write(|tx| -> Result<()> {
             let state: Option<String> = tx
                 .query_row("SELECT state FROM trips WHERE id = ?1", [id], |r| r.get(0))
                 .optional()?;
@@ -622,7 +694,8 @@ impl Database {
                     Ok(())
                 }
             }
-        })?)
+        })
+        .map_err(|e| self.fail(e))
     }
 
     /// The trip's raw frames in arrival order.
@@ -690,20 +763,21 @@ impl Database {
                 })
                 .collect()
         };
-        Ok(run()?)
+        run().map_err(|e| self.fail(e))
     }
 
     /// The trip's GPS fixes in time order.
     pub fn gps_fixes(&self, id: TripId) -> StorageResult<Vec<GpsFix>> {
-        Ok(gps_fixes_conn(&self.conn, id)?)
+        gps_fixes_conn(&self.conn, id).map_err(|e| self.fail(e))
     }
 
     /// Adds GPS fixes to a trip after the fact (e.g. from an imported recording).
     pub fn add_gps_fixes(&mut self, id: TripId, fixes: &[GpsFix]) -> StorageResult<()> {
-        Ok(self.write(|tx| -> Result<()> {
+        self.write(|tx| -> Result<()> {
             exists_tx(tx, id)?;
-            writer::insert_gps(tx, id, fixes)
-        })?)
+            sql::insert_gps(tx, id, fixes)
+        })
+        .map_err(|e| self.fail(e))
     }
 
     /// The trip's tracks (navigation runs), oldest first, without points.
@@ -712,17 +786,18 @@ impl Database {
             exists_tx(&self.conn, id)?;
             tracks_tx(&self.conn, id)
         };
-        Ok(run()?)
+        run().map_err(|e| self.fail(e))
     }
 
     /// One track with its points.
     pub fn track(&mut self, track: TrackId) -> StorageResult<Track> {
-        Ok(self.read(|tx| load_track(tx, track))?)
+        self.read(|tx| load_track(tx, track))
+            .map_err(|e| self.fail(e))
     }
 
     /// The trip's newest track (the latest reprocessing, else the live one), if any.
     pub fn latest_track(&mut self, id: TripId) -> StorageResult<Option<Track>> {
-        Ok(self.read(|tx| {
+        self.read(|tx| {
             exists_tx(tx, id)?;
             let t: Option<i64> = tx
                 .query_row(
@@ -732,7 +807,8 @@ impl Database {
                 )
                 .optional()?;
             t.map(|t| load_track(tx, t)).transpose()
-        })?)
+        })
+        .map_err(|e| self.fail(e))
     }
 
     /// Stores a navigation result over a stored trip as a new track (earlier tracks are kept).
@@ -743,38 +819,22 @@ impl Database {
         summary: &NavSummary,
         created_at_unix_s: f64,
     ) -> StorageResult<TrackId> {
-        Ok(self.write(|tx| {
+        self.write(|tx| {
             exists_tx(tx, id)?;
-            writer::insert_track(tx, id, summary, "reprocess", created_at_unix_s)
-        })?)
+            sql::insert_track(tx, id, summary, "reprocess", created_at_unix_s)
+        })
+        .map_err(|e| self.fail(e))
+    }
+
+    /// The public error for `e`, with the file named when SQLite's failure concerns it.
+    fn fail(&self, e: Error) -> StorageError {
+        e.at(&self.path).into()
     }
 
     /// The connection, for crate-internal modules.
     pub(crate) fn conn(&self) -> &Connection {
         &self.conn
     }
-}
-
-pub(crate) fn upsert_device_tx(
-    tx: &Transaction<'_>,
-    info: &DeviceInfo,
-    name: &str,
-    last_seen_unix_s: f64,
-) -> Result<i64> {
-    let json = serde_json::to_string(info)?;
-    let hex = info.device_id_hex();
-    tx.execute(
-        "INSERT INTO devices (device_id, name, info_json, last_seen_at) VALUES (?1, ?2, ?3, ?4)
-         ON CONFLICT(device_id) DO UPDATE SET
-            name = excluded.name, info_json = excluded.info_json,
-            last_seen_at = max(devices.last_seen_at, excluded.last_seen_at)",
-        params![hex, name, json, last_seen_unix_s],
-    )?;
-    Ok(
-        tx.query_row("SELECT id FROM devices WHERE device_id = ?1", [hex], |r| {
-            r.get(0)
-        })?,
-    )
 }
 
 /// id, name, height_m, model_json, created_at.

@@ -1,14 +1,28 @@
 //! The live trip writer: raw frames, decoder events and GPS fixes in batched transactions, so
 //! that a killed process loses at most the last second; finishing is one atomic transaction.
 //!
-//! Ownership of a `recording` trip is shown by an exclusive SQLite lock on a small lock file
-//! beside the database (`<db>.writer-<pid>-<nanos>.lock`). The operating system drops the lock
-//! when the writer's process dies, however it dies, so [`crate::Database::open`] can tell an
-//! abandoned recording (lock free: mark it `interrupted`) from a live one (lock held: leave it).
+//! Ownership of the trip is shown by a [`crate::lock`] file held while recording.
+//!
+//! ## When the database refuses writes
+//! A commit can fail while recording: the disk is full, another process holds the database
+//! locked, the file became read-only. The writer then keeps everything in memory and carries on:
+//!
+//! - the first failure is logged once (a warning naming the file and the cause); retries follow
+//!   with a growing pause ([`RETRY_MIN`] doubling to [`RETRY_MAX`], wall time) and are silent;
+//!   when a retry succeeds, everything held is committed and the recovery is logged once;
+//! - what is held is bounded ([`DEFAULT_MEMORY_LIMIT_BYTES`], see
+//!   [`TripWriter::set_memory_limit_bytes`]): past it, pushes fail with
+//!   [`StorageError::WriterStopped`](crate::StorageError::WriterStopped), a clear stop, and the
+//!   trip keeps what was committed;
+//! - [`TripWriter::finish`] waits out a lock held by another process for up to
+//!   [`FINISH_BUSY_WAIT`] (saying so once), and fails at once on other errors; either way the
+//!   trip is left consistent: `finished` with all its data, or `interrupted` (now, or at the
+//!   next open) with what was committed.
 
-use crate::db::{self, Database};
 use crate::error::{Error, Result, StorageResult};
+use crate::lock::{self, WriterLock};
 use crate::model::{DecoderEvent, NewTrip, TrackId, TripId};
+use crate::sql::{self, insert_gps, insert_track, validate_summary};
 use plasys_core::nav::NavSummary;
 use plasys_core::GpsFix;
 use rusqlite::{params, Connection, Transaction, TransactionBehavior};
@@ -21,63 +35,40 @@ pub const FLUSH_INTERVAL: Duration = Duration::from_secs(1);
 /// Flush early when this many frame bytes are buffered (bounds memory at any rate).
 const MAX_BUFFERED_BYTES: usize = 4 << 20;
 
-/// The lock file for `name` beside the database at `db_path`.
-pub(crate) fn lock_path(db_path: &Path, name: &str) -> PathBuf {
-    db_path.with_file_name(name)
-}
+/// Data held in memory while commits fail, by default: 64 MiB, about 10 hours of a
+/// 100 Hz module's notifications (the simulated module sends about 1.8 kB/s with the index).
+pub const DEFAULT_MEMORY_LIMIT_BYTES: usize = 64 << 20;
 
-/// An exclusive lock held as an open `BEGIN EXCLUSIVE` transaction on a lock file.
-pub(crate) struct WriterLock {
-    conn: Connection,
-    path: PathBuf,
-}
+/// First pause before retrying a failed commit (wall time).
+pub const RETRY_MIN: Duration = Duration::from_secs(1);
 
-impl WriterLock {
-    /// Takes the lock at `path` (creating the file) if nobody holds it; `None` if someone does.
-    pub(crate) fn try_acquire(path: &Path) -> Result<Option<WriterLock>> {
-        let conn = Connection::open(path)?;
-        conn.busy_timeout(Duration::ZERO)?;
-        // No journal: nothing is ever written to a lock file. Any step may find the file
-        // locked by its owner (busy): then somebody holds it.
-        let take = || -> rusqlite::Result<()> {
-            conn.pragma_update(None, "journal_mode", "OFF")?;
-            conn.execute_batch("PRAGMA locking_mode = EXCLUSIVE; BEGIN EXCLUSIVE;")
-        };
-        match take() {
-            Ok(()) => Ok(Some(WriterLock {
-                conn,
-                path: path.to_owned(),
-            })),
-            Err(e)
-                if matches!(
-                    e.sqlite_error_code(),
-                    Some(rusqlite::ErrorCode::DatabaseBusy | rusqlite::ErrorCode::DatabaseLocked)
-                ) =>
-            {
-                Ok(None)
-            }
-            Err(e) => Err(e.into()),
-        }
-    }
+/// Longest pause between retries of a failed commit (wall time).
+pub const RETRY_MAX: Duration = Duration::from_secs(8);
 
-    /// Releases the lock and removes the lock file.
-    pub(crate) fn release_and_remove(self) {
-        let WriterLock { conn, path } = self;
-        drop(conn);
-        for p in [path.clone(), journal_of(&path)] {
-            if let Err(e) = std::fs::remove_file(&p) {
-                if e.kind() != std::io::ErrorKind::NotFound {
-                    tracing::warn!(file = %p.display(), error = %e, "could not remove lock file");
-                }
-            }
-        }
-    }
-}
+/// How long [`TripWriter::finish`] waits for a lock held by another process.
+pub const FINISH_BUSY_WAIT: Duration = Duration::from_secs(30);
 
-fn journal_of(path: &Path) -> PathBuf {
-    let mut s = path.as_os_str().to_owned();
-    s.push("-journal");
-    PathBuf::from(s)
+/// Bytes of bookkeeping per held frame (its arrival time and end offset).
+const FRAME_INDEX_BYTES: usize = std::mem::size_of::<(f64, usize)>();
+
+/// How the writer's commits are going.
+#[derive(Debug)]
+enum Health {
+    /// Commits succeed.
+    Good,
+    /// Commits fail; data is held in memory and retried.
+    Failing {
+        /// When the first failure happened.
+        since: Instant,
+        /// The first failure's message.
+        cause: String,
+        /// Failed attempts so far.
+        attempts: u32,
+        /// No retry before this.
+        next_try: Instant,
+    },
+    /// The memory bound was reached: the recording has stopped.
+    Stopped(Error),
 }
 
 /// Records one trip. Push frames as they arrive (with their arrival times on the trip's time
@@ -86,6 +77,7 @@ fn journal_of(path: &Path) -> PathBuf {
 /// Dropping an unfinished writer commits what it has and marks the trip `interrupted`.
 pub struct TripWriter {
     conn: Connection,
+    db_path: PathBuf,
     trip: TripId,
     lock: Option<WriterLock>,
     /// Frame payloads back to back; `frame_index` holds (arrival_s, end offset).
@@ -98,35 +90,33 @@ pub struct TripWriter {
     last_flush: Instant,
     last_arrival_s: f64,
     frames_committed: u64,
+    health: Health,
+    memory_limit_bytes: usize,
+    /// Bytes of events and fixes held (frames are counted from their buffers).
+    other_bytes: usize,
     done: bool,
 }
 
 impl TripWriter {
-    pub(crate) fn start(db: &mut Database, new: &NewTrip) -> Result<TripWriter> {
+    /// Inserts the trip (state `recording`) through `conn`, the opener's connection to the
+    /// database at `db_path`, and returns its writer (with a connection of its own).
+    pub(crate) fn start(conn: &mut Connection, db_path: &Path, new: &NewTrip) -> Result<Self> {
         if !new.started_at_unix_s.is_finite() {
             return Err(Error::InvalidInput("start time is not finite".to_owned()));
         }
-        let db_path = db.path().to_owned();
-        let file = db_path
-            .file_name()
-            .map(|f| f.to_string_lossy().into_owned())
-            .unwrap_or_else(|| "plasys.db".to_owned());
-        let nanos = std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .map(|d| d.as_nanos())
-            .unwrap_or(0);
-        let name = format!("{file}.writer-{}-{nanos}.lock", std::process::id());
-        let lock_file = lock_path(&db_path, &name);
+        let name = lock::new_lock_name(db_path);
+        let lock_file = lock::lock_path(db_path, &name);
         // The lock first, then the row: an opener never sees our row without our lock.
         let lock = WriterLock::try_acquire(&lock_file)?.ok_or_else(|| {
             Error::InvalidInput(format!("lock file {} is held", lock_file.display()))
         })?;
-        let conn = db::connect(&db_path)?;
-        let device_json = new.device.as_ref().map(serde_json::to_string).transpose()?;
-        let trip = db.write(|tx| -> Result<TripId> {
+        let inserted = (|| -> Result<(Connection, TripId)> {
+            let own = sql::connect(db_path)?;
+            let device_json = new.device.as_ref().map(serde_json::to_string).transpose()?;
+            let tx = conn.transaction_with_behavior(TransactionBehavior::Immediate)?;
             let device_ref = match &new.device {
-                Some(info) => Some(db::upsert_device_tx(
-                    tx,
+                Some(info) => Some(sql::upsert_device_tx(
+                    &tx,
                     info,
                     &info.device_id_hex(),
                     new.started_at_unix_s,
@@ -146,10 +136,12 @@ impl TripWriter {
                     name
                 ],
             )?;
-            Ok(tx.last_insert_rowid())
-        });
-        let trip = match trip {
-            Ok(t) => t,
+            let trip = tx.last_insert_rowid();
+            tx.commit()?;
+            Ok((own, trip))
+        })();
+        let (own, trip) = match inserted {
+            Ok(x) => x,
             Err(e) => {
                 lock.release_and_remove();
                 return Err(e);
@@ -157,7 +149,8 @@ impl TripWriter {
         };
         tracing::info!(trip, method = %new.method, "recording started");
         Ok(TripWriter {
-            conn,
+            conn: own,
+            db_path: db_path.to_owned(),
             trip,
             lock: Some(lock),
             frame_bytes: Vec::with_capacity(64 << 10),
@@ -168,8 +161,28 @@ impl TripWriter {
             last_flush: Instant::now(),
             last_arrival_s: f64::NEG_INFINITY,
             frames_committed: 0,
+            health: Health::Good,
+            memory_limit_bytes: DEFAULT_MEMORY_LIMIT_BYTES,
+            other_bytes: 0,
             done: false,
         })
+    }
+
+    /// Sets the bound on data held in memory while commits fail (default
+    /// [`DEFAULT_MEMORY_LIMIT_BYTES`]; at least 64 kB).
+    pub fn set_memory_limit_bytes(&mut self, limit_bytes: usize) {
+        self.memory_limit_bytes = limit_bytes.max(64 << 10);
+    }
+
+    /// Bytes of data held in memory, not yet committed (frames with their index, events,
+    /// fixes).
+    pub fn held_bytes(&self) -> usize {
+        self.frame_bytes.len() + self.frame_index.len() * FRAME_INDEX_BYTES + self.other_bytes
+    }
+
+    /// True while commits are failing (the data is held in memory and retried).
+    pub fn is_failing(&self) -> bool {
+        !matches!(self.health, Health::Good)
     }
 
     /// The trip being recorded.
@@ -200,22 +213,112 @@ impl TripWriter {
         Ok(())
     }
 
+    /// Refuses new data once the recording has stopped.
+    fn check_accepting(&self) -> Result<()> {
+        match &self.health {
+            Health::Stopped(e) => Err(clone_stop(e)),
+            _ => Ok(()),
+        }
+    }
+
     fn maybe_flush(&mut self) -> Result<()> {
-        let data_due = self
-            .oldest_unflushed_s
-            .is_some_and(|t0| self.last_arrival_s - t0 >= FLUSH_INTERVAL.as_secs_f64());
-        if data_due
-            || self.frame_bytes.len() >= MAX_BUFFERED_BYTES
-            || self.last_flush.elapsed() >= FLUSH_INTERVAL
-        {
-            self.flush_inner()?;
+        let due = match &self.health {
+            Health::Good => {
+                let data_due = self
+                    .oldest_unflushed_s
+                    .is_some_and(|t0| self.last_arrival_s - t0 >= FLUSH_INTERVAL.as_secs_f64());
+                data_due
+                    || self.frame_bytes.len() >= MAX_BUFFERED_BYTES
+                    || self.last_flush.elapsed() >= FLUSH_INTERVAL
+            }
+            Health::Failing { next_try, .. } => Instant::now() >= *next_try,
+            Health::Stopped(_) => false,
+        };
+        if due {
+            self.try_flush();
+        }
+        if let Health::Failing { since, cause, .. } = &self.health {
+            let held = self.held_bytes();
+            if held > self.memory_limit_bytes {
+                let e = Error::WriterFull {
+                    path: self.db_path.clone(),
+                    cause: cause.clone(),
+                    failing_s: since.elapsed().as_secs_f64(),
+                    held_bytes: held,
+                    limit_bytes: self.memory_limit_bytes,
+                };
+                tracing::error!(trip = self.trip, "{e}");
+                self.health = Health::Stopped(clone_stop(&e));
+                return Err(e);
+            }
         }
         Ok(())
     }
 
+    /// One commit attempt of everything held; failures change the health, they are not
+    /// returned (the data stays held).
+    fn try_flush(&mut self) {
+        let frames = self.frame_index.len();
+        match self.flush_inner() {
+            Ok(()) => {
+                if let Health::Failing {
+                    since, attempts, ..
+                } = &self.health
+                {
+                    tracing::warn!(
+                        trip = self.trip,
+                        file = %self.db_path.display(),
+                        "storage works again after {:.1} s and {attempts} failed attempt(s): \
+                         {frames} held frames committed, nothing lost",
+                        since.elapsed().as_secs_f64()
+                    );
+                    self.health = Health::Good;
+                }
+            }
+            Err(e) => {
+                let e = e.at(&self.db_path);
+                let now = Instant::now();
+                match &mut self.health {
+                    Health::Good => {
+                        tracing::warn!(
+                            trip = self.trip,
+                            "could not store the recording: {e}; keeping it in memory (up to \
+                             {} MiB) and retrying",
+                            self.memory_limit_bytes >> 20
+                        );
+                        self.health = Health::Failing {
+                            since: now,
+                            cause: e.to_string(),
+                            attempts: 1,
+                            next_try: now + RETRY_MIN,
+                        };
+                    }
+                    Health::Failing {
+                        attempts, next_try, ..
+                    } => {
+                        *attempts += 1;
+                        let pause = RETRY_MIN
+                            .saturating_mul(1 << (*attempts - 1).min(8))
+                            .min(RETRY_MAX);
+                        *next_try = now + pause;
+                        tracing::debug!(trip = self.trip, attempts = *attempts, error = %e, "commit retry failed");
+                    }
+                    Health::Stopped(_) => {}
+                }
+            }
+        }
+    }
+
     /// Stores one BLE notification exactly as received, with its arrival time on the trip's
     /// time base (s). Commits when a second of data or wall time has gathered.
+    ///
+    /// # Errors
+    /// A non-finite time; [`StorageError::WriterStopped`](crate::StorageError::WriterStopped) once the
+    /// data held while commits fail has reached its bound (the recording has to stop). A
+    /// failing commit alone is not an error: the data is held and retried (see the module
+    /// docs).
     pub fn push_frame(&mut self, arrival_s: f64, data: &[u8]) -> StorageResult<()> {
+        self.check_accepting()?;
         self.note_arrival(arrival_s)?;
         self.frame_bytes.extend_from_slice(data);
         self.frame_index.push((arrival_s, self.frame_bytes.len()));
@@ -224,7 +327,9 @@ impl TripWriter {
 
     /// Stores a decoder event (gap, CRC error, disconnect...).
     pub fn push_event(&mut self, event: DecoderEvent) -> StorageResult<()> {
+        self.check_accepting()?;
         self.note_arrival(event.t_s)?;
+        self.other_bytes += std::mem::size_of::<DecoderEvent>() + event.detail.len();
         self.events.push(event);
         Ok(self.maybe_flush()?)
     }
@@ -237,14 +342,33 @@ impl TripWriter {
         if !finite {
             return Err(Error::InvalidInput("GPS fix has a non-finite value".to_owned()).into());
         }
+        self.check_accepting()?;
         self.note_arrival(fix.t_s)?;
+        self.other_bytes += std::mem::size_of::<GpsFix>();
         self.gps.push(fix);
         Ok(self.maybe_flush()?)
     }
 
     /// Commits everything buffered now.
+    ///
+    /// # Errors
+    /// The commit's failure (the data stays held, and later pushes retry it).
     pub fn flush(&mut self) -> StorageResult<()> {
-        Ok(self.flush_inner()?)
+        let frames = self.frame_index.len();
+        match self.flush_inner() {
+            Ok(()) => {
+                if let Health::Failing { since, .. } = &self.health {
+                    tracing::warn!(
+                        trip = self.trip,
+                        "storage works again after {:.1} s: {frames} held frames committed",
+                        since.elapsed().as_secs_f64()
+                    );
+                    self.health = Health::Good;
+                }
+                Ok(())
+            }
+            Err(e) => Err(e.at(&self.db_path).into()),
+        }
     }
 
     fn flush_inner(&mut self) -> Result<()> {
@@ -285,18 +409,52 @@ impl TripWriter {
         self.frame_index.clear();
         self.events.clear();
         self.gps.clear();
+        self.other_bytes = 0;
         self.oldest_unflushed_s = None;
         self.last_flush = Instant::now();
     }
 
     /// Finishes the trip in one transaction: the remaining buffers, the summary on the trip, the
     /// track (as the trip's `live` track) and the state `finished`. Returns the track id.
+    ///
+    /// A lock held by another process is waited out for up to [`FINISH_BUSY_WAIT`] (logged
+    /// once); other failures return at once.
+    ///
+    /// # Errors
+    /// The final commit failed, or the recording had stopped: the trip is then `interrupted`
+    /// (marked now if the database takes it, else at its next open) with what was committed.
     pub fn finish(mut self, summary: &NavSummary, ended_at_unix_s: f64) -> StorageResult<TrackId> {
-        Ok(self.finish_inner(summary, ended_at_unix_s)?)
+        if let Health::Stopped(e) = &self.health {
+            return Err(clone_stop(e).into());
+        }
+        validate_summary(summary)?;
+        let deadline = Instant::now() + FINISH_BUSY_WAIT;
+        let mut said = false;
+        loop {
+            match self.finish_inner(summary, ended_at_unix_s) {
+                Ok(t) => return Ok(t),
+                Err(e) if e.is_busy() && Instant::now() < deadline => {
+                    if !said {
+                        tracing::warn!(
+                            trip = self.trip,
+                            "{}; waiting up to {} s to store the trip",
+                            e.at(&self.db_path),
+                            FINISH_BUSY_WAIT.as_secs()
+                        );
+                        said = true;
+                    }
+                    std::thread::sleep(Duration::from_millis(100));
+                }
+                Err(e) => {
+                    let e = e.at(&self.db_path);
+                    // Dropping `self` tries to mark the trip interrupted (once, not waiting).
+                    return Err(e.into());
+                }
+            }
+        }
     }
 
     fn finish_inner(&mut self, summary: &NavSummary, ended_at_unix_s: f64) -> Result<TrackId> {
-        validate_summary(summary)?;
         let tx = Transaction::new_unchecked(&self.conn, TransactionBehavior::Immediate)?;
         self.write_buffers(&tx)?;
         let track = insert_track(&tx, self.trip, summary, "live", ended_at_unix_s)?;
@@ -331,8 +489,14 @@ impl TripWriter {
     }
 
     /// Stops without a summary: commits what is buffered and marks the trip `interrupted`.
+    ///
+    /// # Errors
+    /// The commit failed: the trip is then marked `interrupted` at the next open, with what was
+    /// committed before.
     pub fn interrupt(mut self) -> StorageResult<()> {
-        Ok(self.interrupt_inner()?)
+        let r = self.interrupt_inner();
+        self.done = true; // one attempt: `drop` does not try again
+        r.map_err(|e| e.at(&self.db_path).into())
     }
 
     fn interrupt_inner(&mut self) -> Result<()> {
@@ -356,9 +520,17 @@ impl TripWriter {
 impl Drop for TripWriter {
     fn drop(&mut self) {
         if !self.done {
+            // Not waiting for another process's lock here: the next open marks the trip
+            // interrupted just as well.
+            let _ = self.conn.busy_timeout(Duration::from_millis(200));
             if let Err(e) = self.interrupt_inner() {
                 // The lock is released below; the next open marks the trip interrupted.
-                tracing::warn!(trip = self.trip, error = %e, "could not close recording");
+                tracing::warn!(
+                    trip = self.trip,
+                    "could not close the recording ({}); it will show as interrupted with what \
+                     was stored",
+                    e.at(&self.db_path)
+                );
             }
         }
         if let Some(lock) = self.lock.take() {
@@ -367,88 +539,23 @@ impl Drop for TripWriter {
     }
 }
 
-fn validate_summary(s: &NavSummary) -> Result<()> {
-    let scalars = [s.distance_m, s.duration_s, s.gap_s];
-    let ok = scalars.iter().all(|v| v.is_finite())
-        && s.final_position_m.iter().all(|v| v.is_finite())
-        && s.track.iter().all(|r| {
-            r.t_s.is_finite()
-                && r.heading_rad.is_finite()
-                && r.position_m.iter().all(|v| v.is_finite())
-                && r.sigma_m.iter().all(|v| v.is_finite() && *v >= 0.0)
-        });
-    if ok {
-        Ok(())
-    } else {
-        Err(Error::InvalidInput(
-            "navigation summary has non-finite values".to_owned(),
-        ))
+/// A copy of the stop error (the internal error holds a non-clonable SQLite error in general;
+/// the stop error is always [`Error::WriterFull`]).
+fn clone_stop(e: &Error) -> Error {
+    match e {
+        Error::WriterFull {
+            path,
+            cause,
+            failing_s,
+            held_bytes,
+            limit_bytes,
+        } => Error::WriterFull {
+            path: path.clone(),
+            cause: cause.clone(),
+            failing_s: *failing_s,
+            held_bytes: *held_bytes,
+            limit_bytes: *limit_bytes,
+        },
+        other => Error::InvalidInput(other.to_string()),
     }
-}
-
-pub(crate) fn insert_gps(tx: &Transaction<'_>, trip: TripId, fixes: &[GpsFix]) -> Result<()> {
-    if fixes.is_empty() {
-        return Ok(());
-    }
-    let mut stmt = tx.prepare_cached(
-        "INSERT INTO gps_fixes (trip_id, t_s, lat_deg, lon_deg, alt_m, h_acc_m)
-         VALUES (?1, ?2, ?3, ?4, ?5, ?6)",
-    )?;
-    for f in fixes {
-        stmt.execute(params![
-            trip, f.t_s, f.lat_deg, f.lon_deg, f.alt_m, f.h_acc_m
-        ])?;
-    }
-    Ok(())
-}
-
-pub(crate) fn insert_track(
-    tx: &Transaction<'_>,
-    trip: TripId,
-    summary: &NavSummary,
-    source: &str,
-    created_at_unix_s: f64,
-) -> Result<TrackId> {
-    validate_summary(summary)?;
-    tx.execute(
-        "INSERT INTO tracks (trip_id, method, source, created_at, distance_m, strides, steps,
-                             duration_s, final_e_m, final_n_m, final_u_m, gap_s, skipped_samples)
-         VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13)",
-        params![
-            trip,
-            summary.method.name(),
-            source,
-            created_at_unix_s,
-            summary.distance_m,
-            summary.strides,
-            summary.steps,
-            summary.duration_s,
-            summary.final_position_m[0],
-            summary.final_position_m[1],
-            summary.final_position_m[2],
-            summary.gap_s,
-            summary.skipped_samples
-        ],
-    )?;
-    let track = tx.last_insert_rowid();
-    let mut stmt = tx.prepare_cached(
-        "INSERT INTO track_points (track_id, idx, t_s, e_m, n_m, u_m, heading_rad,
-                                   sigma_e_m, sigma_n_m, sigma_u_m)
-         VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10)",
-    )?;
-    for (i, r) in summary.track.iter().enumerate() {
-        stmt.execute(params![
-            track,
-            i as i64,
-            r.t_s,
-            r.position_m[0],
-            r.position_m[1],
-            r.position_m[2],
-            r.heading_rad,
-            r.sigma_m[0],
-            r.sigma_m[1],
-            r.sigma_m[2]
-        ])?;
-    }
-    Ok(track)
 }
