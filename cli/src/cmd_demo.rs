@@ -11,7 +11,7 @@ use plasys_core::sim::{self, Gait, Scenario, WalkSpec};
 use plasys_mobile::simulated::{run_simulated_trip, SimulatedTripOptions};
 use plasys_storage::{plot, Database};
 
-use crate::cmd_trips::default_db_path;
+use crate::cmd_trips::default_db_path_for_writing;
 
 /// Arguments of `plasys demo` (every one has a default: `plasys demo` alone is the demo).
 #[derive(clap::Args, Debug)]
@@ -56,10 +56,11 @@ pub struct Args {
 pub fn run(args: Args) -> anyhow::Result<()> {
     let db_path = match args.db {
         Some(p) => p,
-        None => default_db_path()?,
+        None => default_db_path_for_writing()?,
     };
     if let Some(dir) = db_path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir)
+        // Missing folders are created private (0700): the database is location history.
+        plasys_storage::files::create_private_dir_all(dir)
             .with_context(|| format!("cannot create the folder of {}", db_path.display()))?;
     }
     let mut opts = SimulatedTripOptions::new(args.distance_m, args.seed);

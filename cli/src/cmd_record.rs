@@ -176,14 +176,31 @@ mod live {
         Ok(())
     }
 
+    /// Waits for the trip to be finalised; a second Ctrl-C ends the process at once (the
+    /// database keeps every committed batch, and the trip shows as `interrupted` at the next
+    /// open: the writer's lock dies with the process).
+    async fn stop_or_second_ctrl_c(
+        stop: impl std::future::Future<Output = Result<TripResult, plasys_mobile::ApiError>>,
+        trip: i64,
+    ) -> anyhow::Result<TripResult> {
+        tokio::select! {
+            r = stop => Ok(r?),
+            _ = tokio::signal::ctrl_c() => {
+                eprintln!(
+                    "stopped without finishing: trip {trip} keeps what was stored and shows as \
+                     interrupted"
+                );
+                std::process::exit(130);
+            }
+        }
+    }
+
     pub(super) fn run(args: Args) -> anyhow::Result<()> {
+        // Storage creates the database and any missing folders private (0600/0700).
         let db: PathBuf = match args.db.clone() {
             Some(p) => p,
-            None => crate::cmd_trips::default_db_path()?,
+            None => crate::cmd_trips::default_db_path_for_writing()?,
         };
-        if let Some(dir) = db.parent().filter(|d| !d.as_os_str().is_empty()) {
-            std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-        }
         let gps = args.gps.as_deref().map(read_gps).transpose()?;
         let rt = tokio::runtime::Builder::new_multi_thread()
             .worker_threads(2)
@@ -219,14 +236,17 @@ mod live {
                     db.display()
                 );
                 let feeder = gps.map(|g| feed_gps(s.session.gps_feeder(), g, args.pace));
+                let storage_failed = s.session.storage_failed();
                 tokio::select! {
                     r = tokio::signal::ctrl_c() => { r?; eprintln!("stopping..."); }
                     () = s.walk_finished() => eprintln!("the simulated walk is over; finishing"),
+                    _ = storage_failed => {}
                 }
                 if let Some(f) = feeder {
                     f.abort();
                 }
-                Ok::<_, anyhow::Error>(s.stop().await?)
+                let trip = s.session.trip_id();
+                Ok::<_, anyhow::Error>(stop_or_second_ctrl_c(s.stop(), trip).await?)
             } else {
                 let timeouts = BleTimeouts::default();
                 let (transport, pair) = match &args.device {
@@ -247,12 +267,15 @@ mod live {
                     db.display()
                 );
                 let feeder = gps.map(|g| feed_gps(session.gps_feeder(), g, 1.0));
-                tokio::signal::ctrl_c().await?;
-                eprintln!("stopping...");
+                tokio::select! {
+                    r = tokio::signal::ctrl_c() => { r?; eprintln!("stopping..."); }
+                    _ = session.storage_failed() => {}
+                }
                 if let Some(f) = feeder {
                     f.abort();
                 }
-                Ok(session.stop().await?)
+                let trip = session.trip_id();
+                Ok(stop_or_second_ctrl_c(session.stop(), trip).await?)
             }
         })?;
         print_result(&result, args.json)

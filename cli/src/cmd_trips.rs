@@ -123,12 +123,26 @@ pub fn default_db_path() -> anyhow::Result<PathBuf> {
     Ok(dirs.data_dir().join("plasys.db"))
 }
 
+/// The default database for a command that records into it: its data directory is made
+/// private (created `0700`, or tightened with a warning if it exists with wider modes; it is
+/// PLASYS's own directory). A `--db` elsewhere keeps its existing folders as they are.
+pub fn default_db_path_for_writing() -> anyhow::Result<PathBuf> {
+    let path = default_db_path()?;
+    if let Some(dir) = path.parent() {
+        plasys_storage::files::ensure_private_dir(dir)
+            .with_context(|| format!("preparing the data directory {}", dir.display()))?;
+    }
+    Ok(path)
+}
+
+/// Opens the trip database for `trips` commands: it must exist (nothing is created for a
+/// mistyped path). The storage error names the file.
 fn open(db: Option<PathBuf>) -> anyhow::Result<Database> {
     let path = match db {
         Some(p) => p,
         None => default_db_path()?,
     };
-    Database::open(&path).with_context(|| format!("opening trip database {}", path.display()))
+    Ok(Database::open_existing(&path)?)
 }
 
 fn opt_num(v: Option<f64>, decimals: usize) -> String {

@@ -65,14 +65,39 @@ fn default_sigpipe() {
 #[cfg(not(unix))]
 fn default_sigpipe() {}
 
+/// Whether log lines get ANSI colours: only on a terminal, and never with `NO_COLOR` set
+/// (<https://no-color.org>); a file or a pipe gets plain text.
+fn log_colours() -> bool {
+    use std::io::IsTerminal;
+    std::io::stderr().is_terminal() && std::env::var_os("NO_COLOR").is_none_or(|v| v.is_empty())
+}
+
+/// Parses the `--log` filter; a filter that does not parse is refused (never silently replaced).
+fn log_filter(spec: &str) -> Result<tracing_subscriber::EnvFilter, String> {
+    tracing_subscriber::EnvFilter::builder()
+        .parse(spec)
+        .map_err(|e| {
+            format!(
+                "invalid --log filter {spec:?}: {e} (examples: `warn`, `info`, \
+                 `plasys_storage=debug,warn`)"
+            )
+        })
+}
+
 fn main() -> std::process::ExitCode {
     default_sigpipe();
     let cli = Cli::parse();
-    let filter = tracing_subscriber::EnvFilter::try_new(&cli.log)
-        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn"));
+    let filter = match log_filter(&cli.log) {
+        Ok(f) => f,
+        Err(msg) => {
+            eprintln!("error: {msg}");
+            return std::process::ExitCode::from(2);
+        }
+    };
     tracing_subscriber::fmt()
         .with_env_filter(filter)
         .with_writer(std::io::stderr)
+        .with_ansi(log_colours())
         .init();
     let result = match cli.command {
         Command::Demo(a) => cmd_demo::run(a),
@@ -91,6 +116,22 @@ fn main() -> std::process::ExitCode {
         Err(e) => {
             eprintln!("error: {e:#}");
             std::process::ExitCode::FAILURE
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::log_filter;
+
+    #[test]
+    fn log_filters_parse_and_nonsense_is_refused() {
+        for ok in ["warn", "info", "plasys_storage=debug,warn", "off"] {
+            assert!(log_filter(ok).is_ok(), "{ok}");
+        }
+        for bad in ["plasys=loud", "=debug", "warn,[", "info,x=y=z"] {
+            let err = log_filter(bad).expect_err(bad);
+            assert!(err.contains("invalid --log filter"), "{err}");
         }
     }
 }

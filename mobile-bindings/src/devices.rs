@@ -54,7 +54,13 @@ pub fn scan_modules_blocking(timeout_s: f64) -> Result<Vec<FoundModule>, ApiErro
 /// # Errors
 /// [`ApiError::Storage`].
 pub fn paired_modules(db_path: &Path) -> Result<Vec<PairedModule>, ApiError> {
-    let db = Database::open(db_path).map_err(ApiError::storage)?;
+    // Reading only: a database that does not exist yet has no paired module (and is not
+    // created here).
+    let db = match Database::open_existing(db_path) {
+        Ok(db) => db,
+        Err(plasys_storage::StorageError::NoDatabase(_)) => return Ok(Vec::new()),
+        Err(e) => return Err(ApiError::storage(e)),
+    };
     let devices = db.devices().map_err(ApiError::storage)?;
     Ok(devices
         .into_iter()

@@ -3,7 +3,9 @@
 //! ```text
 //!  Link (tokio task: connect, reconnect)            writer thread (TripWriter, SQLite)
 //!     | LinkEvent::Chunk                                 ^ every notification, every event,
-//!     v                                                  | every GPS fix (unbounded: never lost)
+//!     v                                                  | every GPS fix (never lost; held in
+//!                                                        | memory, bounded, while the disk
+//!                                                        | refuses writes)
 //!  pipeline task: Decoder -> SampleConverter -> Navigator
 //!     | positions (coalesced), steps, link status
 //!     v
@@ -15,6 +17,11 @@
 //! distance is invented) and adds it to [`NavSummary::gap_s`]; navigation resumes at the next
 //! stance phase. [`LiveSession::stop`] finalises the trip atomically. If the process dies, the
 //! storage layer shows the trip as `interrupted` at the next open.
+//!
+//! When the database refuses writes (disk full, a lock held by another process), the trip
+//! writer holds the data and retries (see `plasys_storage::writer`); the recording goes on. Only
+//! when what it holds reaches its bound does the recording stop: the session ends itself and
+//! [`LiveSession::storage_failed`] resolves with the reason.
 
 use crate::error::ApiError;
 use crate::listener::{
@@ -138,6 +145,8 @@ pub struct LiveSession {
     start: Instant,
     time_scale: f64,
     received: Arc<AtomicU64>,
+    /// Set by the writer thread when the recording had to stop (the reason).
+    storage_failure: tokio::sync::watch::Receiver<Option<String>>,
     /// Dropped with the session: tells the pipeline that nobody will call `stop`.
     _alive: tokio::sync::oneshot::Sender<()>,
 }
@@ -209,9 +218,10 @@ impl LiveSession {
         drop(db);
         let trip_id = writer.trip_id();
         let (writer_tx, writer_rx) = std::sync::mpsc::channel();
+        let (failure_tx, failure_rx) = tokio::sync::watch::channel(None);
         let writer_thread = std::thread::Builder::new()
             .name("plasys-trip-writer".to_owned())
-            .spawn(move || run_writer(writer, writer_rx))
+            .spawn(move || run_writer(writer, writer_rx, failure_tx))
             .map_err(|e| ApiError::Internal {
                 reason: format!("could not start the writer thread: {e}"),
             })?;
@@ -254,6 +264,7 @@ impl LiveSession {
             link,
             cmd_rx,
             alive_rx,
+            failure_rx.clone(),
             writer_thread,
             outbox,
             dispatcher,
@@ -269,8 +280,29 @@ impl LiveSession {
             start,
             time_scale,
             received,
+            storage_failure: failure_rx,
             _alive: alive_tx,
         })
+    }
+
+    /// Resolves when the recording had to stop because the database refused writes for too
+    /// long (disk full: the data held in memory reached its bound), with the reason. The
+    /// session has then ended itself; call [`Self::stop`] to get the error and release it.
+    /// Never resolves while the storage works (or recovers in time).
+    /// The future does not borrow the session.
+    pub fn storage_failed(&self) -> impl std::future::Future<Output = String> + Send + 'static {
+        let mut rx = self.storage_failure.clone();
+        async move {
+            loop {
+                if let Some(reason) = rx.borrow_and_update().clone() {
+                    return reason;
+                }
+                if rx.changed().await.is_err() {
+                    // The writer is gone without a failure: nothing will come.
+                    std::future::pending::<()>().await;
+                }
+            }
+        }
     }
 
     /// Notifications received and processed so far.
@@ -365,23 +397,16 @@ impl GpsFeeder {
 fn run_writer(
     mut writer: TripWriter,
     rx: std::sync::mpsc::Receiver<WriterMsg>,
+    failure: tokio::sync::watch::Sender<Option<String>>,
 ) -> Result<Option<NavSummary>, ApiError> {
-    let mut first_error: Option<ApiError> = None;
-    let mut note = |r: Result<(), plasys_storage::StorageError>| {
-        if let Err(e) = r {
-            if first_error.is_none() {
-                tracing::error!(error = %e, "trip writer failed; recording continues in memory");
-                first_error = Some(ApiError::storage(e));
-            }
-        }
-    };
+    // The writer holds data through storage failures and reports them itself (once); an error
+    // from a push means the recording has to stop (bound reached). Refused single items
+    // (invalid input) are dropped with a warning.
+    let mut stopped: Option<ApiError> = None;
     while let Ok(msg) = rx.recv() {
-        match msg {
-            WriterMsg::Frame(t, bytes) => note(writer.push_frame(t, &bytes)),
-            WriterMsg::Event(e) => note(writer.push_event(e)),
-            WriterMsg::Gps(f) => note(writer.push_gps(f)),
+        let r = match msg {
             WriterMsg::Finish(summary, ended) => {
-                if let Some(e) = first_error {
+                if let Some(e) = stopped {
                     let _ = writer.interrupt();
                     return Err(e);
                 }
@@ -389,6 +414,20 @@ fn run_writer(
                     .finish(&summary, ended)
                     .map(|_| Some(*summary))
                     .map_err(ApiError::storage);
+            }
+            _ if stopped.is_some() => continue,
+            WriterMsg::Frame(t, bytes) => writer.push_frame(t, &bytes),
+            WriterMsg::Event(e) => writer.push_event(e),
+            WriterMsg::Gps(f) => writer.push_gps(f),
+        };
+        match r {
+            Ok(()) => {}
+            Err(e @ plasys_storage::StorageError::InvalidRequest(_)) => {
+                tracing::warn!(error = %e, "trip writer refused an item");
+            }
+            Err(e) => {
+                let _ = failure.send(Some(e.to_string()));
+                stopped = Some(ApiError::storage(e));
             }
         }
     }
@@ -459,6 +498,7 @@ impl Pipeline {
         mut link: Link,
         mut cmd_rx: mpsc::UnboundedReceiver<Cmd>,
         mut alive: tokio::sync::oneshot::Receiver<()>,
+        mut storage_failure: tokio::sync::watch::Receiver<Option<String>>,
         writer_thread: std::thread::JoinHandle<Result<Option<NavSummary>, ApiError>>,
         outbox: Outbox,
         dispatcher: crate::listener::Dispatcher,
@@ -481,6 +521,12 @@ impl Pipeline {
                         self.outbox.rare(Rare::Gps(fix));
                     }
                     Some(Cmd::Stop) | None => break,
+                },
+                Ok(()) = storage_failure.changed() => {
+                    // The writer had to stop (its bound reached): end the trip now; `stop`
+                    // returns the reason.
+                    tracing::debug!("the trip writer stopped: ending the trip");
+                    break;
                 },
                 _ = &mut alive => {
                     // The session handle was dropped without `stop`: keep the data, mark the

@@ -247,7 +247,8 @@ impl TripWriter {
                     held_bytes: held,
                     limit_bytes: self.memory_limit_bytes,
                 };
-                tracing::error!(trip = self.trip, "{e}");
+                // Returned to the caller, who reports it; logged here for the record only.
+                tracing::info!(trip = self.trip, "{e}");
                 self.health = Health::Stopped(clone_stop(&e));
                 return Err(e);
             }
@@ -557,5 +558,200 @@ fn clone_stop(e: &Error) -> Error {
             limit_bytes: *limit_bytes,
         },
         other => Error::InvalidInput(other.to_string()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{Database, StorageError, TripState};
+    use plasys_core::nav::Method;
+
+    fn new_trip() -> NewTrip {
+        NewTrip {
+            started_at_unix_s: 1.7e9,
+            device: None,
+            user: None,
+            method: Method::Ekf,
+        }
+    }
+
+    fn summary() -> NavSummary {
+        NavSummary {
+            method: Method::Ekf,
+            distance_m: 1.0,
+            strides: 1,
+            steps: 2,
+            duration_s: 2.0,
+            final_position_m: [1.0, 0.0, 0.0],
+            gap_s: 0.0,
+            skipped_samples: 0,
+            track: Vec::new(),
+        }
+    }
+
+    /// Emulates a full disk: the writer's connection may not grow the file beyond its size.
+    fn fill_disk(w: &TripWriter) {
+        let pages: i64 = w
+            .conn
+            .query_row("PRAGMA page_count", [], |r| r.get(0))
+            .expect("page_count");
+        w.conn
+            .pragma_update(None, "max_page_count", pages)
+            .expect("max_page_count");
+    }
+
+    fn free_disk(w: &TripWriter) {
+        w.conn
+            .pragma_update(None, "max_page_count", 1_000_000_000_i64)
+            .expect("max_page_count");
+    }
+
+    fn attempts(w: &TripWriter) -> u32 {
+        match &w.health {
+            Health::Failing { attempts, .. } => *attempts,
+            _ => 0,
+        }
+    }
+
+    fn frames_stored(db: &mut Database, trip: TripId) -> usize {
+        db.frames(trip).expect("frames").len()
+    }
+
+    #[test]
+    fn disk_full_holds_the_data_tries_once_and_commits_all_when_space_returns() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let path = dir.path().join("t.db");
+        let mut db = Database::open(&path).expect("open");
+        let mut w = db.start_trip(&new_trip()).expect("start");
+        let trip = w.trip_id();
+        fill_disk(&w);
+        // 20 s of data at 100 frames/s, pushed within far less than RETRY_MIN of wall time.
+        for i in 0..2000u32 {
+            w.push_frame(f64::from(i) * 0.01, &[7u8; 120])
+                .expect("held, not an error");
+        }
+        assert!(w.is_failing());
+        assert_eq!(
+            attempts(&w),
+            1,
+            "no retry storm: one attempt until the pause is over"
+        );
+        assert_eq!(w.frames_committed(), 0);
+        assert_eq!(w.frames_pending(), 2000, "nothing dropped");
+        assert!(w.held_bytes() >= 2000 * 120);
+        free_disk(&w);
+        w.flush().expect("space is back");
+        assert!(!w.is_failing());
+        assert_eq!(w.frames_committed(), 2000);
+        w.finish(&summary(), 1.7e9 + 30.0).expect("finish");
+        assert_eq!(frames_stored(&mut db, trip), 2000);
+        assert_eq!(db.trip_row(trip).expect("row").state, TripState::Finished);
+    }
+
+    #[test]
+    fn a_retry_after_the_pause_commits_what_was_held() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let path = dir.path().join("t.db");
+        let mut db = Database::open(&path).expect("open");
+        let mut w = db.start_trip(&new_trip()).expect("start");
+        let trip = w.trip_id();
+        fill_disk(&w);
+        for i in 0..300u32 {
+            w.push_frame(f64::from(i) * 0.01, &[1u8; 40]).expect("held");
+        }
+        assert!(w.is_failing());
+        free_disk(&w);
+        std::thread::sleep(RETRY_MIN + Duration::from_millis(50));
+        w.push_frame(3.0, &[1u8; 40]).expect("push");
+        assert!(!w.is_failing(), "the retry after the pause succeeded");
+        assert_eq!(w.frames_committed(), 301);
+        drop(w);
+        assert_eq!(frames_stored(&mut db, trip), 301);
+    }
+
+    #[test]
+    fn memory_bound_stops_the_recording_clearly_and_leaves_the_trip_consistent() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let path = dir.path().join("t.db");
+        let mut db = Database::open(&path).expect("open");
+        let mut w = db.start_trip(&new_trip()).expect("start");
+        let trip = w.trip_id();
+        for i in 0..150u32 {
+            w.push_frame(f64::from(i) * 0.01, &[2u8; 100])
+                .expect("push");
+        }
+        w.flush().expect("flush");
+        fill_disk(&w);
+        w.set_memory_limit_bytes(64 << 10);
+        let mut stopped = None;
+        for i in 150..10_000u32 {
+            if let Err(e) = w.push_frame(f64::from(i) * 0.01, &[2u8; 100]) {
+                stopped = Some((i, e));
+                break;
+            }
+        }
+        let (at, err) = stopped.expect("the bound stops the recording");
+        assert!(at < 1000, "stopped near 64 kB of held data, at frame {at}");
+        let StorageError::WriterStopped(msg) = &err else {
+            panic!("expected WriterStopped, got {err:?}");
+        };
+        assert!(
+            msg.contains("t.db") && msg.contains("disk full") && msg.contains("recording stopped"),
+            "{msg}"
+        );
+        // Nothing more is taken, and finishing reports the stop.
+        assert!(matches!(
+            w.push_frame(99.0, &[0]),
+            Err(StorageError::WriterStopped(_))
+        ));
+        assert!(matches!(
+            w.finish(&summary(), 1.7e9 + 100.0),
+            Err(StorageError::WriterStopped(_))
+        ));
+        // The trip is consistent: interrupted at the next open, with what was committed.
+        drop(db);
+        let mut db = Database::open(&path).expect("reopen");
+        assert_eq!(
+            db.trip_row(trip).expect("row").state,
+            TripState::Interrupted
+        );
+        assert_eq!(frames_stored(&mut db, trip), 150);
+        db.integrity_check().expect("intact");
+    }
+
+    #[test]
+    fn a_lock_held_by_another_process_is_waited_out() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let path = dir.path().join("t.db");
+        let mut db = Database::open(&path).expect("open");
+        let mut w = db.start_trip(&new_trip()).expect("start");
+        let trip = w.trip_id();
+        w.conn
+            .busy_timeout(Duration::from_millis(50))
+            .expect("short busy timeout");
+        // Another connection takes the write lock while the writer records.
+        let other = Connection::open(&path).expect("other");
+        other.execute_batch("BEGIN EXCLUSIVE").expect("lock");
+        for i in 0..300u32 {
+            w.push_frame(f64::from(i) * 0.01, &[3u8; 50])
+                .expect("held while locked");
+        }
+        assert!(w.is_failing());
+        assert_eq!(w.frames_committed(), 0);
+        // Finish while still locked; the lock goes away 0.5 s later.
+        let release = std::thread::spawn(move || {
+            std::thread::sleep(Duration::from_millis(500));
+            other.execute_batch("COMMIT").expect("release");
+        });
+        let t0 = Instant::now();
+        w.finish(&summary(), 1.7e9 + 10.0)
+            .expect("finish waits the lock out");
+        assert!(t0.elapsed() < FINISH_BUSY_WAIT);
+        release.join().expect("thread");
+        let row = db.trip_row(trip).expect("row");
+        assert_eq!(row.state, TripState::Finished);
+        assert_eq!(row.distance_m, Some(1.0), "the summary is stored");
+        assert_eq!(frames_stored(&mut db, trip), 300, "every frame stored");
     }
 }
