@@ -27,6 +27,15 @@ pub struct Database {
     read_only: bool,
 }
 
+impl std::fmt::Debug for Database {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Database")
+            .field("path", &self.path)
+            .field("read_only", &self.read_only)
+            .finish_non_exhaustive()
+    }
+}
+
 /// How [`Database::open_with`] treats the path.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum OpenMode {

@@ -286,8 +286,12 @@ impl From<Error> for StorageError {
             | Error::ReadOnly { .. } => {
                 tracing::debug!(error = %e, "storage request refused")
             }
-            // The trip writer reports its own failures, once (see `writer`).
-            Error::WriterFull { .. } => {}
+            // The trip writer reports its own failures, once (see `writer`); file failures
+            // (read-only, disk full, locked) name the file and go back to the caller, who
+            // reports them.
+            Error::WriterFull { .. } | Error::File { .. } | Error::Io { .. } => {
+                tracing::debug!(error = %e, "storage refused")
+            }
             // A file that is not ours (or is newer) is the caller's to report; it is refused
             // untouched, nothing went wrong in storage.
             Error::NotSqlite { .. } | Error::ForeignDatabase { .. } | Error::NewerSchema { .. } => {
@@ -333,9 +337,9 @@ impl From<Error> for StorageError {
                 _ => StorageError::Internal(e.to_string()),
             },
             Error::Reprocess(m) => StorageError::Unprocessable(m),
-            Error::Json(_) | Error::Export(_) | Error::Plot(_) => {
-                StorageError::Internal(e.to_string())
-            }
+            // Drawing itself does not fail on a good track: a plot error is writing the file.
+            Error::Plot(_) => StorageError::Io(e.to_string()),
+            Error::Json(_) | Error::Export(_) => StorageError::Internal(e.to_string()),
         }
     }
 }

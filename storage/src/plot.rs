@@ -265,6 +265,18 @@ fn plot_to_file_inner(track: &Track, path: &Path) -> Result<()> {
             path.display()
         ))
     })?;
+    if path.is_dir() {
+        return Err(Error::InvalidInput(format!(
+            "plot file {} is a directory: give a file name ending in .svg or .png",
+            path.display()
+        )));
+    }
+    // Open the file first, so that a missing folder or a permission problem is reported with
+    // the operating system's words and the path (not as a drawing-library error).
+    std::fs::File::create(path).map_err(|source| Error::Io {
+        path: path.to_owned(),
+        source,
+    })?;
     let title = title_of(track);
     match format {
         PlotFormat::Svg => {
@@ -276,7 +288,8 @@ fn plot_to_file_inner(track: &Track, path: &Path) -> Result<()> {
         }
         PlotFormat::Png => {
             let root = BitMapBackend::new(path, SIZE_PX).into_drawing_area();
-            draw(root, track, &title).map_err(|e| Error::Plot(e.to_string()))?;
+            draw(root, track, &title)
+                .map_err(|e| Error::Plot(format!("could not write {}: {e}", path.display())))?;
         }
     }
     Ok(())

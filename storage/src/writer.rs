@@ -448,7 +448,14 @@ impl TripWriter {
                 }
                 Err(e) => {
                     let e = e.at(&self.db_path);
-                    // Dropping `self` tries to mark the trip interrupted (once, not waiting).
+                    // One quick try to mark the trip interrupted; if the database refuses that
+                    // too, the next open does (our lock is released with `self`). The caller
+                    // reports `e`: nothing more is logged here.
+                    let _ = self.conn.busy_timeout(Duration::from_millis(200));
+                    if let Err(again) = self.interrupt_inner() {
+                        tracing::debug!(trip = self.trip, error = %again, "interrupt after a failed finish");
+                    }
+                    self.done = true;
                     return Err(e.into());
                 }
             }
