@@ -1,7 +1,9 @@
 //! The raw frame log: round trip, exact replay, truncated logs, bad headers.
 
 use hex_literal::hex;
-use plasys_core::protocol::framelog::{FRAMELOG_HEADER_LEN, RECORD_HEADER_LEN};
+use plasys_core::protocol::framelog::{
+    FRAMELOG_CRC, FRAMELOG_HEADER_LEN, RECORD_CRC_LEN, RECORD_HEADER_LEN,
+};
 use plasys_core::protocol::{
     decode_all, is_frame_log, notify_chunks, replay, Decoder, DecoderStats, DeviceInfo, Encoder,
     FrameError, FrameLogError, FrameLogReader, FrameLogWriter, LogRecord, RawSample,
@@ -44,19 +46,23 @@ fn header_layout_is_as_documented() {
     let log = write_log(&[]);
     let di = info().encode();
     assert_eq!(&log[..8], b"PLASFLOG");
-    assert_eq!(&log[8..10], &[1, 0]);
+    assert_eq!(&log[8..10], &[2, 0]);
     assert_eq!(&log[10..12], &(di.len() as u16).to_le_bytes());
-    assert_eq!(&log[12..], di.as_slice());
+    assert_eq!(&log[12..12 + di.len()], di.as_slice());
+    let crc = FRAMELOG_CRC.checksum(&log[..12 + di.len()]);
+    assert_eq!(&log[12 + di.len()..], &crc.to_le_bytes());
     let one = {
         let mut w = FrameLogWriter::new(Vec::new(), &info()).expect("header");
         w.write_record(0x0102_0304_0506_0708, &[0xAA, 0xBB])
             .expect("rec");
         w.into_inner().expect("flush")
     };
+    let rec = &one[log.len()..];
     assert_eq!(
-        &one[log.len()..],
-        hex!("08 07 06 05 04 03 02 01  02 00  aa bb")
+        &rec[..14],
+        hex!("c3 3c  08 07 06 05 04 03 02 01  02 00  aa bb")
     );
+    assert_eq!(&rec[14..], &FRAMELOG_CRC.checksum(&rec[..14]).to_le_bytes());
 }
 
 #[test]
@@ -113,12 +119,12 @@ fn replay_equals_live_decoding() {
 fn truncated_log_yields_every_complete_record_then_the_offset() {
     let notes: Vec<Vec<u8>> = notifications().into_iter().take(6).collect();
     let log = write_log(&notes);
-    let header = FRAMELOG_HEADER_LEN + info().encode().len();
+    let header = FRAMELOG_HEADER_LEN + info().encode().len() + RECORD_CRC_LEN;
     // Record k starts at `starts[k]`.
     let mut starts = vec![header];
     for n in &notes {
         let last = *starts.last().expect("non-empty");
-        starts.push(last + RECORD_HEADER_LEN + n.len());
+        starts.push(last + RECORD_HEADER_LEN + n.len() + RECORD_CRC_LEN);
     }
     assert_eq!(*starts.last().expect("end"), log.len());
     for cut in header..log.len() {
@@ -198,11 +204,18 @@ fn truncated_header_and_bad_headers_are_typed() {
         FrameLogReader::new(bad.as_slice()),
         Err(FrameLogError::UnsupportedVersion {
             got: 9,
-            supported: 1
+            supported: 2
         })
     ));
-    let mut bad = log;
+    let mut bad = log.clone();
     bad[12] = 7; // device info protocol version
+    assert!(matches!(
+        FrameLogReader::new(bad.as_slice()),
+        Err(FrameLogError::HeaderCrc { .. })
+    ));
+    let n = log.len() - RECORD_CRC_LEN;
+    let crc = FRAMELOG_CRC.checksum(&bad[..n]);
+    bad[n..].copy_from_slice(&crc.to_le_bytes());
     assert!(matches!(
         FrameLogReader::new(bad.as_slice()),
         Err(FrameLogError::DeviceInfo(_))
@@ -276,4 +289,117 @@ fn replayed_log_converts_to_si_and_survives_truncation() {
     assert!(matches!(res, Err(FrameLogError::Truncated { .. })));
     assert!(cut.len() < full.len());
     assert_eq!(cut[..], full[..cut.len()]);
+}
+
+/// A version 1 log (no header CRC; records of time, length and payload) written byte by byte
+/// as the old writer did.
+fn write_v1_log(notes: &[Vec<u8>]) -> Vec<u8> {
+    let di = info().encode();
+    let mut out = b"PLASFLOG".to_vec();
+    out.extend_from_slice(&1u16.to_le_bytes());
+    out.extend_from_slice(&(di.len() as u16).to_le_bytes());
+    out.extend_from_slice(&di);
+    for (k, n) in notes.iter().enumerate() {
+        out.extend_from_slice(&(1_000 + k as u64 * 2_500).to_le_bytes());
+        out.extend_from_slice(&(n.len() as u16).to_le_bytes());
+        out.extend_from_slice(n);
+    }
+    out
+}
+
+#[test]
+fn version_1_logs_are_still_read() {
+    let notes = notifications();
+    let v1 = write_v1_log(&notes);
+    let reader = FrameLogReader::new(v1.as_slice()).expect("v1 header");
+    assert_eq!(reader.version(), 1);
+    assert_eq!(reader.device_info(), &info());
+    let (records, err) = reader.read_all();
+    assert!(err.is_none(), "{err:?}");
+    assert_eq!(records, write_back(&notes));
+    // And a cut v1 log still says where.
+    let (records, err) = FrameLogReader::new(&v1[..v1.len() - 3])
+        .expect("header")
+        .read_all();
+    assert_eq!(records.len(), notes.len() - 1);
+    assert!(matches!(err, Some(FrameLogError::Truncated { .. })));
+}
+
+/// The simulator's notifications for a short walk, as `plasys simulate` logs them.
+fn real_notifications() -> (DeviceInfo, Vec<Vec<u8>>) {
+    use plasys_core::sim::{Gait, Scenario, WalkSpec};
+    let mut spec = WalkSpec::new(Scenario::Straight, 6.0, Gait::Normal, 7);
+    spec.still_s = 1.0;
+    spec.end_still_s = 0.5;
+    let walk = plasys_core::sim::simulate(&spec).expect("simulates");
+    let frames = walk.frames(10);
+    let notes = plasys_core::protocol::notify_chunks_per_frame(
+        frames.iter(),
+        plasys_core::protocol::DEFAULT_MTU_PAYLOAD,
+    );
+    (walk.device_info, notes)
+}
+
+/// Flipping any one byte of a record loses that record only: the reader resynchronises on
+/// the next good record, keeps every other record intact and in order, and never invents one.
+/// Flipping a header byte is refused with an error (the device info cannot be trusted).
+#[test]
+fn flipping_any_byte_loses_only_the_record_it_is_in() {
+    let (dev, mut notes) = real_notifications();
+    notes.truncate(120);
+    let mut w = FrameLogWriter::new(Vec::new(), &dev).expect("header");
+    for (k, n) in notes.iter().enumerate() {
+        w.write_record(k as u64 * 10_000, n).expect("record");
+    }
+    let log = w.into_inner().expect("flush");
+    let header = FRAMELOG_HEADER_LEN + dev.encode().len() + RECORD_CRC_LEN;
+    let mut starts = vec![header];
+    for n in &notes {
+        let last = *starts.last().expect("non-empty");
+        starts.push(last + RECORD_HEADER_LEN + n.len() + RECORD_CRC_LEN);
+    }
+    assert_eq!(*starts.last().expect("end"), log.len());
+    let all: Vec<LogRecord> = notes
+        .iter()
+        .enumerate()
+        .map(|(k, n)| LogRecord {
+            arrival_us: k as u64 * 10_000,
+            bytes: n.clone(),
+        })
+        .collect();
+    let (clean, _) = plasys_core::recording::decode_frame_log(log.as_slice())
+        .map(|l| (l.samples.len(), l.stats))
+        .expect("decodes");
+    for i in 0..log.len() {
+        for mask in [0xFF_u8, 0x01, 0x80] {
+            let mut bad = log.clone();
+            bad[i] ^= mask;
+            if i < header {
+                assert!(FrameLogReader::new(bad.as_slice()).is_err(), "byte {i}");
+                continue;
+            }
+            let k = starts.iter().rposition(|&s| s <= i).expect("in a record");
+            let reader = FrameLogReader::new(bad.as_slice()).expect("header intact");
+            let (records, err) = reader.read_all();
+            let mut expect = all.clone();
+            expect.remove(k);
+            if k == notes.len() - 1 {
+                // The last record damaged: nothing good after it, so it reads as a cut log.
+                assert!(
+                    matches!(err, Some(FrameLogError::Truncated { .. }) | None),
+                    "byte {i}: {err:?}"
+                );
+            } else {
+                assert!(err.is_none(), "byte {i} mask {mask:#x}: {err:?}");
+            }
+            assert_eq!(records, expect, "byte {i} mask {mask:#x}");
+        }
+    }
+    // Decoded: one damaged record costs at most the samples of the frames it touches.
+    let mut bad = log.clone();
+    bad[starts[40] + 11] ^= 0xFF; // the length field of record 40
+    let dec = plasys_core::recording::decode_frame_log(bad.as_slice()).expect("decodes");
+    assert!(dec.truncated.is_none());
+    assert_eq!(dec.log_stats.resyncs, 1);
+    assert!(dec.samples.len() + 10 >= clean, "{} of {clean}", dec.samples.len());
 }

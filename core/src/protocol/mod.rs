@@ -26,7 +26,7 @@ pub use frame::{
     FLAG_BATTERY_LOW, FLAG_STREAM_START, MAX_FRAME_LEN, MAX_SAMPLES_PER_FRAME, MIN_FRAME_LEN,
 };
 pub use framelog::{
-    is_frame_log, replay, FrameLogError, FrameLogReader, FrameLogWriter, LogRecord,
+    is_frame_log, replay, FrameLogError, FrameLogReader, FrameLogStats, FrameLogWriter, LogRecord,
 };
 pub use notify::{notify_chunks, notify_chunks_per_frame, DEFAULT_MTU_PAYLOAD};
 pub use types::{DeviceInfo, RawSample};

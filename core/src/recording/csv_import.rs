@@ -259,6 +259,13 @@ pub struct ImportReport {
     pub dropped_non_finite: usize,
     /// File line (1-based) of the first such row.
     pub first_non_finite_line: Option<u64>,
+    /// Rows dropped because a value is beyond any sensor's range (see [`MAX_ABS_ACCEL_MPS2`]
+    /// and its siblings), e.g. 1e308.
+    pub dropped_impossible: usize,
+    /// File line (1-based) of the first such row.
+    pub first_impossible_line: Option<u64>,
+    /// What was impossible in that row (line, quantity, value).
+    pub first_impossible: Option<String>,
     /// The column name each quantity was read from (`t`, `ax`, ...), as found in the file.
     pub resolved_columns: Vec<(String, String)>,
     /// True when the recording has force sensor columns.
@@ -337,9 +344,28 @@ pub enum ImportError {
         /// The rate given.
         got: f64,
     },
+    /// Every data row was dropped (repeated timestamps, NaN, impossible values).
+    #[error(
+        "{source_name}: no usable data rows: all {rows} were dropped ({dropped_timestamps} repeated or backward timestamps, {dropped_non_finite} NaN/inf, {dropped_impossible} physically impossible{}{first_impossible})",
+        if first_impossible.is_empty() { "" } else { "; first: " }
+    )]
+    NoUsableRows {
+        /// File name.
+        source_name: String,
+        /// Data rows read.
+        rows: usize,
+        /// Dropped for their timestamps.
+        dropped_timestamps: usize,
+        /// Dropped for NaN/inf.
+        dropped_non_finite: usize,
+        /// Dropped as physically impossible.
+        dropped_impossible: usize,
+        /// The first impossible value (line and what), empty if none.
+        first_impossible: String,
+    },
     /// A cell that is not a number.
     #[error(
-        "{source_name}: line {line}, column {column} ({column_name}): {value:?} is not a number"
+        "{source_name}: line {line}, column {column} ({column_name}): {value:?} is not a number{hint}"
     )]
     NotANumber {
         /// File name.
@@ -352,6 +378,8 @@ pub enum ImportError {
         column_name: String,
         /// The cell as found (cut if long).
         value: String,
+        /// Advice for the time column (empty otherwise).
+        hint: &'static str,
     },
     /// A row shorter than the columns needed.
     #[error(
@@ -511,176 +539,397 @@ fn resolve(
     })
 }
 
-/// Reads a CSV recording from `reader`. `source_name` (usually the file path) is only used in
-/// error messages.
+/// Largest accelerometer reading accepted, per axis, m/s^2 (about 10,000 g). Foot IMUs
+/// measure up to ±16 g and shock sensors up to a few hundred g: anything beyond this is no
+/// sensor's reading. Wide enough that a unit mistake (g read as m/s^2 or the reverse) still
+/// loads and is then named by the unit checks ([`super::sanity`]).
+pub const MAX_ABS_ACCEL_MPS2: f64 = 1e5;
+/// Largest gyroscope reading accepted, per axis, rad/s (the widest MEMS gyros reach about
+/// 350 rad/s; deg/s read as rad/s still loads and is named by the unit checks).
+pub const MAX_ABS_GYRO_RAD_S: f64 = 1e4;
+/// Largest force sensor value accepted (raw counts; real ADCs give at most 2^24).
+pub const MAX_ABS_FSR: f64 = 1e9;
+/// Largest timestamp accepted, s (about 30 million years: epoch times in ms read as s still
+/// load and are named by the rate check).
+pub const MAX_ABS_TIME_S: f64 = 1e15;
+
+/// Why a sample is physically impossible, if it is.
+fn impossible(t_s: f64, accel: &[f64; 3], gyro: &[f64; 3], fsr: [Option<f64>; 2]) -> Option<String> {
+    if t_s.abs() > MAX_ABS_TIME_S {
+        return Some(format!("time {t_s:.3e} s is beyond ±{MAX_ABS_TIME_S:.0e} s"));
+    }
+    if let Some(v) = accel.iter().find(|v| v.abs() > MAX_ABS_ACCEL_MPS2) {
+        return Some(format!(
+            "acceleration {v:.3e} m/s^2 is beyond ±{MAX_ABS_ACCEL_MPS2:.0e} m/s^2"
+        ));
+    }
+    if let Some(v) = gyro.iter().find(|v| v.abs() > MAX_ABS_GYRO_RAD_S) {
+        return Some(format!(
+            "angular rate {v:.3e} rad/s is beyond ±{MAX_ABS_GYRO_RAD_S:.0e} rad/s"
+        ));
+    }
+    if let Some(v) = fsr.iter().flatten().find(|v| v.abs() > MAX_ABS_FSR) {
+        return Some(format!(
+            "force sensor value {v:.3e} is beyond ±{MAX_ABS_FSR:.0e}"
+        ));
+    }
+    None
+}
+
+/// A CSV recording read one sample at a time: memory stays bounded whatever the file size
+/// (one row at a time; nothing is kept but the counters of [`ImportReport`]).
+///
+/// [`CsvSamples::new`] reads the header rows and resolves the columns; each
+/// [`CsvSamples::next_sample`] returns the next kept sample (in SI units, `t_s` from the first
+/// kept row), skipping and counting rows with repeated or backward timestamps, non-finite
+/// values and physically impossible values. It is also an [`Iterator`].
+pub struct CsvSamples<R: Read> {
+    rdr: csv::Reader<R>,
+    source_name: String,
+    names: Vec<String>,
+    cols: Resolved,
+    rate_hz: Option<f64>,
+    scales: [f64; 3],
+    report: ImportReport,
+    record: csv::StringRecord,
+    /// `record` holds the first data row, not yet returned.
+    pending: bool,
+    done: bool,
+    t_first: Option<f64>,
+    t_last: f64,
+    row_index: usize,
+    kept: usize,
+}
+
+impl<R: Read> fmt::Debug for CsvSamples<R> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("CsvSamples")
+            .field("source_name", &self.source_name)
+            .field("report", &self.report)
+            .finish_non_exhaustive()
+    }
+}
+
+fn csv_error(source_name: &str, e: &csv::Error) -> ImportError {
+    let (line, byte) = e.position().map(|p| (p.line(), p.byte())).unwrap_or((0, 0));
+    ImportError::Csv {
+        source_name: source_name.to_owned(),
+        line,
+        byte,
+        message: e.to_string(),
+    }
+}
+
+/// True when a row after the first is another header row: most of its non-empty cells are
+/// not numbers (a data row with a text cell is a data row, and its text cell an error that
+/// names it).
+fn is_further_header_row(record: &csv::StringRecord) -> bool {
+    let cells: Vec<&str> = record.iter().filter(|c| !c.is_empty()).collect();
+    let numbers = cells.iter().filter(|c| is_number(c)).count();
+    numbers * 2 < cells.len()
+}
+
+impl<R: Read> CsvSamples<R> {
+    /// Reads the header rows of `reader` and resolves the columns. `source_name` (usually the
+    /// file path) is only used in messages.
+    ///
+    /// # Errors
+    /// No header or no data row, a column not found or ambiguous, no time column and no rate,
+    /// a bad rate, or the CSV layer failing.
+    pub fn new(reader: R, source_name: &str, opts: &ImportOptions) -> Result<Self, ImportError> {
+        if let Some(rate) = opts.rate_hz {
+            if !(rate.is_finite() && rate > 0.0) {
+                return Err(ImportError::BadRate { got: rate });
+            }
+        }
+        let mut rdr = csv::ReaderBuilder::new()
+            .has_headers(false)
+            .flexible(true)
+            .trim(csv::Trim::All)
+            .from_reader(reader);
+
+        // Header rows: the first row, and after it every leading row that is mostly text (at
+        // most 8 in all).
+        let mut header_rows: Vec<csv::StringRecord> = Vec::new();
+        let mut record = csv::StringRecord::new();
+        let mut pending_first_data = false;
+        while rdr
+            .read_record(&mut record)
+            .map_err(|e| csv_error(source_name, &e))?
+        {
+            let header = if header_rows.is_empty() {
+                looks_like_header(&record)
+            } else {
+                header_rows.len() < 8 && is_further_header_row(&record)
+            };
+            if header {
+                header_rows.push(record.clone());
+            } else {
+                pending_first_data = true;
+                break;
+            }
+        }
+        if header_rows.is_empty() {
+            return Err(ImportError::Empty {
+                source_name: source_name.to_owned(),
+                what: "no header row (the first line must name the columns)",
+            });
+        }
+        if !pending_first_data {
+            return Err(ImportError::Empty {
+                source_name: source_name.to_owned(),
+                what: "no data rows after the header",
+            });
+        }
+        let width = header_rows.iter().map(|r| r.len()).max().unwrap_or(0);
+        let names: Vec<String> = (0..width)
+            .map(|c| {
+                header_rows
+                    .iter()
+                    .filter_map(|r| r.get(c))
+                    .filter(|s| !s.is_empty())
+                    .collect::<Vec<_>>()
+                    .join("/")
+            })
+            .collect();
+        let map = opts.columns.clone().unwrap_or_default();
+        let cols = resolve(&names, &map, source_name, opts.rate_hz.is_some())?;
+
+        let mut report = ImportReport {
+            header_rows: header_rows.len(),
+            has_force_sensors: cols.fsr_heel.is_some() || cols.fsr_toe.is_some(),
+            ..ImportReport::default()
+        };
+        let label =
+            |key: &str, idx: Option<usize>| idx.map(|i| (key.to_owned(), names[i].clone()));
+        report.resolved_columns = [
+            label("t", cols.t),
+            label("ax", Some(cols.accel[0])),
+            label("ay", Some(cols.accel[1])),
+            label("az", Some(cols.accel[2])),
+            label("gx", Some(cols.gyro[0])),
+            label("gy", Some(cols.gyro[1])),
+            label("gz", Some(cols.gyro[2])),
+            label("fsr_heel", cols.fsr_heel),
+            label("fsr_toe", cols.fsr_toe),
+        ]
+        .into_iter()
+        .flatten()
+        .collect();
+        Ok(Self {
+            rdr,
+            source_name: source_name.to_owned(),
+            names,
+            cols,
+            rate_hz: opts.rate_hz,
+            scales: [
+                opts.accel_unit.to_mps2(),
+                opts.gyro_unit.to_rad_s(),
+                opts.time_unit.to_s(),
+            ],
+            report,
+            record,
+            pending: true,
+            done: false,
+            t_first: None,
+            t_last: f64::NEG_INFINITY,
+            row_index: 0,
+            kept: 0,
+        })
+    }
+
+    /// What the import noticed so far (complete once [`Self::next_sample`] returned `None`).
+    pub fn report(&self) -> &ImportReport {
+        &self.report
+    }
+
+    /// True when the file has a time column (false: times come from the fixed rate).
+    pub fn has_time_column(&self) -> bool {
+        self.cols.t.is_some()
+    }
+
+    /// Samples returned so far.
+    pub fn kept(&self) -> usize {
+        self.kept
+    }
+
+    /// The next kept sample; `Ok(None)` at the end of the file.
+    ///
+    /// # Errors
+    /// A cell that is not a number, a row too short, the CSV layer failing, or (at the end)
+    /// a file in which no row was usable.
+    pub fn next_sample(&mut self) -> Result<Option<ImuSample>, ImportError> {
+        loop {
+            if self.done {
+                return Ok(None);
+            }
+            if !self.pending {
+                let more = self
+                    .rdr
+                    .read_record(&mut self.record)
+                    .map_err(|e| csv_error(&self.source_name, &e))?;
+                if !more {
+                    self.done = true;
+                    return self.end().map(|()| None);
+                }
+            }
+            self.pending = false;
+            if let Some(s) = self.row()? {
+                self.kept += 1;
+                return Ok(Some(s));
+            }
+        }
+    }
+
+    fn end(&self) -> Result<(), ImportError> {
+        let r = &self.report;
+        if r.dropped_timestamps > 0 {
+            tracing::info!(
+                source = self.source_name.as_str(),
+                dropped = r.dropped_timestamps,
+                "dropped rows with repeated or non-increasing timestamps"
+            );
+        }
+        if r.dropped_impossible > 0 {
+            tracing::info!(
+                source = self.source_name.as_str(),
+                dropped = r.dropped_impossible,
+                "dropped rows with physically impossible values"
+            );
+        }
+        if self.kept == 0 {
+            return Err(ImportError::NoUsableRows {
+                source_name: self.source_name.clone(),
+                rows: r.rows,
+                dropped_timestamps: r.dropped_timestamps,
+                dropped_non_finite: r.dropped_non_finite,
+                dropped_impossible: r.dropped_impossible,
+                first_impossible: r.first_impossible.clone().unwrap_or_default(),
+            });
+        }
+        Ok(())
+    }
+
+    /// Parses the current record; `None` when it is skipped (blank, dropped).
+    fn row(&mut self) -> Result<Option<ImuSample>, ImportError> {
+        let record = &self.record;
+        let line = record.position().map(|p| p.line()).unwrap_or(0);
+        // Blank lines are skipped by the csv crate; a row of only empty cells is skipped here.
+        if record.iter().all(str::is_empty) {
+            return Ok(None);
+        }
+        let names = &self.names;
+        let source_name = self.source_name.as_str();
+        let time_col = self.cols.t;
+        let cell = |c: usize| -> Result<f64, ImportError> {
+            let raw = record.get(c).ok_or_else(|| ImportError::ShortRow {
+                source_name: source_name.to_owned(),
+                line,
+                got: record.len(),
+                column: c + 1,
+                column_name: names[c].clone(),
+            })?;
+            raw.parse::<f64>().map_err(|_| ImportError::NotANumber {
+                source_name: source_name.to_owned(),
+                line,
+                column: c + 1,
+                column_name: names[c].clone(),
+                value: cut(raw, 40),
+                hint: if Some(c) == time_col {
+                    "; the time column must hold numbers (give its unit with --time-unit), \
+                     or use --columns t= --rate-hz R to ignore it"
+                } else {
+                    ""
+                },
+            })
+        };
+        let [a_scale, g_scale, t_scale] = self.scales;
+        let t_raw = match (self.cols.t, self.rate_hz) {
+            (Some(c), _) => cell(c)? * t_scale,
+            (None, Some(rate)) => self.row_index as f64 / rate,
+            (None, None) => 0.0,
+        };
+        self.row_index += 1;
+        self.report.rows += 1;
+        let accel = [
+            cell(self.cols.accel[0])? * a_scale,
+            cell(self.cols.accel[1])? * a_scale,
+            cell(self.cols.accel[2])? * a_scale,
+        ];
+        let gyro = [
+            cell(self.cols.gyro[0])? * g_scale,
+            cell(self.cols.gyro[1])? * g_scale,
+            cell(self.cols.gyro[2])? * g_scale,
+        ];
+        let fsr_heel = self.cols.fsr_heel.map(cell).transpose()?;
+        let fsr_toe = self.cols.fsr_toe.map(cell).transpose()?;
+        let raw = ImuSample {
+            t_s: t_raw,
+            accel_mps2: accel,
+            gyro_rad_s: gyro,
+            fsr_heel,
+            fsr_toe,
+        };
+        let report = &mut self.report;
+        if !raw.is_finite() {
+            report.dropped_non_finite += 1;
+            report.first_non_finite_line.get_or_insert(line);
+            return Ok(None);
+        }
+        if let Some(why) = impossible(t_raw, &accel, &gyro, [fsr_heel, fsr_toe]) {
+            report.dropped_impossible += 1;
+            if report.first_impossible_line.is_none() {
+                report.first_impossible_line = Some(line);
+                report.first_impossible = Some(format!("line {line}: {why}"));
+            }
+            return Ok(None);
+        }
+        if t_raw <= self.t_last {
+            report.dropped_timestamps += 1;
+            report.first_dropped_timestamp_line.get_or_insert(line);
+            return Ok(None);
+        }
+        self.t_last = t_raw;
+        let t0 = *self.t_first.get_or_insert(t_raw);
+        Ok(Some(ImuSample {
+            t_s: t_raw - t0,
+            ..raw
+        }))
+    }
+}
+
+impl<R: Read> Iterator for CsvSamples<R> {
+    type Item = Result<ImuSample, ImportError>;
+
+    /// The next sample; after an error, `None`.
+    fn next(&mut self) -> Option<Self::Item> {
+        match self.next_sample() {
+            Ok(Some(s)) => Some(Ok(s)),
+            Ok(None) => None,
+            Err(e) => {
+                self.done = true;
+                Some(Err(e))
+            }
+        }
+    }
+}
+
+/// Reads a whole CSV recording from `reader` into memory (see [`CsvSamples`] to stream it
+/// instead). `source_name` (usually the file path) is only used in error messages.
 pub fn import_csv<R: Read>(
     reader: R,
     source_name: &str,
     opts: &ImportOptions,
 ) -> Result<Recording, ImportError> {
-    if let Some(rate) = opts.rate_hz {
-        if !(rate.is_finite() && rate > 0.0) {
-            return Err(ImportError::BadRate { got: rate });
-        }
+    let mut rows = CsvSamples::new(reader, source_name, opts)?;
+    let mut samples = Vec::new();
+    while let Some(s) = rows.next_sample()? {
+        samples.push(s);
     }
-    let mut rdr = csv::ReaderBuilder::new()
-        .has_headers(false)
-        .flexible(true)
-        .trim(csv::Trim::All)
-        .from_reader(reader);
-    let csv_err = |e: csv::Error| {
-        let (line, byte) = e.position().map(|p| (p.line(), p.byte())).unwrap_or((0, 0));
-        ImportError::Csv {
-            source_name: source_name.to_owned(),
-            line,
-            byte,
-            message: e.to_string(),
-        }
-    };
-
-    // Header rows: every leading row that is not all numbers (at most 8).
-    let mut header_rows: Vec<csv::StringRecord> = Vec::new();
-    let mut record = csv::StringRecord::new();
-    let mut pending_first_data = false;
-    while rdr.read_record(&mut record).map_err(csv_err)? {
-        if header_rows.len() < 8 && looks_like_header(&record) {
-            header_rows.push(record.clone());
-        } else {
-            pending_first_data = true;
-            break;
-        }
-    }
-    if header_rows.is_empty() {
-        return Err(ImportError::Empty {
-            source_name: source_name.to_owned(),
-            what: "no header row (the first line must name the columns)",
-        });
-    }
-    if !pending_first_data {
-        return Err(ImportError::Empty {
-            source_name: source_name.to_owned(),
-            what: "no data rows after the header",
-        });
-    }
-    let width = header_rows.iter().map(|r| r.len()).max().unwrap_or(0);
-    let names: Vec<String> = (0..width)
-        .map(|c| {
-            header_rows
-                .iter()
-                .filter_map(|r| r.get(c))
-                .filter(|s| !s.is_empty())
-                .collect::<Vec<_>>()
-                .join("/")
-        })
-        .collect();
-    let map = opts.columns.clone().unwrap_or_default();
-    let cols = resolve(&names, &map, source_name, opts.rate_hz.is_some())?;
-
-    let mut report = ImportReport {
-        header_rows: header_rows.len(),
-        has_force_sensors: cols.fsr_heel.is_some() || cols.fsr_toe.is_some(),
-        ..ImportReport::default()
-    };
-    let label = |key: &str, idx: Option<usize>| idx.map(|i| (key.to_owned(), names[i].clone()));
-    report.resolved_columns = [
-        label("t", cols.t),
-        label("ax", Some(cols.accel[0])),
-        label("ay", Some(cols.accel[1])),
-        label("az", Some(cols.accel[2])),
-        label("gx", Some(cols.gyro[0])),
-        label("gy", Some(cols.gyro[1])),
-        label("gz", Some(cols.gyro[2])),
-        label("fsr_heel", cols.fsr_heel),
-        label("fsr_toe", cols.fsr_toe),
-    ]
-    .into_iter()
-    .flatten()
-    .collect();
-
-    let a_scale = opts.accel_unit.to_mps2();
-    let g_scale = opts.gyro_unit.to_rad_s();
-    let t_scale = opts.time_unit.to_s();
-    let mut samples: Vec<ImuSample> = Vec::new();
-    let mut t_first: Option<f64> = None;
-    let mut t_last = f64::NEG_INFINITY;
-    let mut row_index: usize = 0;
-
-    loop {
-        let line = record.position().map(|p| p.line()).unwrap_or(0);
-        // Blank lines are skipped by the csv crate; a row of only empty cells is skipped here.
-        if !record.iter().all(str::is_empty) {
-            let cell = |c: usize| -> Result<f64, ImportError> {
-                let raw = record.get(c).ok_or_else(|| ImportError::ShortRow {
-                    source_name: source_name.to_owned(),
-                    line,
-                    got: record.len(),
-                    column: c + 1,
-                    column_name: names[c].clone(),
-                })?;
-                raw.parse::<f64>().map_err(|_| ImportError::NotANumber {
-                    source_name: source_name.to_owned(),
-                    line,
-                    column: c + 1,
-                    column_name: names[c].clone(),
-                    value: cut(raw, 40),
-                })
-            };
-            let t_raw = match (cols.t, opts.rate_hz) {
-                (Some(c), _) => cell(c)? * t_scale,
-                (None, Some(rate)) => row_index as f64 / rate,
-                (None, None) => 0.0,
-            };
-            row_index += 1;
-            report.rows += 1;
-            let accel = [
-                cell(cols.accel[0])? * a_scale,
-                cell(cols.accel[1])? * a_scale,
-                cell(cols.accel[2])? * a_scale,
-            ];
-            let gyro = [
-                cell(cols.gyro[0])? * g_scale,
-                cell(cols.gyro[1])? * g_scale,
-                cell(cols.gyro[2])? * g_scale,
-            ];
-            let fsr_heel = cols.fsr_heel.map(cell).transpose()?;
-            let fsr_toe = cols.fsr_toe.map(cell).transpose()?;
-            let t0 = *t_first.get_or_insert(t_raw);
-            let sample = ImuSample {
-                t_s: t_raw - t0,
-                accel_mps2: accel,
-                gyro_rad_s: gyro,
-                fsr_heel,
-                fsr_toe,
-            };
-            if !sample.is_finite() {
-                report.dropped_non_finite += 1;
-                report.first_non_finite_line.get_or_insert(line);
-            } else if t_raw <= t_last {
-                report.dropped_timestamps += 1;
-                report.first_dropped_timestamp_line.get_or_insert(line);
-            } else {
-                t_last = t_raw;
-                samples.push(sample);
-            }
-        }
-        if !rdr.read_record(&mut record).map_err(csv_err)? {
-            break;
-        }
-    }
-    if report.dropped_timestamps > 0 {
-        tracing::info!(
-            source = source_name,
-            dropped = report.dropped_timestamps,
-            "dropped rows with repeated or non-increasing timestamps"
-        );
-    }
-    if samples.is_empty() {
-        return Err(ImportError::Empty {
-            source_name: source_name.to_owned(),
-            what: "no usable data rows (all were dropped)",
-        });
-    }
-    Ok(Recording { samples, report })
+    Ok(Recording {
+        samples,
+        report: rows.report,
+    })
 }
 
 impl fmt::Display for AccelUnit {
@@ -815,6 +1064,55 @@ mod tests {
         assert!(msg.contains("line 3"), "{msg}");
         assert!(msg.contains("column 3 (ay)"), "{msg}");
         assert!(msg.contains("\"zz\""), "{msg}");
+    }
+
+    #[test]
+    fn text_in_the_time_column_is_named_not_called_missing() {
+        let text = "t_s,ax,ay,az,gx,gy,gz\n12:00:01.000,0,0,9.8,0,0,0\n12:00:01.010,0,0,9.8,0,0,0\n";
+        let err = import(text, &ImportOptions::default()).expect_err("must fail");
+        let msg = err.to_string();
+        assert!(matches!(err, ImportError::NotANumber { line: 2, column: 1, .. }), "{msg}");
+        assert!(msg.contains("(t_s)") && msg.contains("12:00:01.000"), "{msg}");
+        assert!(msg.contains("--rate-hz"), "{msg}");
+        assert!(!msg.contains("no time column"), "{msg}");
+    }
+
+    #[test]
+    fn impossible_values_are_dropped_and_counted() {
+        let text = "t_s,ax,ay,az,gx,gy,gz\n0,0,0,9.8,0,0,0\n0.01,1e308,0,9.8,0,0,0\n\
+                    0.02,0,0,9.8,0,2e4,0\n0.03,0,0,9.8,0,0,0\n";
+        let rec = import(text, &ImportOptions::default()).expect("imports");
+        assert_eq!(rec.samples.len(), 2);
+        assert_eq!(rec.report.dropped_impossible, 2);
+        assert_eq!(rec.report.first_impossible_line, Some(3));
+        let all_bad = "t_s,ax,ay,az,gx,gy,gz\n0,1e308,1e308,1e308,0,0,0\n0.01,1e308,0,9.8,0,0,0\n";
+        let msg = import(all_bad, &ImportOptions::default())
+            .expect_err("nothing usable")
+            .to_string();
+        assert!(msg.contains("2 physically impossible"), "{msg}");
+        assert!(msg.contains("line 2: acceleration 1.000e308"), "{msg}");
+        // A first timestamp of -1e308 is dropped, not turned into a 1e308 s duration.
+        let far = "t_s,ax,ay,az,gx,gy,gz\n-1e308,0,0,9.8,0,0,0\n0.01,0,0,9.8,0,0,0\n0.02,0,0,9.8,0,0,0\n";
+        let rec = import(far, &ImportOptions::default()).expect("imports");
+        assert_eq!(rec.samples.len(), 2);
+        assert!((rec.samples[1].t_s - 0.01).abs() < 1e-12);
+    }
+
+    #[test]
+    fn streaming_reader_matches_the_whole_file_import() {
+        let mut text = String::from("t_s,ax,ay,az,gx,gy,gz\n");
+        for i in 0..500 {
+            text.push_str(&format!("{},{},0,9.8,0,0,{}\n", i as f64 * 0.005, i % 7, i % 3));
+        }
+        let whole = import(&text, &ImportOptions::default()).expect("imports");
+        let mut stream = CsvSamples::new(text.as_bytes(), "mem.csv", &ImportOptions::default())
+            .expect("header");
+        let mut streamed = Vec::new();
+        while let Some(s) = stream.next_sample().expect("row") {
+            streamed.push(s);
+        }
+        assert_eq!(streamed, whole.samples);
+        assert_eq!(stream.report(), &whole.report);
     }
 
     #[test]

@@ -7,7 +7,7 @@ use serde::Serialize;
 
 use crate::protocol::Decoder;
 use crate::protocol::{
-    DecoderStats, DeviceInfo, FrameError, FrameLogError, FrameLogReader, SampleConverter,
+    DecoderStats, DeviceInfo, FrameError, FrameLogError, FrameLogReader, FrameLogStats, SampleConverter,
     SaturationCounts,
 };
 use crate::types::ImuSample;
@@ -41,67 +41,142 @@ pub struct DecodedLog {
     /// Set when the log ends inside a record (e.g. the recording process was killed): every
     /// complete record before it was decoded.
     pub truncated: Option<String>,
+    /// What the log reader skipped to resynchronise (corrupt records).
+    pub log_stats: FrameLogStats,
 }
 
 /// Most decoder events kept in [`DecodedLog::events`].
 pub const MAX_EVENTS: usize = 10_000;
 
-/// Reads a whole frame log and decodes it. A log that is cut short still yields everything
-/// before the cut, with [`DecodedLog::truncated`] saying where; a log whose header is unusable
-/// (not a frame log, unknown version, invalid device info) is an error.
-pub fn decode_frame_log<R: Read>(reader: R) -> Result<DecodedLog, FrameLogError> {
-    let mut log = FrameLogReader::new(reader)?;
-    let device_info = log.device_info().clone();
-    let mut converter = SampleConverter::new(&device_info)?;
-    let mut decoder = Decoder::for_device(&device_info);
-    let mut samples = Vec::new();
-    let mut events = Vec::new();
-    let mut saturation = SaturationCounts::default();
-    let mut truncated = None;
-    loop {
-        let record = match log.next_record() {
-            Ok(Some(r)) => r,
-            Ok(None) => break,
-            Err(e @ FrameLogError::Truncated { .. }) => {
-                truncated = Some(e.to_string());
-                break;
+/// A frame log decoded one sample at a time: memory stays bounded whatever the log's size
+/// (one record and the samples of one frame at a time; events capped at [`MAX_EVENTS`]).
+/// After the last sample, [`FrameLogSamples::finish`] hands back what decoding found.
+#[derive(Debug)]
+pub struct FrameLogSamples<R: Read> {
+    log: FrameLogReader<R>,
+    device_info: DeviceInfo,
+    converter: SampleConverter,
+    decoder: Decoder,
+    queue: std::collections::VecDeque<ImuSample>,
+    buf: Vec<ImuSample>,
+    events: Vec<LogEvent>,
+    saturation: SaturationCounts,
+    truncated: Option<String>,
+    done: bool,
+}
+
+impl<R: Read> FrameLogSamples<R> {
+    /// Reads the log's header.
+    ///
+    /// # Errors
+    /// Not a frame log, an unknown version, an unusable device info.
+    pub fn new(reader: R) -> Result<Self, FrameLogError> {
+        let log = FrameLogReader::new(reader)?;
+        let device_info = log.device_info().clone();
+        let converter = SampleConverter::new(&device_info)?;
+        let decoder = Decoder::for_device(&device_info);
+        Ok(Self {
+            log,
+            device_info,
+            converter,
+            decoder,
+            queue: std::collections::VecDeque::new(),
+            buf: Vec::new(),
+            events: Vec::new(),
+            saturation: SaturationCounts::default(),
+            truncated: None,
+            done: false,
+        })
+    }
+
+    /// The module's device info from the header.
+    pub fn device_info(&self) -> &DeviceInfo {
+        &self.device_info
+    }
+
+    /// The next sample; `Ok(None)` at the end of the log (also after a truncated last record,
+    /// see [`DecodedLog::truncated`]).
+    ///
+    /// # Errors
+    /// The reader failing.
+    pub fn next_sample(&mut self) -> Result<Option<ImuSample>, FrameLogError> {
+        loop {
+            if let Some(s) = self.queue.pop_front() {
+                return Ok(Some(s));
             }
-            Err(e) => return Err(e),
-        };
-        decoder.push(&record.bytes);
-        while let Some(out) = decoder.poll() {
-            match out {
-                Ok(frame) => {
-                    for raw in &frame.samples {
-                        saturation.add(&converter.limits().check(raw));
-                    }
-                    converter.convert(&frame, &mut samples);
+            if self.done {
+                return Ok(None);
+            }
+            let record = match self.log.next_record() {
+                Ok(Some(r)) => r,
+                Ok(None) => {
+                    self.done = true;
+                    continue;
                 }
-                Err(e) => {
-                    if events.len() < MAX_EVENTS {
-                        let lost_samples = match &e {
-                            FrameError::SequenceGap { lost_samples, .. } => *lost_samples,
-                            _ => 0,
-                        };
-                        events.push(LogEvent {
-                            arrival_us: record.arrival_us,
-                            message: e.to_string(),
-                            corruption: e.is_corruption(),
-                            lost_samples,
-                        });
+                Err(e @ FrameLogError::Truncated { .. }) => {
+                    self.truncated = Some(e.to_string());
+                    self.done = true;
+                    continue;
+                }
+                Err(e) => return Err(e),
+            };
+            self.decoder.push(&record.bytes);
+            while let Some(out) = self.decoder.poll() {
+                match out {
+                    Ok(frame) => {
+                        for raw in &frame.samples {
+                            self.saturation.add(&self.converter.limits().check(raw));
+                        }
+                        self.buf.clear();
+                        self.converter.convert(&frame, &mut self.buf);
+                        self.queue.extend(self.buf.drain(..));
+                    }
+                    Err(e) => {
+                        if self.events.len() < MAX_EVENTS {
+                            let lost_samples = match &e {
+                                FrameError::SequenceGap { lost_samples, .. } => *lost_samples,
+                                _ => 0,
+                            };
+                            self.events.push(LogEvent {
+                                arrival_us: record.arrival_us,
+                                message: e.to_string(),
+                                corruption: e.is_corruption(),
+                                lost_samples,
+                            });
+                        }
                     }
                 }
             }
         }
     }
-    Ok(DecodedLog {
-        device_info,
-        samples,
-        stats: decoder.stats(),
-        events,
-        saturation,
-        truncated,
-    })
+
+    /// What decoding found (call after the last sample); `samples` is empty.
+    pub fn finish(self) -> DecodedLog {
+        DecodedLog {
+            device_info: self.device_info,
+            samples: Vec::new(),
+            stats: self.decoder.stats(),
+            events: self.events,
+            saturation: self.saturation,
+            truncated: self.truncated,
+            log_stats: self.log.stats(),
+        }
+    }
+}
+
+/// Reads a whole frame log and decodes it into memory (see [`FrameLogSamples`] to stream it
+/// instead). A log that is cut short still yields everything before the cut, with
+/// [`DecodedLog::truncated`] saying where; a log whose header is unusable (not a frame log,
+/// unknown version, invalid device info) is an error.
+pub fn decode_frame_log<R: Read>(reader: R) -> Result<DecodedLog, FrameLogError> {
+    let mut stream = FrameLogSamples::new(reader)?;
+    let mut samples = Vec::new();
+    while let Some(s) = stream.next_sample()? {
+        samples.push(s);
+    }
+    let mut log = stream.finish();
+    log.samples = samples;
+    Ok(log)
 }
 
 #[cfg(test)]

@@ -1,17 +1,22 @@
 //! Recordings: CSV import of IMU files (ours and other IMUs'), and checks of a recording
 //! before it is trusted ([`inspect`]).
 //!
+//! Importers stream ([`CsvSamples`], [`FrameLogSamples`]: one sample at a time, memory
+//! bounded whatever the file size); [`sanity`] names unit mistakes.
+//!
 //! Parsing works on any [`std::io::Read`] handed in; this module opens no files itself.
 
 pub mod csv_import;
 pub mod framelog_import;
 pub mod inspect;
 pub mod presets;
+pub mod sanity;
 
 pub use csv_import::{
-    import_csv, AccelUnit, ColumnMap, GyroUnit, ImportError, ImportOptions, ImportReport,
-    Recording, TimeUnit,
+    import_csv, AccelUnit, ColumnMap, CsvSamples, GyroUnit, ImportError, ImportOptions,
+    ImportReport, Recording, TimeUnit,
 };
-pub use framelog_import::{decode_frame_log, DecodedLog, LogEvent};
-pub use inspect::{inspect, InspectReport};
+pub use framelog_import::{decode_frame_log, DecodedLog, FrameLogSamples, LogEvent};
+pub use inspect::{inspect, InspectReport, Inspector};
+pub use sanity::{unit_problems, UnitProblem, UnitSource};
 pub use presets::Preset;
