@@ -2,9 +2,9 @@
 
 use std::path::PathBuf;
 
-use plasys_core::recording::inspect;
+use plasys_core::recording::UnitProblem;
 
-use crate::import_args::{load_recording, ImportArgs};
+use crate::import_args::{check_recording, fixed, ImportArgs};
 
 /// Arguments of `plasys inspect`.
 #[derive(clap::Args, Debug)]
@@ -20,23 +20,42 @@ pub struct Args {
 
 /// Runs `plasys inspect`.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let loaded = load_recording(&args.file, &args.import)?;
-    let rec = &loaded.recording;
-    let report = inspect(
-        &rec.samples,
-        rec.report.dropped_timestamps,
-        rec.report.dropped_non_finite,
-    );
+    let checked = check_recording(&args.file, &args.import)?;
+    let report = checked.report;
+    let import = &checked.end.report;
+    let log = checked.end.log.as_ref();
+    // The inspector's warnings already name the accelerometer and gyroscope units; the rate
+    // check is the sanity module's alone.
+    let rate_problems: Vec<String> = checked
+        .problems
+        .iter()
+        .filter(|(p, _)| matches!(p, UnitProblem::Rate { .. }))
+        .map(|(p, advice)| format!("{p}; {advice}"))
+        .collect();
     if args.json {
         let mut value = serde_json::to_value(&report)?;
         if let Some(obj) = value.as_object_mut() {
             obj.insert("file".into(), args.file.display().to_string().into());
             obj.insert(
                 "columns".into(),
-                serde_json::to_value(&rec.report.resolved_columns)?,
+                serde_json::to_value(&import.resolved_columns)?,
             );
-            obj.insert("header_rows".into(), rec.report.header_rows.into());
-            if let Some(log) = &loaded.log {
+            obj.insert("header_rows".into(), import.header_rows.into());
+            obj.insert(
+                "first_impossible".into(),
+                serde_json::to_value(&import.first_impossible)?,
+            );
+            obj.insert(
+                "unit_problems".into(),
+                serde_json::to_value(
+                    checked
+                        .problems
+                        .iter()
+                        .map(|(p, advice)| serde_json::json!({"problem": p, "message": p.to_string(), "advice": advice}))
+                        .collect::<Vec<_>>(),
+                )?,
+            );
+            if let Some(log) = log {
                 obj.insert(
                     "frame_log".into(),
                     serde_json::json!({
@@ -46,6 +65,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                         "events": log.events,
                         "saturated_samples": log.saturation.any,
                         "truncated": log.truncated,
+                        "log_reader": log.log_stats,
                     }),
                 );
             }
@@ -55,22 +75,26 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     println!("file          {}", args.file.display());
     println!("samples       {}", report.samples);
-    println!("duration      {:.3} s", report.duration_s);
+    println!("duration      {} s", fixed(report.duration_s, 3));
     println!(
-        "rate          {:.2} Hz (median interval {:.3} ms, largest {:.3} ms)",
-        report.rate_hz,
-        report.median_dt_s * 1e3,
-        report.max_dt_s * 1e3
+        "rate          {} Hz (median interval {} ms, largest {} ms)",
+        fixed(report.rate_hz, 2),
+        fixed(report.median_dt_s * 1e3, 3),
+        fixed(report.max_dt_s * 1e3, 3)
     );
     println!(
-        "dropped rows  {} repeated/non-increasing timestamps, {} NaN/inf",
-        report.dropped_timestamps, report.dropped_non_finite
+        "dropped rows  {} repeated/non-increasing timestamps, {} NaN/inf, {} physically impossible",
+        report.dropped_timestamps, report.dropped_non_finite, report.dropped_impossible
     );
+    if let Some(first) = &import.first_impossible {
+        println!("              first impossible value: {first}");
+    }
     println!("gaps          {} (> 3 sample periods)", report.gap_count);
     for g in report.gaps.iter().take(10) {
         println!(
-            "                after {:.3} s: {:.3} s",
-            g.after_t_s, g.length_s
+            "                after {} s: {} s",
+            fixed(g.after_t_s, 3),
+            fixed(g.length_s, 3)
         );
     }
     let axes = ["x", "y", "z"];
@@ -78,13 +102,17 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         let a = report.accel_range_mps2[i];
         let g = report.gyro_range_rad_s[i];
         println!(
-            "range {axis}       accel [{:8.2}, {:8.2}] m/s^2   gyro [{:7.2}, {:7.2}] rad/s",
-            a.min, a.max, g.min, g.max
+            "range {axis}       accel [{:>8}, {:>8}] m/s^2   gyro [{:>7}, {:>7}] rad/s",
+            fixed(a.min, 2),
+            fixed(a.max, 2),
+            fixed(g.min, 2),
+            fixed(g.max, 2)
         );
     }
     println!(
-        "peaks         |accel| {:.2} m/s^2, |gyro| {:.2} rad/s",
-        report.accel_norm_max_mps2, report.gyro_norm_max_rad_s
+        "peaks         |accel| {} m/s^2, |gyro| {} rad/s",
+        fixed(report.accel_norm_max_mps2, 2),
+        fixed(report.gyro_norm_max_rad_s, 2)
     );
     println!(
         "saturation    {} accel, {} gyro samples clipped",
@@ -98,14 +126,16 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             "no"
         }
     );
-    println!("still periods {}", report.still_periods.len());
+    println!("still periods {}", report.still_period_count);
     for p in report.still_periods.iter().take(10) {
         println!(
-            "                {:.2} s - {:.2} s (|accel| {:.3} m/s^2)",
-            p.from_s, p.to_s, p.accel_norm_mps2
+            "                {} s - {} s (|accel| {} m/s^2)",
+            fixed(p.from_s, 2),
+            fixed(p.to_s, 2),
+            fixed(p.accel_norm_mps2, 3)
         );
     }
-    if let Some(log) = &loaded.log {
+    if let Some(log) = log {
         let info = &log.device_info;
         println!(
             "frame log     module {} ({} / {}, {} Hz), {} frames, {} CRC errors, {} gaps ({} samples lost), {} duplicates",
@@ -123,11 +153,17 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             "              {} samples at the sensor's full scale",
             log.saturation.any
         );
+        if log.log_stats.resyncs > 0 {
+            println!(
+                "              {} damaged places in the log skipped ({} bytes)",
+                log.log_stats.resyncs, log.log_stats.bytes_skipped
+            );
+        }
         if let Some(t) = &log.truncated {
             println!("warning: {t}");
         }
     }
-    for w in &report.warnings {
+    for w in report.warnings.iter().chain(&rate_problems) {
         println!("warning: {w}");
     }
     Ok(())

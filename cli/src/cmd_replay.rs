@@ -2,10 +2,10 @@
 
 use std::path::PathBuf;
 
-use plasys_core::nav::{navigate, Method, NavConfig, StanceKind};
+use plasys_core::nav::{Method, NavConfig, Navigator, StanceKind};
 use serde_json::json;
 
-use crate::import_args::{load_recording, ImportArgs};
+use crate::import_args::{check_recording, fixed, ImportArgs, SampleStream};
 
 /// Arguments of `plasys replay`.
 #[derive(clap::Args, Debug)]
@@ -29,11 +29,35 @@ pub struct Args {
     /// Print one JSON object instead of text.
     #[arg(long)]
     pub json: bool,
+    /// Navigate even when the units look wrong (rate outside 25-2000 Hz, gravity at rest far
+    /// from 9.81 m/s^2, a gyroscope that only makes sense in another unit): warn instead of
+    /// refusing.
+    #[arg(long)]
+    pub force: bool,
 }
 
 /// Runs `plasys replay`.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let rec = load_recording(&args.file, &args.import)?.recording;
+    // Pass 1 (streaming): the unit checks, before any distance is printed.
+    let checked = check_recording(&args.file, &args.import)?;
+    if !checked.problems.is_empty() {
+        let list: Vec<String> = checked
+            .problems
+            .iter()
+            .map(|(p, advice)| format!("{p}; {advice}"))
+            .collect();
+        if !args.force {
+            anyhow::bail!(
+                "{}: the units look wrong, so no distance is computed:\n  {}\n(give --force to navigate anyway)",
+                args.file.display(),
+                list.join("\n  ")
+            );
+        }
+        for l in &list {
+            tracing::warn!("{}: {l} (navigating anyway: --force)", args.file.display());
+        }
+    }
+    let import = &checked.end.report;
     let mut cfg = NavConfig {
         method: args.method,
         stance: args.stance,
@@ -41,7 +65,17 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         ..NavConfig::default()
     };
     cfg.filter.hdr = args.hdr;
-    let s = navigate(&cfg, &rec.samples)?;
+    // Pass 2 (streaming): navigate.
+    let mut stream = SampleStream::open(&args.file, &args.import)?;
+    let mut nav = Navigator::new(cfg.clone())?;
+    let mut events = Vec::with_capacity(64);
+    let mut samples = 0usize;
+    while let Some(sample) = stream.next_sample()? {
+        samples += 1;
+        nav.push(&sample, &mut events)?;
+        events.clear();
+    }
+    let s = nav.finish()?;
     let strides_enu: Vec<[f64; 4]> = s
         .track
         .iter()
@@ -53,7 +87,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             "method": s.method.name(),
             "stance": cfg.stance.name(),
             "hdr": cfg.filter.hdr,
-            "samples": rec.samples.len(),
+            "samples": samples,
             "distance_m": s.distance_m,
             "strides": s.strides,
             "steps": s.steps,
@@ -61,8 +95,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             "final_position_m": s.final_position_m,
             "gap_s": s.gap_s,
             "skipped_samples": s.skipped_samples,
-            "import_dropped_timestamps": rec.report.dropped_timestamps,
-            "import_dropped_non_finite": rec.report.dropped_non_finite,
+            "import_dropped_timestamps": import.dropped_timestamps,
+            "import_dropped_non_finite": import.dropped_non_finite,
+            "import_dropped_impossible": import.dropped_impossible,
+            "unit_problems": checked.problems.iter().map(|(p, a)| format!("{p}; {a}")).collect::<Vec<_>>(),
             "strides_enu_m": strides_enu,
             "track": s.track,
         });
@@ -72,21 +108,31 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let f = s.final_position_m;
     println!("file            {}", args.file.display());
     println!("method          {} (stance {})", s.method, cfg.stance);
-    println!("duration        {:.2} s", s.duration_s);
-    println!("distance        {:.2} m", s.distance_m);
+    println!("duration        {} s", fixed(s.duration_s, 2));
+    println!("distance        {} m", fixed(s.distance_m, 2));
     println!("strides         {} ({} steps)", s.strides, s.steps);
     println!(
-        "final position  [{:.2}, {:.2}, {:.2}] m (E, N, U; first stride along +E)",
-        f[0], f[1], f[2]
+        "final position  [{}, {}, {}] m (E, N, U; first stride along +E)",
+        fixed(f[0], 2),
+        fixed(f[1], 2),
+        fixed(f[2], 2)
     );
     println!(
-        "closure         {:.2} m horizontal from the start",
-        f[0].hypot(f[1])
+        "closure         {} m horizontal from the start",
+        fixed(f[0].hypot(f[1]), 2)
     );
     if s.gap_s > 0.0 || s.skipped_samples > 0 {
         println!(
-            "gaps            {:.2} s not integrated, {} samples skipped",
-            s.gap_s, s.skipped_samples
+            "gaps            {} s not integrated, {} samples skipped",
+            fixed(s.gap_s, 2),
+            s.skipped_samples
+        );
+    }
+    let dropped = import.dropped_timestamps + import.dropped_non_finite + import.dropped_impossible;
+    if dropped > 0 {
+        println!(
+            "import          {} rows dropped ({} repeated/backward timestamps, {} NaN/inf, {} physically impossible)",
+            dropped, import.dropped_timestamps, import.dropped_non_finite, import.dropped_impossible
         );
     }
     Ok(())

@@ -58,7 +58,7 @@ enum TripsCommand {
         origin: Option<GeoOrigin>,
         /// Compass bearing of the initial walking direction, degrees clockwise from north
         /// (default: aligned to the GPS fixes if any, else east).
-        #[arg(long)]
+        #[arg(long, value_parser = parse_bearing, allow_hyphen_values = true)]
         bearing: Option<f64>,
     },
     /// Draw a trip's track (path, strides, 1-sigma ellipses, start/end, scale bar).
@@ -86,6 +86,22 @@ enum TripsCommand {
         #[arg(long)]
         method: plasys_core::nav::Method,
     },
+}
+
+/// A compass bearing in degrees: a finite number (NaN and infinities refused; any finite
+/// angle is taken modulo 360).
+fn parse_bearing(s: &str) -> Result<f64, String> {
+    let v: f64 = s
+        .trim()
+        .parse()
+        .map_err(|_| format!("{s:?} is not a number of degrees"))?;
+    if v.is_finite() {
+        Ok(v)
+    } else {
+        Err(format!(
+            "{s:?} is not a bearing: give degrees clockwise from north, e.g. 90"
+        ))
+    }
 }
 
 fn parse_origin(s: &str) -> Result<GeoOrigin, String> {

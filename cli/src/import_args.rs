@@ -7,9 +7,11 @@ use std::io::Read;
 
 use plasys_core::protocol::framelog::FRAMELOG_MAGIC;
 use plasys_core::recording::{
-    decode_frame_log, import_csv, AccelUnit, ColumnMap, DecodedLog, GyroUnit, ImportOptions,
-    ImportReport, Preset, Recording, TimeUnit,
+    unit_problems, AccelUnit, ColumnMap, CsvSamples, DecodedLog, FrameLogSamples, GyroUnit,
+    ImportOptions, ImportReport, InspectReport, Inspector, Preset, TimeUnit, UnitProblem,
+    UnitSource,
 };
+use plasys_core::types::ImuSample;
 
 /// How to read a recording file (CSV of any IMU).
 #[derive(clap::Args, Debug, Clone, Default)]
@@ -53,52 +55,153 @@ impl ImportArgs {
     }
 }
 
-/// A loaded recording; `log` is set when the file was a raw frame log (its samples moved
-/// into `recording`).
-pub struct Loaded {
-    /// The samples and the CSV import report (default for a frame log).
-    pub recording: Recording,
-    /// What decoding the frame log found (gaps, corrupt frames, truncation, saturation).
+/// A recording file read one sample at a time (memory bounded whatever its size): a frame log
+/// or a CSV, chosen as [`load_recording`] does.
+pub enum SampleStream {
+    /// A CSV read with the import flags.
+    Csv {
+        /// The reader.
+        rows: Box<CsvSamples<std::io::BufReader<std::fs::File>>>,
+        /// The options it was read with.
+        opts: ImportOptions,
+    },
+    /// A raw frame log.
+    Log(Box<FrameLogSamples<std::io::BufReader<std::fs::File>>>),
+}
+
+/// What a [`SampleStream`] found, once read to its end.
+pub struct StreamEnd {
+    /// The CSV import report (rows counted for a frame log).
+    pub report: ImportReport,
+    /// What decoding the frame log found (`samples` empty).
     pub log: Option<DecodedLog>,
 }
 
-/// Loads a recording file: a raw frame log (recognised by its magic bytes, e.g. the
-/// simulator's `frames.bin`), or else a CSV read with the import flags.
-pub fn load_recording(path: &Path, args: &ImportArgs) -> anyhow::Result<Loaded> {
-    let open = || {
-        std::fs::File::open(path)
-            .map(std::io::BufReader::new)
-            .with_context(|| format!("cannot open recording {}", path.display()))
-    };
-    let mut magic = [0u8; FRAMELOG_MAGIC.len()];
-    let is_log = {
-        let mut f = open()?;
-        f.read_exact(&mut magic).is_ok() && magic == FRAMELOG_MAGIC
-    };
-    let name = path.display().to_string();
-    if is_log {
-        let mut log = decode_frame_log(open()?)
-            .with_context(|| format!("{name}: cannot read the frame log"))?;
-        if let Some(t) = &log.truncated {
-            tracing::warn!("{name}: {t}; decoded everything before it");
-        }
-        let samples = std::mem::take(&mut log.samples);
-        let recording = Recording {
-            report: ImportReport {
-                rows: samples.len(),
-                has_force_sensors: samples.iter().any(|s| s.fsr_heel.is_some()),
-                ..ImportReport::default()
-            },
-            samples,
+impl SampleStream {
+    /// Opens `path` (a frame log is recognised by its magic bytes).
+    pub fn open(path: &Path, args: &ImportArgs) -> anyhow::Result<Self> {
+        let open = || {
+            std::fs::File::open(path)
+                .map(std::io::BufReader::new)
+                .with_context(|| format!("cannot open recording {}", path.display()))
         };
-        return Ok(Loaded {
-            recording,
-            log: Some(log),
-        });
+        let mut magic = [0u8; FRAMELOG_MAGIC.len()];
+        let is_log = {
+            let mut f = open()?;
+            f.read_exact(&mut magic).is_ok() && magic == FRAMELOG_MAGIC
+        };
+        let name = path.display().to_string();
+        if is_log {
+            let log = FrameLogSamples::new(open()?)
+                .with_context(|| format!("{name}: cannot read the frame log"))?;
+            return Ok(SampleStream::Log(Box::new(log)));
+        }
+        let opts = args.options();
+        let rows = CsvSamples::new(open()?, &name, &opts)?;
+        Ok(SampleStream::Csv {
+            rows: Box::new(rows),
+            opts,
+        })
     }
-    let recording = import_csv(open()?, &name, &args.options())?;
-    Ok(Loaded {
-        recording,
-        log: None,
+
+    /// The next sample, `None` at the end.
+    pub fn next_sample(&mut self) -> anyhow::Result<Option<ImuSample>> {
+        Ok(match self {
+            SampleStream::Csv { rows, .. } => rows.next_sample()?,
+            SampleStream::Log(log) => log.next_sample()?,
+        })
+    }
+
+    /// Where its units came from, for [`unit_problems`].
+    pub fn unit_source(&self) -> UnitSource<'_> {
+        match self {
+            SampleStream::Csv { rows, opts } => UnitSource::Csv {
+                opts,
+                time_column: rows.has_time_column(),
+            },
+            SampleStream::Log(_) => UnitSource::FrameLog,
+        }
+    }
+
+    /// What the reading found (call after the last sample).
+    pub fn finish(self, samples: usize, has_force_sensors: bool) -> StreamEnd {
+        match self {
+            SampleStream::Csv { rows, .. } => StreamEnd {
+                report: rows.report().clone(),
+                log: None,
+            },
+            SampleStream::Log(log) => {
+                let log = log.finish();
+                StreamEnd {
+                    report: ImportReport {
+                        rows: samples,
+                        has_force_sensors,
+                        ..ImportReport::default()
+                    },
+                    log: Some(log),
+                }
+            }
+        }
+    }
+}
+
+/// One streaming pass over a recording: its inspection and the unit problems found.
+pub struct Checked {
+    /// The inspection.
+    pub report: InspectReport,
+    /// Units that are probably wrong, with the advice for each.
+    pub problems: Vec<(UnitProblem, String)>,
+    /// What the reading found.
+    pub end: StreamEnd,
+}
+
+/// Reads `path` once, streaming, and inspects it.
+pub fn check_recording(path: &Path, args: &ImportArgs) -> anyhow::Result<Checked> {
+    let mut stream = SampleStream::open(path, args)?;
+    let mut ins = Inspector::new();
+    let mut n = 0usize;
+    let mut fsr = false;
+    while let Some(s) = stream.next_sample()? {
+        n += 1;
+        fsr |= s.fsr_heel.is_some() || s.fsr_toe.is_some();
+        ins.push(&s);
+    }
+    let (dropped_t, dropped_nan, dropped_imp) = match &stream {
+        SampleStream::Csv { rows, .. } => {
+            let r = rows.report();
+            (
+                r.dropped_timestamps,
+                r.dropped_non_finite,
+                r.dropped_impossible,
+            )
+        }
+        SampleStream::Log(_) => (0, 0, 0),
+    };
+    let report = ins.finish(dropped_t, dropped_nan, dropped_imp);
+    let problems = unit_problems(&report, stream.unit_source())
+        .into_iter()
+        .map(|p| {
+            let advice = p.advice(stream.unit_source());
+            (p, advice)
+        })
+        .collect();
+    let end = stream.finish(n, fsr);
+    if let Some(t) = end.log.as_ref().and_then(|l| l.truncated.as_ref()) {
+        tracing::warn!("{}: {t}; decoded everything before it", path.display());
+    }
+    Ok(Checked {
+        report,
+        problems,
+        end,
     })
+}
+
+/// `v` with `decimals` decimals, or in scientific notation when that would print more than 7
+/// digits before the point (no 309-digit numbers).
+pub fn fixed(v: f64, decimals: usize) -> String {
+    if v.is_finite() && v.abs() < 1e7 {
+        format!("{v:.decimals$}")
+    } else {
+        format!("{v:.3e}")
+    }
 }

@@ -401,5 +401,9 @@ fn flipping_any_byte_loses_only_the_record_it_is_in() {
     let dec = plasys_core::recording::decode_frame_log(bad.as_slice()).expect("decodes");
     assert!(dec.truncated.is_none());
     assert_eq!(dec.log_stats.resyncs, 1);
-    assert!(dec.samples.len() + 10 >= clean, "{} of {clean}", dec.samples.len());
+    assert!(
+        dec.samples.len() + 10 >= clean,
+        "{} of {clean}",
+        dec.samples.len()
+    );
 }

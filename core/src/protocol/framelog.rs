@@ -319,7 +319,8 @@ impl<R: Read> FrameLogReader<R> {
             });
         }
         if crc_len > 0 {
-            let stored = u32::from_le_bytes([info[len], info[len + 1], info[len + 2], info[len + 3]]);
+            let stored =
+                u32::from_le_bytes([info[len], info[len + 1], info[len + 2], info[len + 3]]);
             let mut digest = FRAMELOG_CRC.digest();
             digest.update(&head);
             digest.update(&info[..len]);
@@ -492,7 +493,8 @@ impl<R: Read> FrameLogReader<R> {
                     None => Ok(None),
                 };
             }
-            if self.data()[0] != RECORD_SYNC[0] || self.data().get(1).is_some_and(|&b| b != RECORD_SYNC[1])
+            if self.data()[0] != RECORD_SYNC[0]
+                || self.data().get(1).is_some_and(|&b| b != RECORD_SYNC[1])
             {
                 // Not a record start: skip to the next candidate sync byte.
                 let next = self.data()[1..]

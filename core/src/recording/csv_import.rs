@@ -554,9 +554,16 @@ pub const MAX_ABS_FSR: f64 = 1e9;
 pub const MAX_ABS_TIME_S: f64 = 1e15;
 
 /// Why a sample is physically impossible, if it is.
-fn impossible(t_s: f64, accel: &[f64; 3], gyro: &[f64; 3], fsr: [Option<f64>; 2]) -> Option<String> {
+fn impossible(
+    t_s: f64,
+    accel: &[f64; 3],
+    gyro: &[f64; 3],
+    fsr: [Option<f64>; 2],
+) -> Option<String> {
     if t_s.abs() > MAX_ABS_TIME_S {
-        return Some(format!("time {t_s:.3e} s is beyond ±{MAX_ABS_TIME_S:.0e} s"));
+        return Some(format!(
+            "time {t_s:.3e} s is beyond ±{MAX_ABS_TIME_S:.0e} s"
+        ));
     }
     if let Some(v) = accel.iter().find(|v| v.abs() > MAX_ABS_ACCEL_MPS2) {
         return Some(format!(
@@ -700,8 +707,7 @@ impl<R: Read> CsvSamples<R> {
             has_force_sensors: cols.fsr_heel.is_some() || cols.fsr_toe.is_some(),
             ..ImportReport::default()
         };
-        let label =
-            |key: &str, idx: Option<usize>| idx.map(|i| (key.to_owned(), names[i].clone()));
+        let label = |key: &str, idx: Option<usize>| idx.map(|i| (key.to_owned(), names[i].clone()));
         report.resolved_columns = [
             label("t", cols.t),
             label("ax", Some(cols.accel[0])),
@@ -1068,11 +1074,25 @@ mod tests {
 
     #[test]
     fn text_in_the_time_column_is_named_not_called_missing() {
-        let text = "t_s,ax,ay,az,gx,gy,gz\n12:00:01.000,0,0,9.8,0,0,0\n12:00:01.010,0,0,9.8,0,0,0\n";
+        let text =
+            "t_s,ax,ay,az,gx,gy,gz\n12:00:01.000,0,0,9.8,0,0,0\n12:00:01.010,0,0,9.8,0,0,0\n";
         let err = import(text, &ImportOptions::default()).expect_err("must fail");
         let msg = err.to_string();
-        assert!(matches!(err, ImportError::NotANumber { line: 2, column: 1, .. }), "{msg}");
-        assert!(msg.contains("(t_s)") && msg.contains("12:00:01.000"), "{msg}");
+        assert!(
+            matches!(
+                err,
+                ImportError::NotANumber {
+                    line: 2,
+                    column: 1,
+                    ..
+                }
+            ),
+            "{msg}"
+        );
+        assert!(
+            msg.contains("(t_s)") && msg.contains("12:00:01.000"),
+            "{msg}"
+        );
         assert!(msg.contains("--rate-hz"), "{msg}");
         assert!(!msg.contains("no time column"), "{msg}");
     }
@@ -1092,7 +1112,8 @@ mod tests {
         assert!(msg.contains("2 physically impossible"), "{msg}");
         assert!(msg.contains("line 2: acceleration 1.000e308"), "{msg}");
         // A first timestamp of -1e308 is dropped, not turned into a 1e308 s duration.
-        let far = "t_s,ax,ay,az,gx,gy,gz\n-1e308,0,0,9.8,0,0,0\n0.01,0,0,9.8,0,0,0\n0.02,0,0,9.8,0,0,0\n";
+        let far =
+            "t_s,ax,ay,az,gx,gy,gz\n-1e308,0,0,9.8,0,0,0\n0.01,0,0,9.8,0,0,0\n0.02,0,0,9.8,0,0,0\n";
         let rec = import(far, &ImportOptions::default()).expect("imports");
         assert_eq!(rec.samples.len(), 2);
         assert!((rec.samples[1].t_s - 0.01).abs() < 1e-12);
@@ -1102,11 +1123,16 @@ mod tests {
     fn streaming_reader_matches_the_whole_file_import() {
         let mut text = String::from("t_s,ax,ay,az,gx,gy,gz\n");
         for i in 0..500 {
-            text.push_str(&format!("{},{},0,9.8,0,0,{}\n", i as f64 * 0.005, i % 7, i % 3));
+            text.push_str(&format!(
+                "{},{},0,9.8,0,0,{}\n",
+                i as f64 * 0.005,
+                i % 7,
+                i % 3
+            ));
         }
         let whole = import(&text, &ImportOptions::default()).expect("imports");
-        let mut stream = CsvSamples::new(text.as_bytes(), "mem.csv", &ImportOptions::default())
-            .expect("header");
+        let mut stream =
+            CsvSamples::new(text.as_bytes(), "mem.csv", &ImportOptions::default()).expect("header");
         let mut streamed = Vec::new();
         while let Some(s) = stream.next_sample().expect("row") {
             streamed.push(s);

@@ -7,8 +7,8 @@ use serde::Serialize;
 
 use crate::protocol::Decoder;
 use crate::protocol::{
-    DecoderStats, DeviceInfo, FrameError, FrameLogError, FrameLogReader, FrameLogStats, SampleConverter,
-    SaturationCounts,
+    DecoderStats, DeviceInfo, FrameError, FrameLogError, FrameLogReader, FrameLogStats,
+    SampleConverter, SaturationCounts,
 };
 use crate::types::ImuSample;
 

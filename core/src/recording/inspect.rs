@@ -159,7 +159,11 @@ impl IntervalHistogram {
     /// Intervals longer than `limit_s`.
     fn count_above(&self, limit_s: f64) -> usize {
         let k = self.key(limit_s);
-        let n: u64 = self.counts.range(k.saturating_add(1)..).map(|(_, n)| n).sum();
+        let n: u64 = self
+            .counts
+            .range(k.saturating_add(1)..)
+            .map(|(_, n)| n)
+            .sum();
         usize::try_from(n).unwrap_or(usize::MAX)
     }
 }

@@ -18,5 +18,5 @@ pub use csv_import::{
 };
 pub use framelog_import::{decode_frame_log, DecodedLog, FrameLogSamples, LogEvent};
 pub use inspect::{inspect, InspectReport, Inspector};
-pub use sanity::{unit_problems, UnitProblem, UnitSource};
 pub use presets::Preset;
+pub use sanity::{unit_problems, UnitProblem, UnitSource};

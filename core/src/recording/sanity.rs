@@ -298,7 +298,13 @@ mod tests {
     fn scaled(samples: &[ImuSample], t: f64, a: f64, g: f64) -> Vec<ImuSample> {
         samples
             .iter()
-            .map(|s| ImuSample::new(s.t_s * t, s.accel_mps2.map(|v| v * a), s.gyro_rad_s.map(|v| v * g)))
+            .map(|s| {
+                ImuSample::new(
+                    s.t_s * t,
+                    s.accel_mps2.map(|v| v * a),
+                    s.gyro_rad_s.map(|v| v * g),
+                )
+            })
             .collect()
     }
 
@@ -369,7 +375,13 @@ mod tests {
             .collect();
         let p = problems(&quiet);
         assert!(
-            matches!(p.as_slice(), [UnitProblem::Gyro { likely_gyro_unit: GyroUnit::Dps, .. }]),
+            matches!(
+                p.as_slice(),
+                [UnitProblem::Gyro {
+                    likely_gyro_unit: GyroUnit::Dps,
+                    ..
+                }]
+            ),
             "{p:?}"
         );
     }
@@ -378,7 +390,13 @@ mod tests {
     fn rads_read_as_dps_names_the_gyro_unit() {
         let p = problems(&scaled(&walk(), 1.0, 1.0, std::f64::consts::PI / 180.0));
         assert!(
-            matches!(p.as_slice(), [UnitProblem::Gyro { likely_gyro_unit: GyroUnit::Rads, .. }]),
+            matches!(
+                p.as_slice(),
+                [UnitProblem::Gyro {
+                    likely_gyro_unit: GyroUnit::Rads,
+                    ..
+                }]
+            ),
             "{p:?}"
         );
     }
