@@ -8,7 +8,9 @@
 //!   stream of [`ConnectionEvent`]s (notification [`Chunk`]s, then one `Disconnected`).
 //! - [`Link::start`] drives a transport for a live trip: it connects, forwards chunks, detects
 //!   disconnects and reconnects with exponential backoff ([`ReconnectPolicy`]) until stopped,
-//!   reporting [`LinkEvent`]s.
+//!   reporting [`LinkEvent`]s. It follows the sequence numbers of the frames it forwards, and
+//!   on every reconnection asks the module to resend what it holds after the last one
+//!   ([`Transport::resume_after`], backfill).
 //!
 //! Two transports implement it: [`ble::BleTransport`] (btleplug; BlueZ on Linux, CoreBluetooth,
 //! WinRT, Android) and [`simulated::SimulatedTransport`] (the simulator's frames at real or
@@ -102,6 +104,15 @@ pub trait Transport: Send + 'static {
 
     /// Closes the current connection, if any (best effort; errors are logged, not returned).
     fn disconnect(&mut self) -> BoxFuture<'_, ()>;
+
+    /// What the next [`Transport::connect`] asks of the module (backfill,
+    /// `docs/protocol.md` section 12): `Some(seq)` to resend the frames it still holds after
+    /// sequence number `seq` (the last frame the receiver accepted) before live ones, `None`
+    /// for live frames only. [`Link`] sets it before every reconnection. Transports whose
+    /// module cannot backfill ignore it (the default).
+    fn resume_after(&mut self, seq: Option<u16>) {
+        let _ = seq;
+    }
 }
 
 /// Longest wait the link ever schedules, s (a day): larger settings are clamped to it.

@@ -6,7 +6,11 @@
 //! the module's clock starts at the first connection and runs at `pace` times real time (tokio's
 //! clock, so tests with paused time run instantly); faults are injected from a seeded RNG
 //! ([`Faults`]): lost, corrupted and duplicated notifications, jitter, and disconnects during
-//! which the module cannot be reached and what it sends is lost.
+//! which the module cannot be reached. Like a real module (`docs/protocol.md`, section 12) it
+//! keeps the frames of its last [`SimOptions::backfill_s`] seconds: after a reconnection on
+//! which the receiver asks to resume after its last frame ([`Transport::resume_after`]), it
+//! replays the frames it still holds, faster than real time, before live frames continue;
+//! only what the buffer could not hold is lost.
 
 use super::{Chunk, Connection, ConnectionEvent, LinkError, ModuleInfo, Transport};
 use crate::protocol::DeviceInfo;
@@ -120,7 +124,20 @@ pub struct SimOptions {
     pub faults: Faults,
     /// Time a connection attempt takes, module s.
     pub connect_s: f64,
+    /// Seconds of frames the module's ring buffer holds for backfill (0: no backfill, what was
+    /// sent during a disconnect is lost).
+    #[serde(default = "default_backfill_s")]
+    pub backfill_s: f64,
 }
+
+fn default_backfill_s() -> f64 {
+    crate::protocol::backfill::REFERENCE_BUFFER_S
+}
+
+/// Module time between two replayed notifications, s: the catch-up after a reconnection runs
+/// at 500 notifications/s (a BLE link at a 7.5 ms connection interval carries 4 or more per
+/// interval).
+pub const REPLAY_NOTIFICATION_S: f64 = 0.002;
 
 impl Default for SimOptions {
     fn default() -> Self {
@@ -128,6 +145,7 @@ impl Default for SimOptions {
             pace: 1.0,
             faults: Faults::default(),
             connect_s: 0.05,
+            backfill_s: default_backfill_s(),
         }
     }
 }
@@ -149,6 +167,8 @@ pub struct SimStats {
     pub disconnects: u32,
     /// Connection attempts refused because the module was unreachable.
     pub refused_connects: u32,
+    /// Notifications sent again from the ring buffer after a reconnection (backfill).
+    pub backfilled: u64,
 }
 
 #[derive(Debug)]
@@ -158,11 +178,40 @@ struct State {
     rng: ChaCha8Rng,
     stats: SimStats,
     last_arrival_s: f64,
+    /// Notifications before this index are a replay, paced from `replay_clock_s`.
+    replay_end: usize,
+    replay_clock_s: f64,
+}
+
+/// The frames among a module's notifications: the index of each frame's first notification
+/// and its sequence number (read from the frame header; notifications that do not start a
+/// frame belong to the one before).
+#[derive(Debug, Default)]
+struct FrameIndex {
+    first_notification: Vec<usize>,
+    seq: Vec<u16>,
+}
+
+impl FrameIndex {
+    fn of(module: &SimulatedModule) -> Self {
+        use crate::protocol::frame::SYNC;
+        let mut idx = FrameIndex::default();
+        for (i, n) in module.notifications.iter().enumerate() {
+            let b = &n.bytes;
+            if b.len() >= 6 && b[..2] == SYNC {
+                idx.first_notification.push(i);
+                idx.seq.push(u16::from_le_bytes([b[4], b[5]]));
+            }
+        }
+        idx
+    }
 }
 
 /// The simulated module behind the [`Transport`] abstraction.
 pub struct SimulatedTransport {
     module: Arc<SimulatedModule>,
+    frames: FrameIndex,
+    resume: Option<u16>,
     opts: SimOptions,
     start: Option<Instant>,
     state: Arc<Mutex<State>>,
@@ -214,9 +263,13 @@ impl SimulatedTransport {
             rng: ChaCha8Rng::seed_from_u64(opts.faults.seed),
             stats: SimStats::default(),
             last_arrival_s: 0.0,
+            replay_end: 0,
+            replay_clock_s: 0.0,
         };
         let (finished_tx, _) = watch::channel(false);
         Self {
+            frames: FrameIndex::of(&module),
+            resume: None,
             module: Arc::new(module),
             opts,
             start: None,
@@ -263,14 +316,42 @@ impl SimulatedTransport {
                 st.stats.refused_connects += 1;
                 return Err(LinkError::DeviceNotFound { id });
             }
-            // What was sent while nobody listened is gone.
-            while let Some(n) = self.module.notifications.get(st.next) {
-                if n.t_s >= now_s {
-                    break;
+            // Backfill: the frames the ring buffer still holds after the receiver's last one
+            // are sent again first (docs/protocol.md, section 12).
+            let notes = &self.module.notifications;
+            let live_from = notes.partition_point(|n| n.t_s < now_s);
+            let mut resume_at = live_from;
+            if let (Some(after), true) = (self.resume, self.opts.backfill_s > 0.0) {
+                let produced = self
+                    .frames
+                    .first_notification
+                    .partition_point(|&i| i < live_from);
+                let held = self.frames.first_notification[..produced]
+                    .iter()
+                    .rev()
+                    .take_while(|&&i| notes[i].t_s > now_s - self.opts.backfill_s)
+                    .count();
+                let newest = produced.checked_sub(1).map(|k| self.frames.seq[k]);
+                let plan = crate::protocol::backfill::plan_resume(newest, held, after);
+                if plan.replay > 0 {
+                    resume_at = self.frames.first_notification[produced - plan.replay];
                 }
-                st.next += 1;
-                st.stats.lost_in_outage += 1;
+                tracing::debug!(
+                    after,
+                    replay_frames = plan.replay,
+                    lost_frames = plan.lost,
+                    "simulated module: resume request"
+                );
             }
+            // What was sent while nobody listened, and is not held, is gone. (A replay may
+            // also start before `next`: frames the receiver did not get although they were
+            // sent, e.g. lost by the loss fault, are sent again.)
+            if resume_at > st.next {
+                st.stats.lost_in_outage += (resume_at - st.next) as u64;
+            }
+            st.next = resume_at;
+            st.replay_end = live_from;
+            st.replay_clock_s = now_s;
             // Outages already over (e.g. the first connection came late) do not happen.
             for (done, o) in st.outage_done.iter_mut().zip(&self.opts.faults.outages) {
                 if o.at_s < now_s {
@@ -342,7 +423,13 @@ async fn deliver(
             } else {
                 0.0
             };
-            let arrival_s = (n.t_s + jitter).max(st.last_arrival_s);
+            let arrival_s = if st.next < st.replay_end {
+                st.replay_clock_s += REPLAY_NOTIFICATION_S;
+                st.replay_clock_s + jitter
+            } else {
+                n.t_s + jitter
+            }
+            .max(st.last_arrival_s);
             let outage = faults
                 .outages
                 .iter()
@@ -375,6 +462,9 @@ async fn deliver(
             Ok((arrival_s, mut bytes)) => {
                 sleep_until_module_time(start, pace, arrival_s).await;
                 let mut st = lock(&state);
+                if st.next < st.replay_end {
+                    st.stats.backfilled += 1;
+                }
                 st.next += 1;
                 if percent_hit(&mut st.rng, faults.loss_pct) {
                     st.stats.lost += 1;
@@ -423,6 +513,10 @@ impl Transport for SimulatedTransport {
     fn disconnect(&mut self) -> BoxFuture<'_, ()> {
         self.stop_task();
         futures::future::ready(()).boxed()
+    }
+
+    fn resume_after(&mut self, seq: Option<u16>) {
+        self.resume = seq;
     }
 }
 
@@ -558,6 +652,112 @@ mod tests {
                 ..
             }
         )));
+    }
+
+    /// 50 frames of 10 samples at 100 Hz (5 s), one notification each.
+    fn framed_module() -> SimulatedModule {
+        use crate::protocol::{Encoder, RawSample};
+        let mut enc = Encoder::new(100.0).with_samples_per_frame(10);
+        let frames: Vec<Vec<u8>> = (0..50u64)
+            .map(|k| {
+                let samples: Vec<RawSample> = (0..10)
+                    .map(|i| RawSample {
+                        accel: [0, 0, 256],
+                        gyro: [(k * 10 + i) as i16, 0, 0],
+                        fsr_heel: 0,
+                        fsr_toe: 0,
+                    })
+                    .collect();
+                enc.encode(k * 100_000, &samples)
+            })
+            .collect();
+        SimulatedModule::from_frames(DeviceInfo::thesis_module([7; 8]), &frames, 10, 244)
+    }
+
+    async fn run_framed(opts: SimOptions) -> (Vec<u16>, crate::protocol::DecoderStats, SimStats) {
+        let transport = SimulatedTransport::new(framed_module(), opts);
+        let mut progress = transport.progress();
+        let mut link = Link::start(Box::new(transport), ReconnectPolicy::default())
+            .await
+            .expect("connect");
+        let mut dec = crate::protocol::Decoder::with_sample_rate(100.0);
+        let mut seqs = Vec::new();
+        let mut finished = false;
+        loop {
+            tokio::select! {
+                ev = link.next_event() => match ev {
+                    Some(LinkEvent::Chunk(c)) => {
+                        dec.push(&c.bytes);
+                        while let Some(r) = dec.poll() {
+                            if let Ok(f) = r {
+                                seqs.push(f.seq);
+                            }
+                        }
+                    }
+                    Some(_) => {}
+                    None => break,
+                },
+                _ = progress.finished(), if !finished => finished = true,
+                _ = tokio::time::sleep(Duration::from_millis(50)), if finished => break,
+            }
+        }
+        link.stop().await;
+        (seqs, dec.stats(), progress.stats())
+    }
+
+    #[tokio::test(start_paused = true)]
+    async fn a_disconnect_shorter_than_the_buffer_loses_nothing() {
+        let outage = Faults {
+            outages: vec![Outage {
+                at_s: 1.5,
+                for_s: 1.0,
+            }],
+            ..Faults::default()
+        };
+        let (seqs, dec, stats) = run_framed(SimOptions {
+            faults: outage.clone(),
+            ..SimOptions::default()
+        })
+        .await;
+        assert_eq!(seqs, (0..50).collect::<Vec<u16>>(), "{stats:?}");
+        assert_eq!(dec.gaps, 0);
+        assert_eq!(stats.disconnects, 1);
+        assert_eq!(stats.lost_in_outage, 0, "{stats:?}");
+        assert!(stats.backfilled >= 10, "{stats:?}");
+        // Without backfill the same outage loses its frames, reported as a gap.
+        let (seqs, dec, stats) = run_framed(SimOptions {
+            faults: outage,
+            backfill_s: 0.0,
+            ..SimOptions::default()
+        })
+        .await;
+        assert!(seqs.len() <= 40, "{}", seqs.len());
+        assert_eq!(dec.gaps, 1);
+        assert_eq!(stats.backfilled, 0);
+    }
+
+    #[tokio::test(start_paused = true)]
+    async fn a_disconnect_longer_than_the_buffer_loses_only_what_it_could_not_hold() {
+        let (seqs, dec, stats) = run_framed(SimOptions {
+            faults: Faults {
+                outages: vec![Outage {
+                    at_s: 1.0,
+                    for_s: 2.0,
+                }],
+                ..Faults::default()
+            },
+            backfill_s: 0.5,
+            ..SimOptions::default()
+        })
+        .await;
+        // Down from 1.0 s to at least 3.0 s (back within a backoff step): about 20-25 frames
+        // produced meanwhile, 5 of them (0.5 s) held and replayed.
+        let lost = 50 - seqs.len() as u64;
+        assert_eq!(dec.gaps, 1);
+        assert_eq!(dec.lost_samples, lost * 10);
+        assert!((14..=22).contains(&lost), "{lost} frames lost, {stats:?}");
+        assert!((5..=6).contains(&stats.backfilled), "{stats:?}");
+        assert!(seqs.windows(2).all(|w| w[1] > w[0]));
     }
 
     #[tokio::test(start_paused = true)]

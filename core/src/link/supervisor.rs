@@ -1,7 +1,7 @@
 //! Driving a transport through a live trip: connect, forward, detect drops, reconnect.
 
 use super::{Chunk, Connection, ConnectionEvent, LinkError, ModuleInfo, Transport};
-use crate::protocol::DeviceInfo;
+use crate::protocol::{Decoder, DeviceInfo};
 use futures::StreamExt;
 use serde::{Deserialize, Serialize};
 use tokio::sync::{mpsc, oneshot};
@@ -175,16 +175,43 @@ enum Outcome {
     Dropped(String),
 }
 
+/// The sequence number of the last good frame forwarded: what a reconnection asks the module
+/// to resume after.
+struct SeqTracker {
+    decoder: Decoder,
+    last_seq: Option<u16>,
+}
+
+impl SeqTracker {
+    fn new(info: &DeviceInfo) -> Self {
+        Self {
+            decoder: Decoder::for_device(info),
+            last_seq: None,
+        }
+    }
+
+    fn push(&mut self, bytes: &[u8]) {
+        self.decoder.push(bytes);
+        while let Some(r) = self.decoder.poll() {
+            if let Ok(frame) = r {
+                self.last_seq = Some(frame.seq);
+            }
+        }
+    }
+}
+
 async fn forward(
     conn: &mut Connection,
     tx: &mpsc::Sender<LinkEvent>,
     stop_rx: &mut oneshot::Receiver<()>,
+    seq: &mut SeqTracker,
 ) -> Outcome {
     loop {
         tokio::select! {
             _ = &mut *stop_rx => return Outcome::Stopped,
             ev = conn.events.next() => match ev {
                 Some(ConnectionEvent::Chunk(c)) => {
+                    seq.push(&c.bytes);
                     if tx.send(LinkEvent::Chunk(c)).await.is_err() {
                         return Outcome::Stopped;
                     }
@@ -211,8 +238,9 @@ async fn run(
     mut stop_rx: oneshot::Receiver<()>,
 ) {
     let trip_device = conn.device_info.device_id;
+    let mut seq = SeqTracker::new(&conn.device_info);
     loop {
-        let reason = match forward(&mut conn, &tx, &mut stop_rx).await {
+        let reason = match forward(&mut conn, &tx, &mut stop_rx, &mut seq).await {
             Outcome::Stopped => {
                 transport.disconnect().await;
                 return;
@@ -259,6 +287,7 @@ async fn run(
                 _ = &mut stop_rx => { transport.disconnect().await; return; }
                 _ = tokio::time::sleep(super::wait_duration(delay_s)) => {}
             }
+            transport.resume_after(seq.last_seq);
             let result = tokio::select! {
                 _ = &mut stop_rx => None,
                 r = transport.connect() => Some(r),

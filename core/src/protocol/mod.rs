@@ -6,10 +6,13 @@
 //! - [`convert`]: raw counts to SI ([`SampleConverter`]) and the saturation check.
 //! - [`framelog`]: the raw frame log (notifications as received, replayable).
 //! - [`notify`]: splitting frames into BLE notification payloads.
+//! - [`backfill`]: the module's ring buffer and the control request that replays it after a
+//!   disconnect.
 //!
 //! Everything here is sans-IO and deterministic; no `uuid` crate is needed (the UUIDs are
 //! plain `u128` and `&str` constants).
 
+pub mod backfill;
 pub mod convert;
 pub mod decoder;
 mod device_info;
@@ -47,6 +50,12 @@ pub const DEVICE_INFO_CHAR_UUID: u128 = 0x2d46_0003_50f7_427a_b066_c9d1_4ba5_cec
 /// [`DEVICE_INFO_CHAR_UUID`] in the canonical string form.
 pub const DEVICE_INFO_CHAR_UUID_STR: &str = "2d460003-50f7-427a-b066-c9d14ba5cecb";
 
+/// The control characteristic (write with response; optional, present on modules that
+/// backfill, `docs/protocol.md` section 12), 128-bit UUID.
+pub const CONTROL_CHAR_UUID: u128 = 0x2d46_0004_50f7_427a_b066_c9d1_4ba5_cecb;
+/// [`CONTROL_CHAR_UUID`] in the canonical string form.
+pub const CONTROL_CHAR_UUID_STR: &str = "2d460004-50f7-427a-b066-c9d14ba5cecb";
+
 /// Formats a 128-bit UUID in the canonical 8-4-4-4-12 lowercase form.
 pub fn uuid_to_string(uuid: u128) -> String {
     let h = format!("{uuid:032x}");
@@ -68,6 +77,7 @@ mod tests {
     fn uuid_strings_match() {
         assert_eq!(uuid_to_string(SERVICE_UUID), SERVICE_UUID_STR);
         assert_eq!(uuid_to_string(DATA_CHAR_UUID), DATA_CHAR_UUID_STR);
+        assert_eq!(uuid_to_string(CONTROL_CHAR_UUID), CONTROL_CHAR_UUID_STR);
         assert_eq!(
             uuid_to_string(DEVICE_INFO_CHAR_UUID),
             DEVICE_INFO_CHAR_UUID_STR
