@@ -16,7 +16,7 @@
 //! stance phase. [`LiveSession::stop`] finalises the trip atomically. If the process dies, the
 //! storage layer shows the trip as `interrupted` at the next open.
 
-use crate::error::ApiError;
+use crate::error::PlasysError as ApiError;
 use crate::listener::{
     LinkState, LinkStatus, ListenerStats, Outbox, PositionUpdate, Rare, StepUpdate, TripListener,
 };
@@ -162,7 +162,7 @@ impl LiveSession {
     /// trip in the database and starts recording on the current tokio runtime.
     ///
     /// # Errors
-    /// [`ApiError::Link`] when the first connection fails; storage, navigation and device info
+    /// link errors ([`ApiError::BluetoothOff`], ...) when the first connection fails; storage, navigation and device info
     /// errors when the trip cannot be set up.
     pub async fn start(
         transport: Box<dyn Transport>,
@@ -177,8 +177,8 @@ impl LiveSession {
             Ok(c) => c,
             Err(e) => {
                 link.stop().await;
-                return Err(ApiError::DeviceInfo {
-                    reason: e.to_string(),
+                return Err(ApiError::WrongDevice {
+                    reason: format!("its device info is unusable: {e}"),
                 });
             }
         };
@@ -273,6 +273,19 @@ impl LiveSession {
         })
     }
 
+    /// The session's clock (trip seconds since the start), to carry to another thread.
+    pub fn clock(&self) -> SessionClock {
+        SessionClock {
+            start: self.start,
+            time_scale: self.time_scale,
+        }
+    }
+
+    /// The counter behind [`Self::notifications_received`].
+    pub(crate) fn received_counter(&self) -> Arc<AtomicU64> {
+        Arc::clone(&self.received)
+    }
+
     /// Notifications received and processed so far.
     pub fn notifications_received(&self) -> u64 {
         self.received.load(Ordering::Acquire)
@@ -343,6 +356,20 @@ impl LiveSession {
                 reason: format!("the session task failed: {e}"),
             }),
         }
+    }
+}
+
+/// A live session's clock: trip seconds since it started (see [`LiveSession::elapsed_s`]).
+#[derive(Clone, Copy, Debug)]
+pub struct SessionClock {
+    start: Instant,
+    time_scale: f64,
+}
+
+impl SessionClock {
+    /// Trip seconds since the session started.
+    pub fn elapsed_s(&self) -> f64 {
+        self.start.elapsed().as_secs_f64() * self.time_scale
     }
 }
 

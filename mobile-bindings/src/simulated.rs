@@ -1,7 +1,7 @@
 //! A whole live trip on the simulated shoe module: what `plasys demo`, `plasys record
 //! --simulate` and the tests run, with no hardware.
 
-use crate::error::ApiError;
+use crate::error::PlasysError as ApiError;
 use crate::listener::{NoListener, TripListener};
 use crate::session::{LiveSession, SessionConfig, TripResult};
 use plasys_core::link::simulated::{Faults, SimOptions, SimulatedModule, SimulatedTransport};
@@ -60,13 +60,13 @@ impl SimulatedTripOptions {
 /// Simulates the walk of `opts` and builds the module that sends it.
 ///
 /// # Errors
-/// [`ApiError::Simulation`] when the simulator refuses the walk.
+/// [`ApiError::InvalidInput`] when the simulator refuses the walk.
 pub fn simulated_module(
     opts: &SimulatedTripOptions,
 ) -> Result<(SimulatedModule, SimWalk), ApiError> {
     let spec = WalkSpec::new(opts.scenario, opts.distance_m, opts.gait, opts.seed);
-    let walk = sim::simulate(&spec).map_err(|e| ApiError::Simulation {
-        reason: e.to_string(),
+    let walk = sim::simulate(&spec).map_err(|e| ApiError::InvalidInput {
+        reason: format!("the simulator refused the walk: {e}"),
     })?;
     let frames = walk.frames(opts.samples_per_frame);
     let module = SimulatedModule::from_frames(
@@ -160,12 +160,14 @@ impl SimulatedSession {
 
     /// Resolves when the module has sent its whole walk and the session has processed it.
     pub async fn walk_finished(&mut self) {
-        self.progress.finished().await;
-        let delivered = self.progress.stats().delivered;
-        // The last notifications may still be on their way through the link task.
-        let deadline = Instant::now() + Duration::from_secs(5);
-        while self.session.notifications_received() < delivered && Instant::now() < deadline {
-            tokio::time::sleep(Duration::from_millis(5)).await;
+        self.walk_waiter().wait().await;
+    }
+
+    /// A handle that waits for the end of the walk from another task or thread.
+    pub fn walk_waiter(&self) -> WalkWaiter {
+        WalkWaiter {
+            progress: self.progress.clone(),
+            received: self.session.received_counter(),
         }
     }
 
@@ -183,6 +185,29 @@ impl SimulatedSession {
             t.abort();
         }
         self.session.stop().await
+    }
+}
+
+/// Waits for a simulated walk to be delivered and processed (see
+/// [`SimulatedSession::walk_waiter`]).
+#[derive(Clone, Debug)]
+pub struct WalkWaiter {
+    progress: plasys_core::link::simulated::SimProgress,
+    received: Arc<std::sync::atomic::AtomicU64>,
+}
+
+impl WalkWaiter {
+    /// Resolves when the module has sent its whole walk and the session has processed it.
+    pub async fn wait(mut self) {
+        self.progress.finished().await;
+        let delivered = self.progress.stats().delivered;
+        // The last notifications may still be on their way through the link task.
+        let deadline = Instant::now() + Duration::from_secs(5);
+        while self.received.load(std::sync::atomic::Ordering::Acquire) < delivered
+            && Instant::now() < deadline
+        {
+            tokio::time::sleep(Duration::from_millis(5)).await;
+        }
     }
 }
 

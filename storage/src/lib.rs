@@ -17,6 +17,7 @@
 pub mod db;
 pub mod error;
 pub mod export;
+pub mod extra;
 pub mod model;
 pub mod plot;
 pub mod reprocess;

@@ -27,7 +27,7 @@ const X_LABEL_PX: u32 = 45;
 const Y_LABEL_PX: u32 = 65;
 const CAPTION_PX: u32 = 40;
 
-fn register_font() {
+pub(crate) fn register_font() {
     static ONCE: Once = Once::new();
     ONCE.call_once(|| {
         if plotters::style::register_font(FONT_NAME, FontStyle::Normal, FONT).is_err() {
@@ -122,7 +122,7 @@ fn ranges(track: &Track, size: (u32, u32)) -> ((f64, f64), (f64, f64)) {
     ((x0, x1), (y0, y1))
 }
 
-fn draw<DB: DrawingBackend>(
+pub(crate) fn draw<DB: DrawingBackend>(
     root: DrawingArea<DB, Shift>,
     track: &Track,
     title: &str,
@@ -230,7 +230,7 @@ fn draw<DB: DrawingBackend>(
     Ok(())
 }
 
-fn title_of(track: &Track) -> String {
+pub(crate) fn title_of(track: &Track) -> String {
     format!(
         "trip {}: {:.1} m, {} strides, {:.0} s ({})",
         track.info.trip_id,

@@ -132,7 +132,7 @@ fn live_trip_over_btleplug_and_mock_bluez() {
             plasys_mobile::paired_transport(&fresh, 0.3, timeouts)
                 .await
                 .map(|t| t.device_id().to_owned()),
-            Err(plasys_mobile::ApiError::NoPairedModule)
+            Err(plasys_mobile::PlasysError::NotPaired)
         );
         result
     });

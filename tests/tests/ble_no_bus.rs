@@ -20,7 +20,7 @@ fn no_system_bus_is_bluetooth_unavailable() {
         .expect("tokio runtime");
     // The facade's blocking scan says the same (the app's path).
     match plasys_mobile::scan_modules_blocking(0.01) {
-        Err(plasys_mobile::ApiError::Link(LinkError::Unavailable { .. })) => {}
+        Err(plasys_mobile::PlasysError::BluetoothUnavailable { .. }) => {}
         other => panic!("expected Unavailable, got {other:?}"),
     }
     rt.block_on(async {

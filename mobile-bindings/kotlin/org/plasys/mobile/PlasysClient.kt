@@ -1,0 +1,258 @@
+// The idiomatic Kotlin layer over the generated bindings (org.plasys.mobile.ffi): suspend
+// functions that run the blocking calls on an IO dispatcher, Flows for listener streams
+// (callbackFlow), Closeable objects. Plain Kotlin + kotlinx-coroutines: the same source builds
+// for the JVM (tests) and Android.
+package org.plasys.mobile
+
+import kotlinx.coroutines.CoroutineDispatcher
+import kotlinx.coroutines.Dispatchers
+import kotlinx.coroutines.channels.Channel
+import kotlinx.coroutines.channels.awaitClose
+import kotlinx.coroutines.flow.Flow
+import kotlinx.coroutines.flow.buffer
+import kotlinx.coroutines.flow.callbackFlow
+import kotlinx.coroutines.withContext
+import org.plasys.mobile.ffi.ExportFormat
+import org.plasys.mobile.ffi.ExportOptions
+import org.plasys.mobile.ffi.FoundModuleRecord
+import org.plasys.mobile.ffi.GpsFixRecord
+import org.plasys.mobile.ffi.GpsStatus
+import org.plasys.mobile.ffi.LinkEvent
+import org.plasys.mobile.ffi.LinkStatusRecord
+import org.plasys.mobile.ffi.LivePosition
+import org.plasys.mobile.ffi.LiveStep
+import org.plasys.mobile.ffi.LiveTrip
+import org.plasys.mobile.ffi.LiveTripListener
+import org.plasys.mobile.ffi.ModuleSource
+import org.plasys.mobile.ffi.NavMethod
+import org.plasys.mobile.ffi.PairedModule
+import org.plasys.mobile.ffi.Plasys
+import org.plasys.mobile.ffi.PlasysException
+import org.plasys.mobile.ffi.TrackSummary
+import org.plasys.mobile.ffi.TripDetails
+import org.plasys.mobile.ffi.TripListItem
+import org.plasys.mobile.ffi.TripSummary
+import org.plasys.mobile.ffi.TripTrack
+import java.io.Closeable
+import java.util.concurrent.atomic.AtomicBoolean
+
+/** One update of a live trip, as a [Flow] element. */
+sealed interface LiveEvent {
+    /** The trip is recording; control it (GPS, stop) through [control]. Always the first event. */
+    data class Started(val control: LiveTripControl) : LiveEvent
+
+    /** A position with its 1-sigma and the running distance (coalesced when the collector is slow). */
+    data class Position(val position: LivePosition) : LiveEvent
+
+    /** A body step. */
+    data class Step(val step: LiveStep) : LiveEvent
+
+    /** The link changed phase or lost samples. */
+    data class Link(val status: LinkStatusRecord) : LiveEvent
+
+    /** A GPS fix pushed by the app, as stored. */
+    data class Gps(val fix: GpsFixRecord) : LiveEvent
+
+    /** GPS quality or the fusion state changed. */
+    data class GpsState(val status: GpsStatus) : LiveEvent
+
+    /** The trip was stopped and stored; the last event before the flow completes. */
+    data class Stopped(val summary: TripSummary) : LiveEvent
+}
+
+/**
+ * Controls a live trip started by [PlasysClient.liveTrip]. [stop] ends it (and the flow);
+ * cancelling the flow's collection stops it too.
+ */
+class LiveTripControl internal constructor(
+    /** The generated object, for calls this layer does not wrap. */
+    val trip: LiveTrip,
+    private val io: CoroutineDispatcher,
+    private val onStopped: (TripSummary) -> Unit,
+) {
+    /** The stored trip's id. */
+    val tripId: Long get() = trip.tripId()
+
+    /** Seconds since the trip started: the time base of [GpsFixRecord.tS]. */
+    val elapsedS: Double get() = trip.elapsedS()
+
+    /** Stores a GPS fix from the phone (never blocks). */
+    fun pushGps(fix: GpsFixRecord) = trip.pushGps(fix)
+
+    /** Stores a GPS fix measured now. */
+    fun pushGpsNow(latDeg: Double, lonDeg: Double, altM: Double, hAccM: Double) =
+        trip.pushGpsNow(latDeg, lonDeg, altM, hAccM)
+
+    /** Simulated module only: waits until its walk has been delivered (true) or [timeoutS] passed. */
+    suspend fun awaitWalkFinished(timeoutS: Double): Boolean = withContext(io) { trip.waitWalkFinished(timeoutS) }
+
+    /** Stops and stores the trip; the flow then emits [LiveEvent.Stopped] and completes. */
+    suspend fun stop(): TripSummary =
+        withContext(io) {
+            val summary = trip.stop()
+            onStopped(summary)
+            summary
+        }
+}
+
+/**
+ * The app's handle on PLASYS (one per process, for the app's lifetime). Thread-safe.
+ * Close it (or `use { }`) to stop a live trip and release the database; calls after
+ * [close] throw [PlasysException.Closed]; closing twice does nothing.
+ */
+class PlasysClient private constructor(
+    /** The generated object, for calls this layer does not wrap. */
+    val ffi: Plasys,
+    private val io: CoroutineDispatcher,
+) : Closeable {
+    companion object {
+        /** Opens PLASYS on the app's data directory (e.g. `context.filesDir`). */
+        suspend fun open(
+            dataDir: String,
+            io: CoroutineDispatcher = Dispatchers.IO,
+        ): PlasysClient = withContext(io) { PlasysClient(Plasys.open(dataDir), io) }
+
+        /** Blocking variant of [open], for code without coroutines (and tests). */
+        fun openBlocking(dataDir: String): PlasysClient = PlasysClient(Plasys.open(dataDir), Dispatchers.IO)
+    }
+
+    private val closed = AtomicBoolean(false)
+
+    /** Stops a live trip if one is recording, closes the database and frees the native object. */
+    override fun close() {
+        if (!closed.compareAndSet(false, true)) return
+        try {
+            ffi.shutdown()
+        } finally {
+            ffi.close()
+        }
+    }
+
+    private fun <T> checked(block: () -> T): T {
+        if (closed.get()) throw PlasysException.Closed("PLASYS is closed")
+        return block()
+    }
+
+    // ---- devices
+
+    /** Scans for modules for [timeoutS] seconds, strongest first. */
+    suspend fun scan(timeoutS: Double = 5.0): List<FoundModuleRecord> = withContext(io) { checked { ffi.scan(timeoutS) } }
+
+    /** The paired modules. */
+    suspend fun pairedModules(): List<PairedModule> = withContext(io) { checked { ffi.pairedModules() } }
+
+    /** Pairs the module with this id (from [scan]). */
+    suspend fun pair(moduleId: String): PairedModule = withContext(io) { checked { ffi.pair(moduleId) } }
+
+    /** Forgets a paired module. */
+    suspend fun forget(deviceId: String): Boolean = withContext(io) { checked { ffi.forget(deviceId) } }
+
+    // ---- live trip
+
+    /**
+     * Starts a live trip when collected: first [LiveEvent.Started] (with the control to push
+     * GPS and stop), then the updates in order, then [LiveEvent.Stopped] after
+     * [LiveTripControl.stop]. Cancelling the collection stops and stores the trip. A second
+     * live trip while one records fails the flow with [PlasysException.AlreadyRecording].
+     */
+    fun liveTrip(source: ModuleSource): Flow<LiveEvent> =
+        callbackFlow {
+            val listener =
+                object : LiveTripListener {
+                    override fun onPosition(position: LivePosition) {
+                        trySend(LiveEvent.Position(position))
+                    }
+
+                    override fun onStep(step: LiveStep) {
+                        trySend(LiveEvent.Step(step))
+                    }
+
+                    override fun onLinkStatus(status: LinkStatusRecord) {
+                        trySend(LiveEvent.Link(status))
+                    }
+
+                    override fun onGpsFix(fix: GpsFixRecord) {
+                        trySend(LiveEvent.Gps(fix))
+                    }
+
+                    override fun onGpsStatus(status: GpsStatus) {
+                        trySend(LiveEvent.GpsState(status))
+                    }
+                }
+            val trip = withContext(io) { checked { ffi.startLiveTrip(source, listener) } }
+            val control =
+                LiveTripControl(trip, io) { summary ->
+                    trySend(LiveEvent.Stopped(summary))
+                    channel.close()
+                }
+            send(LiveEvent.Started(control))
+            awaitClose {
+                try {
+                    if (trip.isRecording()) trip.stop()
+                } catch (e: PlasysException) {
+                    // Already stopped elsewhere, or the store failed (kept as interrupted).
+                } finally {
+                    trip.close()
+                }
+            }
+        }.buffer(Channel.UNLIMITED)
+
+    /** The live trip being recorded, if any (e.g. after the UI was recreated). */
+    fun currentLiveTrip(): LiveTrip? = checked { ffi.liveTrip() }
+
+    // ---- history
+
+    /** Trips, newest first (one page). */
+    suspend fun listTrips(
+        offset: Long = 0,
+        limit: Int = 50,
+    ): List<TripListItem> = withContext(io) { checked { ffi.listTrips(offset.toULong(), limit.toUInt()) } }
+
+    /** How many trips are stored. */
+    suspend fun tripCount(): Long = withContext(io) { checked { ffi.tripCount().toLong() } }
+
+    /** One trip. */
+    suspend fun trip(tripId: Long): TripDetails = withContext(io) { checked { ffi.trip(tripId) } }
+
+    /** A trip's track (strides with sigma, lat/lon when placed). */
+    suspend fun track(
+        tripId: Long,
+        options: ExportOptions = ExportOptions(),
+    ): TripTrack = withContext(io) { checked { ffi.track(tripId, options) } }
+
+    /** A trip's GPS fixes. */
+    suspend fun gpsFixes(tripId: Long): List<GpsFixRecord> = withContext(io) { checked { ffi.gpsFixes(tripId) } }
+
+    /** A trip's link events. */
+    suspend fun linkEvents(tripId: Long): List<LinkEvent> = withContext(io) { checked { ffi.linkEvents(tripId) } }
+
+    /** A trip exported as text (GPX, GeoJSON, CSV). */
+    suspend fun export(
+        tripId: Long,
+        format: ExportFormat,
+        options: ExportOptions = ExportOptions(),
+    ): String = withContext(io) { checked { ffi.exportTrip(tripId, format, options) } }
+
+    /** A trip exported into a file. */
+    suspend fun exportToFile(
+        tripId: Long,
+        format: ExportFormat,
+        path: String,
+        options: ExportOptions = ExportOptions(),
+    ) = withContext(io) { checked { ffi.exportTripToFile(tripId, format, path, options) } }
+
+    /** A trip's track drawn as PNG bytes. */
+    suspend fun plotPng(
+        tripId: Long,
+        trackId: Long? = null,
+    ): ByteArray = withContext(io) { checked { ffi.plotPng(tripId, trackId) } }
+
+    /** Deletes a trip. */
+    suspend fun delete(tripId: Long) = withContext(io) { checked { ffi.deleteTrip(tripId) } }
+
+    /** Navigates a trip again with [method] (null: its own) and stores the new track. */
+    suspend fun reprocess(
+        tripId: Long,
+        method: NavMethod? = null,
+    ): TrackSummary = withContext(io) { checked { ffi.reprocessTrip(tripId, method) } }
+}
