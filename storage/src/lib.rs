@@ -21,6 +21,7 @@
 pub mod db;
 pub mod error;
 pub mod export;
+pub mod extra;
 pub mod files;
 mod lock;
 pub mod model;
