@@ -150,6 +150,7 @@ fn print_sim(r: &SimResults) {
         println!("{line}");
     }
     println!("  (thesis per gait for ZUPT+AUPT: 13.7 slow, 8.1 normal, 5.9 fast; best 8.172% with force-sensor stance)");
+    print_force(r);
     println!("== Simulator: longer walks ==");
     println!("  scenario  gait    method              truth_m  ours_m   err%   end_err%  strides");
     for w in &r.long_walks {
@@ -217,5 +218,53 @@ fn print_real(label: &str, r: &real::RealResults) {
             "  {:<5} truth {:.2} m ({} foot-flat phases; heel path {:.2} m), ours {:.2} m, error {:+.2}%, strides {} ({} labelled straight strides), closure {:.2} m",
             m.foot, m.truth_distance_m, m.truth_stances, m.heel_path_m, m.distance_m, m.distance_error_pct, m.strides, m.labelled_strides, m.closure_m
         );
+    }
+}
+
+fn print_force(r: &SimResults) {
+    if r.force_sensors.is_empty() {
+        return;
+    }
+    println!(
+        "== Simulator: force-sensor family ({} straight 10 m walks per gait and model) ==",
+        plasys_eval::sim::FORCE_WALKS_PER_GAIT
+    );
+    println!("  mean |distance error| % (exact strides), with force sensors | without");
+    println!(
+        "  {:<26} {:<9} {:>25} {:>25} {:>25}",
+        "model", "detector", "slow", "normal", "fast"
+    );
+    let mut keys: Vec<(&str, &str)> = Vec::new();
+    for c in &r.force_sensors {
+        let k = (c.model.as_str(), c.detector.as_str());
+        if !keys.contains(&k) {
+            keys.push(k);
+        }
+    }
+    for (model, det) in keys {
+        let mut line = format!("  {model:<26} {det:<9}");
+        for g in GAITS {
+            let g = g.to_string();
+            let cell = |with: bool| {
+                r.force_sensors.iter().find(|c| {
+                    c.model == model
+                        && c.detector == det
+                        && c.gait == g
+                        && c.with_force_sensors == with
+                })
+            };
+            if let (Some(a), Some(b)) = (cell(true), cell(false)) {
+                line += &format!(
+                    " {:>5.2} ({}/{}) | {:>5.2} ({}/{})",
+                    a.mean_abs_distance_error_pct,
+                    a.exact_strides,
+                    a.walks,
+                    b.mean_abs_distance_error_pct,
+                    b.exact_strides,
+                    b.walks
+                );
+            }
+        }
+        println!("{line}");
     }
 }

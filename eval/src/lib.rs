@@ -110,7 +110,7 @@ pub fn evaluate(
             progress(Progress {
                 part: "simulator",
                 item,
-                total: sim::WALKS,
+                total: sim::ticks(),
             })
         })?;
         report.simulator = Some(r);

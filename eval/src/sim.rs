@@ -2,8 +2,8 @@
 //! of slow, normal and fast, every method) and longer walks (turns, loop, stairs, running).
 
 use plasys_core::nav::thesis::ThesisMethod;
-use plasys_core::nav::{navigate, Method, NavConfig};
-use plasys_core::sim::{simulate, Gait, Scenario, SimWalk, WalkSpec};
+use plasys_core::nav::{navigate, Method, NavConfig, StanceKind};
+use plasys_core::sim::{simulate, ForceModel, Gait, Scenario, SimWalk, WalkSpec};
 use serde::Serialize;
 
 use crate::EvalError;
@@ -58,6 +58,106 @@ pub struct SimResults {
     pub protocol: Vec<ProtocolCell>,
     /// Longer walks.
     pub long_walks: Vec<LongWalk>,
+    /// The force-sensor family: every load profile and sensor behaviour, every stance
+    /// detector, with and without the force sensors.
+    pub force_sensors: Vec<ForceCell>,
+}
+
+/// One stance detector on one force-sensor model at one gait, with or without the force
+/// sensors (the same walks, the force columns removed).
+#[derive(Debug, Clone, Serialize)]
+pub struct ForceCell {
+    /// The force model's name (profile, walker or behaviour).
+    pub model: String,
+    /// Gait.
+    pub gait: String,
+    /// Stance detector.
+    pub detector: String,
+    /// The force sensors were in the samples.
+    pub with_force_sensors: bool,
+    /// Mean absolute distance error, % of the true distance.
+    pub mean_abs_distance_error_pct: f64,
+    /// Walks whose stride count was exact.
+    pub exact_strides: u32,
+    /// Walks run.
+    pub walks: u32,
+    /// Walks that failed (error), not in the mean.
+    pub failed: u32,
+}
+
+/// Straight 10 m walks per gait and force model.
+pub const FORCE_WALKS_PER_GAIT: u64 = 10;
+
+/// Runs the force-sensor family: each model of [`ForceModel::family`] at each gait,
+/// [`FORCE_WALKS_PER_GAIT`] straight 10 m walks, each detector (only `adaptive` with
+/// `adaptive_only`) with and without the force sensors.
+pub fn evaluate_force_family(
+    cfg: &NavConfig,
+    adaptive_only: bool,
+    mut tick: impl FnMut(&str),
+) -> Result<Vec<ForceCell>, EvalError> {
+    let detectors: Vec<StanceKind> = if adaptive_only {
+        vec![StanceKind::Adaptive]
+    } else {
+        StanceKind::ALL.to_vec()
+    };
+    let mut out = Vec::new();
+    for (mi, (name, model)) in ForceModel::family().into_iter().enumerate() {
+        tick(&name);
+        for (gi, gait) in GAITS.into_iter().enumerate() {
+            // per detector and with/without: (sum abs err, exact, n, failed)
+            let mut acc = vec![[(0.0f64, 0u32, 0u32, 0u32); 2]; detectors.len()];
+            for k in 0..FORCE_WALKS_PER_GAIT {
+                let seed = 50_000 + 1000 * mi as u64 + 100 * gi as u64 + k;
+                let mut spec = WalkSpec::new(Scenario::Straight, 10.0, gait, seed);
+                spec.force_model = model;
+                let walk = sim(&spec)?;
+                let truth = walk.truth.distance_m;
+                let mut bare = walk.samples.clone();
+                for s in &mut bare {
+                    s.fsr_heel = None;
+                    s.fsr_toe = None;
+                }
+                for (di, det) in detectors.iter().enumerate() {
+                    let c = NavConfig {
+                        method: Method::Ekf,
+                        stance: *det,
+                        height_m: walk.truth.height_m,
+                        ..cfg.clone()
+                    };
+                    for (wi, samples) in [&walk.samples, &bare].into_iter().enumerate() {
+                        let a = &mut acc[di][wi];
+                        match navigate(&c, samples) {
+                            Ok(s) => {
+                                a.0 += 100.0 * ((s.distance_m - truth) / truth).abs();
+                                if s.strides == walk.truth.strides {
+                                    a.1 += 1;
+                                }
+                                a.2 += 1;
+                            }
+                            Err(_) => a.3 += 1,
+                        }
+                    }
+                }
+            }
+            for (di, det) in detectors.iter().enumerate() {
+                for (wi, with) in [true, false].into_iter().enumerate() {
+                    let (sum, exact, n, failed) = acc[di][wi];
+                    out.push(ForceCell {
+                        model: name.clone(),
+                        gait: gait.to_string(),
+                        detector: det.to_string(),
+                        with_force_sensors: with,
+                        mean_abs_distance_error_pct: if n > 0 { sum / n as f64 } else { f64::NAN },
+                        exact_strides: exact,
+                        walks: n,
+                        failed,
+                    });
+                }
+            }
+        }
+    }
+    Ok(out)
 }
 
 /// The thesis protocol's gaits.
@@ -82,8 +182,12 @@ pub const LONG_WALKS: [(Scenario, f64, Gait, u64); 5] = [
     (Scenario::Loop, 60.0, Gait::Fast, 7005),
 ];
 
-/// Simulated walks [`evaluate`] runs (for progress bars).
-pub const WALKS: u64 = GAITS.len() as u64 * WALKS_PER_GAIT + LONG_WALKS.len() as u64;
+/// Progress ticks of [`evaluate`] (walks of the protocol, long walks, force models).
+pub fn ticks() -> u64 {
+    GAITS.len() as u64 * WALKS_PER_GAIT
+        + LONG_WALKS.len() as u64
+        + ForceModel::family().len() as u64
+}
 
 fn sim(spec: &WalkSpec) -> Result<SimWalk, EvalError> {
     simulate(spec).map_err(|source| EvalError::Sim {
@@ -193,5 +297,6 @@ pub fn evaluate(
             }
         }
     }
+    out.force_sensors = evaluate_force_family(cfg, ekf_only, &mut tick)?;
     Ok(out)
 }

@@ -139,6 +139,15 @@ pub struct StanceParams {
     /// stride; what the filter corrects later in the stand (gyro bias, heading) moves the path
     /// but is not walked distance.
     pub stand_after_s: f64,
+    /// Adaptive with force sensors: a sample the force sensors see in contact is at rest when
+    /// C is below this factor times the IMU-only threshold (the force sensors confirm and
+    /// extend a stance the IMU nearly sees; 1 = they never extend one).
+    pub fsr_extend_factor: f64,
+    /// Adaptive with force sensors: a sample the IMU calls at rest but with C above this
+    /// fraction of the threshold (a shallow part of the valley) is in motion when every healthy
+    /// force sensor is at its unloaded level (splits two stances the IMU merged; 1 = never).
+    /// The deep part of a stance the IMU sees clearly is never removed.
+    pub fsr_split_fraction: f64,
 }
 
 impl Default for StanceParams {
@@ -160,6 +169,8 @@ impl Default for StanceParams {
             min_stance_s: 0.02,
             min_swing_s: 0.3,
             stand_after_s: 1.5,
+            fsr_extend_factor: 1.5,
+            fsr_split_fraction: 0.6,
         }
     }
 }
@@ -427,6 +438,20 @@ impl NavConfig {
         positive("stance_params.min_stance_s", s.min_stance_s)?;
         positive("stance_params.min_swing_s", s.min_swing_s)?;
         positive("stance_params.stand_after_s", s.stand_after_s)?;
+        if !(s.fsr_extend_factor.is_finite() && s.fsr_extend_factor >= 1.0) {
+            return Err(NavError::InvalidConfig {
+                field: "stance_params.fsr_extend_factor",
+                value: s.fsr_extend_factor,
+                reason: "must be finite and >= 1",
+            });
+        }
+        if !(s.fsr_split_fraction.is_finite() && (0.0..=1.0).contains(&s.fsr_split_fraction)) {
+            return Err(NavError::InvalidConfig {
+                field: "stance_params.fsr_split_fraction",
+                value: s.fsr_split_fraction,
+                reason: "must be within 0..=1",
+            });
+        }
         positive("calib.min_still_s", self.calib.min_still_s)?;
         positive("calib.gyro_dev_rad_s", self.calib.gyro_dev_rad_s)?;
         positive("calib.accel_dev_mps2", self.calib.accel_dev_mps2)?;

@@ -21,12 +21,48 @@ pub enum FsrHealth {
     Failed,
 }
 
-/// One force sensor's adaptive press threshold and stuck detector.
+/// Contact is a departure from the unloaded level of more than this fraction of the largest
+/// loaded departure seen (a heel-to-toe roll leaves ~15 % of the peak in mid-stance).
+const FSR_CONTACT_FRACTION: f64 = 0.06;
+/// ... and of more than this many noise standard deviations.
+const FSR_CONTACT_NOISE_SIGMAS: f64 = 6.0;
+/// Contact ends below this fraction of the contact threshold (hysteresis).
+const FSR_RELEASE_RATIO: f64 = 0.6;
+/// Weight of each swing's floor in the running unloaded level.
+const FSR_FLOOR_GAIN: f64 = 0.5;
+/// A swing shorter than this says nothing about the unloaded level, s.
+const FSR_MIN_SWING_S: f64 = 0.1;
+/// Time constant of the decay of the largest loaded departure, s.
+const FSR_PEAK_TAU_S: f64 = 30.0;
+/// Time constant of the stance / swing means that decide the polarity, s.
+const FSR_MEAN_TAU_S: f64 = 5.0;
+/// Time constant of the noise estimate, s.
+const FSR_NOISE_TAU_S: f64 = 5.0;
+/// `E|x_k - x_(k-1)| = (2 / sqrt(pi)) sigma` for white noise: sigma from the mean step.
+const MEAN_ABS_STEP_TO_SIGMA: f64 = 0.886_226_925_452_758;
+/// A channel that has not changed state for this many IMU stance phases has failed.
+const FSR_STUCK_STANCES: u32 = 4;
+
+/// One force sensor: its unloaded level (the swing floor, learnt from the IMU's swings), its
+/// polarity, its contact state and its stuck detector. Contact means "loaded above the
+/// unloaded level", whatever the gain, offset, polarity or drift of the sensor.
 #[derive(Clone, Debug)]
 struct FsrChannel {
-    lo: f64,
-    hi: f64,
-    pressed: bool,
+    /// Unloaded level, counts (`None` until the first swing).
+    floor: Option<f64>,
+    /// Running mean during IMU stance and during IMU swing, counts.
+    stance_mean: Option<f64>,
+    swing_mean: Option<f64>,
+    /// Extremes of the current swing, counts.
+    swing_lo: f64,
+    swing_hi: f64,
+    swing_from_t: Option<f64>,
+    /// Largest loaded departure from the floor (slowly decaying), counts.
+    peak_dev: f64,
+    /// Noise standard deviation, counts.
+    noise_sd: f64,
+    last_v: Option<f64>,
+    contact: bool,
     seen: bool,
     /// IMU stance phases since this sensor last changed state.
     stances_since_toggle: u32,
@@ -35,41 +71,103 @@ struct FsrChannel {
 impl FsrChannel {
     fn new() -> Self {
         Self {
-            lo: f64::INFINITY,
-            hi: f64::NEG_INFINITY,
-            pressed: false,
+            floor: None,
+            stance_mean: None,
+            swing_mean: None,
+            swing_lo: f64::INFINITY,
+            swing_hi: f64::NEG_INFINITY,
+            swing_from_t: None,
+            peak_dev: 0.0,
+            noise_sd: 0.0,
+            last_v: None,
+            contact: false,
             seen: false,
             stances_since_toggle: 0,
         }
     }
-    fn push(&mut self, v: f64, dt_s: f64) {
+
+    /// +1 when force raises the counts, -1 when it lowers them, `None` while unknown.
+    fn polarity(&self) -> Option<f64> {
+        let (st, sw) = (self.stance_mean?, self.swing_mean?);
+        let d = st - sw;
+        (d.abs() > FSR_CONTACT_NOISE_SIGMAS * self.noise_sd && d != 0.0).then(|| d.signum())
+    }
+
+    /// Feeds one reading at `t_s`, `dt_s` after the previous one; `imu_still` is the IMU's
+    /// causal stance guess.
+    fn push(&mut self, v: f64, t_s: f64, dt_s: f64, imu_still: bool) {
         self.seen = true;
-        // Envelope with a slow (about 10 s) relaxation towards the value.
-        let relax = (dt_s / 10.0).clamp(0.0, 1.0);
-        if v < self.lo {
-            self.lo = v;
-        } else {
-            self.lo += (v - self.lo) * relax * 0.1;
-        }
-        if v > self.hi {
-            self.hi = v;
-        } else {
-            self.hi += (v - self.hi) * relax * 0.1;
-        }
-        let range = self.hi - self.lo;
-        let mid = self.lo + 0.5 * range;
-        // Hysteresis: 10% of the range around the middle.
-        let was = self.pressed;
-        if range > 0.0 {
-            if self.pressed && v < mid - 0.1 * range {
-                self.pressed = false;
-            } else if !self.pressed && v > mid + 0.1 * range {
-                self.pressed = true;
+        let ema = |m: &mut Option<f64>, tau: f64| {
+            let a = (dt_s / tau).clamp(0.0, 1.0);
+            *m = Some(m.map_or(v, |x| x + a * (v - x)));
+        };
+        if let Some(last) = self.last_v {
+            let a = (dt_s / FSR_NOISE_TAU_S).clamp(0.0, 1.0);
+            let step = (v - last).abs() * MEAN_ABS_STEP_TO_SIGMA;
+            // Steps far above the noise are the load changing, not noise.
+            if self.noise_sd == 0.0 || step < 4.0 * self.noise_sd {
+                self.noise_sd += a * (step - self.noise_sd);
             }
         }
-        if was != self.pressed {
+        self.last_v = Some(v);
+        if imu_still {
+            ema(&mut self.stance_mean, FSR_MEAN_TAU_S);
+            self.end_swing(t_s);
+        } else {
+            ema(&mut self.swing_mean, FSR_MEAN_TAU_S);
+            self.swing_from_t.get_or_insert(t_s);
+            self.swing_lo = self.swing_lo.min(v);
+            self.swing_hi = self.swing_hi.max(v);
+        }
+        let was = self.contact;
+        if let (Some(floor), Some(pol)) = (self.floor, self.polarity()) {
+            let dev = pol * (v - floor);
+            let decay = (-dt_s / FSR_PEAK_TAU_S).exp();
+            self.peak_dev = (self.peak_dev * decay).max(dev);
+            let thr = (FSR_CONTACT_FRACTION * self.peak_dev)
+                .max(FSR_CONTACT_NOISE_SIGMAS * self.noise_sd);
+            if self.contact && dev < FSR_RELEASE_RATIO * thr {
+                self.contact = false;
+            } else if !self.contact && dev > thr {
+                self.contact = true;
+            }
+        }
+        if was != self.contact {
             self.stances_since_toggle = 0;
         }
+    }
+
+    /// The IMU's swing ended: its unloaded end (the extreme away from the loaded side) moves
+    /// the floor.
+    fn end_swing(&mut self, t_s: f64) {
+        let Some(from) = self.swing_from_t.take() else {
+            return;
+        };
+        let (lo, hi) = (self.swing_lo, self.swing_hi);
+        self.swing_lo = f64::INFINITY;
+        self.swing_hi = f64::NEG_INFINITY;
+        if t_s - from < FSR_MIN_SWING_S {
+            return;
+        }
+        let Some(pol) = self.polarity() else {
+            return;
+        };
+        let unloaded = if pol > 0.0 { lo } else { hi };
+        self.floor = Some(match self.floor {
+            None => unloaded,
+            Some(f) => f + FSR_FLOOR_GAIN * (unloaded - f),
+        });
+    }
+
+    /// Following the gait (not dead, stuck or saturated in one state).
+    fn healthy(&self) -> bool {
+        self.seen && self.stances_since_toggle <= FSR_STUCK_STANCES
+    }
+
+    /// Contact evidence: `None` while the channel has no unloaded level or has failed.
+    fn evidence(&self) -> Option<bool> {
+        (self.healthy() && self.floor.is_some() && self.polarity().is_some())
+            .then_some(self.contact)
     }
 }
 
@@ -189,7 +287,7 @@ pub struct StanceDetector {
     lag_n: u64,
     next_idx: u64,
     mins: VecDeque<(u64, f64)>,
-    pending: VecDeque<(u64, ImuSample, f64, f64, bool)>,
+    pending: VecDeque<(u64, ImuSample, f64, f64, Option<bool>)>,
 }
 
 impl StanceDetector {
@@ -260,34 +358,36 @@ impl StanceDetector {
         self.shoe.gravity = calib.gravity_mps2;
     }
 
-    fn fsr_pressed(&mut self, s: &ImuSample, dt: f64) -> Option<bool> {
+    /// The force sensors' contact evidence for this sample: `Some(true)` when a healthy sensor
+    /// is loaded above its unloaded level, `Some(false)` when every healthy one is at it,
+    /// `None` without usable force sensors.
+    fn fsr_contact(&mut self, s: &ImuSample, dt: f64, imu_still: bool) -> Option<bool> {
         if let Some(v) = s.fsr_heel {
-            self.heel.push(v, dt);
+            self.heel.push(v, s.t_s, dt, imu_still);
         }
         if let Some(v) = s.fsr_toe {
-            self.toe.push(v, dt);
+            self.toe.push(v, s.t_s, dt, imu_still);
         }
-        let any_seen = self.heel.seen || self.toe.seen;
-        if !any_seen {
+        if !(self.heel.seen || self.toe.seen) {
             self.fsr_health = FsrHealth::Absent;
             return None;
         }
-        // Failed if every present channel has missed the last 4 IMU stance phases.
-        let stuck = |c: &FsrChannel| !c.seen || c.stances_since_toggle > 4;
-        if stuck(&self.heel) && stuck(&self.toe) {
+        if !self.heel.healthy() && !self.toe.healthy() {
             self.fsr_health = FsrHealth::Failed;
             return None;
         }
         self.fsr_health = FsrHealth::Healthy;
-        let ok = |c: &FsrChannel| c.seen && c.stances_since_toggle <= 4;
-        Some((ok(&self.heel) && self.heel.pressed) || (ok(&self.toe) && self.toe.pressed))
+        match (self.heel.evidence(), self.toe.evidence()) {
+            (None, None) => None,
+            (a, b) => Some(a.unwrap_or(false) || b.unwrap_or(false)),
+        }
     }
 
     /// Feeds one sample; appends to `out` the samples whose decision is now final, each with
     /// `true` when the foot is at rest. The fixed detectors decide at once; `adaptive` decides
     /// `adaptive_lag_s` later (it looks at the valley of the statistic around each sample).
     pub fn push(&mut self, s: &ImuSample, out: &mut Vec<(ImuSample, bool)>) {
-        let (still, c, cap, pressed) = self.classify(s);
+        let (still, c, cap, contact) = self.classify(s);
         if self.kind != StanceKind::Adaptive || self.lag_n == 0 {
             out.push((*s, still));
             return;
@@ -298,7 +398,7 @@ impl StanceDetector {
             self.mins.pop_back();
         }
         self.mins.push_back((idx, c));
-        self.pending.push_back((idx, *s, c, cap, pressed));
+        self.pending.push_back((idx, *s, c, cap, contact));
         while self
             .pending
             .front()
@@ -316,7 +416,7 @@ impl StanceDetector {
     }
 
     fn decide_front(&mut self, out: &mut Vec<(ImuSample, bool)>) {
-        let Some((m, s, c, cap, pressed)) = self.pending.pop_front() else {
+        let Some((m, s, c, cap, contact)) = self.pending.pop_front() else {
             return;
         };
         while self.mins.front().is_some_and(|&(i, _)| i + self.lag_n < m) {
@@ -326,11 +426,20 @@ impl StanceDetector {
         let thr = (self.p.adaptive_valley_factor * local_min)
             .max(self.p.adaptive_min_rad_s)
             .min(cap);
-        out.push((s, c < thr && pressed));
+        // The force sensors are evidence, never a veto of what the IMU sees clearly: contact
+        // extends a stance the IMU nearly sees; no contact splits only the shallow part of a
+        // valley (two stances the IMU merged).
+        let still = match contact {
+            None => c < thr,
+            Some(true) => c < thr * self.p.fsr_extend_factor,
+            Some(false) => c < thr * self.p.fsr_split_fraction,
+        };
+        out.push((s, still));
     }
 
-    /// The causal part: (decision of the fixed detectors, statistic C, adaptive cap, FSR gate).
-    fn classify(&mut self, s: &ImuSample) -> (bool, f64, f64, bool) {
+    /// The causal part: (decision of the fixed detectors, statistic C, adaptive cap, force
+    /// sensor contact evidence).
+    fn classify(&mut self, s: &ImuSample) -> (bool, f64, f64, Option<bool>) {
         let dt = self.last_t.map_or(0.0, |t| (s.t_s - t).max(0.0));
         self.last_t = Some(s.t_s);
         let w = self.calib.correct_gyro(s.gyro_rad_s, false);
@@ -343,7 +452,6 @@ impl StanceDetector {
         self.prev_accel_ok = accel_ok;
         let stat = self.shoe.push(a, w);
         self.last_stat = stat;
-        let pressed = self.fsr_pressed(s, dt);
 
         // Combined statistic in rad/s-equivalent units: C = sigma_w * sqrt(T).
         let c = self.p.shoe_sigma_gyro_rad_s * stat.max(0.0).sqrt();
@@ -357,19 +465,22 @@ impl StanceDetector {
         let imu_still = match self.kind {
             StanceKind::Accel | StanceKind::Fsr => thesis_a,
             StanceKind::Shoe => stat < self.p.shoe_threshold,
-            // Causal stand-in (FSR stuck detection only); the decision is made with the lag.
+            // Causal stand-in (the force sensors' swing floor and stuck detection only); the
+            // decision is made with the lag.
             StanceKind::Adaptive => c < self.threshold,
         };
+        let contact = self.fsr_contact(s, dt, imu_still);
+        // The thesis's detector (b): the accelerometer test and the force sensors both.
         let still = match self.kind {
-            StanceKind::Fsr | StanceKind::Adaptive => imu_still && pressed.unwrap_or(true),
+            StanceKind::Fsr => imu_still && contact.unwrap_or(true),
             _ => imu_still,
         };
-        // IMU stance phase starts drive the FSR stuck detector.
+        // IMU stance phase starts drive the force sensors' stuck detector.
         if imu_still && !self.imu_stance {
             self.heel.stances_since_toggle += 1;
             self.toe.stances_since_toggle += 1;
         }
         self.imu_stance = imu_still;
-        (still, c, self.threshold, pressed.unwrap_or(true))
+        (still, c, self.threshold, contact)
     }
 }

@@ -12,6 +12,7 @@
 //! mounting rotation `Rz(yaw) Ry(pitch) Rx(roll)` (a vector in the sensor frame is
 //! `R^T` times the same vector in the foot frame). The model is described in `docs/sim.md`.
 
+pub mod force;
 mod gait;
 pub mod gps;
 mod jet;
@@ -30,6 +31,7 @@ use serde::{Deserialize, Serialize};
 use crate::protocol::{DeviceInfo, Encoder, RawSample, SampleConverter, MAX_SAMPLES_PER_FRAME};
 use crate::types::{GpsFix, ImuSample};
 
+pub use force::{ForceBehaviour, ForceModel, LoadProfile};
 pub use gait::{STAIR_RISER_M, STAIR_TREAD_M};
 use motion::{rot_zyx_t, FootGeometry, Motion, StrideMotion};
 pub use sensors::{ForceSensor, SensorErrors};
@@ -236,6 +238,10 @@ pub struct WalkSpec {
     pub gps_outages: bool,
     /// Force sensors fitted (`false`: `fsr_*` are `None` in the samples and 0 in the counts).
     pub force_sensors: bool,
+    /// How the foot loads the force sensors and how they behave (default: the classic profile,
+    /// nominal sensors).
+    #[serde(default)]
+    pub force_model: ForceModel,
     /// Multiplier of the heel-strike impact transients (1 = typical for the gait: ~2-4 g
     /// walking, ~8 g running; 0 = none). Only with `sensor_errors`.
     pub impact_scale: f64,
@@ -259,6 +265,7 @@ impl WalkSpec {
             gps: true,
             gps_outages: scenario == Scenario::Outdoor,
             force_sensors: true,
+            force_model: ForceModel::default(),
             impact_scale: 1.0,
         }
     }
@@ -296,6 +303,13 @@ impl WalkSpec {
             "1.2 <= height_m <= 2.2",
         )?;
         check("still_s", self.still_s, 0.0, 600.0, "0 <= still_s <= 600")?;
+        check(
+            "force_model.weight",
+            self.force_model.weight,
+            0.05,
+            3.0,
+            "0.05 <= force_model.weight <= 3",
+        )?;
         check(
             "end_still_s",
             self.end_still_s,
@@ -537,6 +551,8 @@ pub fn simulate(spec: &WalkSpec) -> Result<SimWalk, SimError> {
         spec.rate_hz,
     );
     let mut fsr_rng = rng_stream(spec.seed, stream::FSR);
+    let fm = spec.force_model;
+    let fsr_behaviour = [fm.behaviour.channel(0), fm.behaviour.channel(1)];
     let accel_max =
         sensors::max_counts(device_info.accel_range_g, device_info.accel_scale_g_per_lsb);
     let gyro_max = sensors::max_counts(
@@ -552,12 +568,13 @@ pub fn simulate(spec: &WalkSpec) -> Result<SimWalk, SimError> {
     for i in 0..n_samples {
         let t = i as f64 / spec.rate_hz;
         let k = motion.eval(t);
+        let (heel_load, toe_load) = (fm.weighted(k.heel_load), fm.weighted(k.toe_load));
         let f_s = rot_zyx_t(mount, k.specific_force_f);
         let w_s = rot_zyx_t(mount, k.omega_f);
         let (fsr_heel, fsr_toe) = if spec.force_sensors {
             (
-                Some(fsr[0].ideal(k.heel_load)),
-                Some(fsr[1].ideal(k.toe_load)),
+                Some(fsr[0].ideal(heel_load, t, &fsr_behaviour[0])),
+                Some(fsr[1].ideal(toe_load, t, &fsr_behaviour[1])),
             )
         } else {
             (None, None)
@@ -601,13 +618,13 @@ pub fn simulate(spec: &WalkSpec) -> Result<SimWalk, SimError> {
         let (heel_counts, toe_counts) = if spec.force_sensors {
             if spec.sensor_errors {
                 (
-                    fsr[0].measure(k.heel_load, &mut fsr_rng),
-                    fsr[1].measure(k.toe_load, &mut fsr_rng),
+                    fsr[0].measure(heel_load, t, &fsr_behaviour[0], &mut fsr_rng),
+                    fsr[1].measure(toe_load, t, &fsr_behaviour[1], &mut fsr_rng),
                 )
             } else {
                 (
-                    fsr[0].ideal(k.heel_load).round() as u16,
-                    fsr[1].ideal(k.toe_load).round() as u16,
+                    fsr[0].ideal(heel_load, t, &fsr_behaviour[0]).round() as u16,
+                    fsr[1].ideal(toe_load, t, &fsr_behaviour[1]).round() as u16,
                 )
             }
         } else {
@@ -727,6 +744,7 @@ fn build_motion(spec: &WalkSpec, gp: &gait::GaitParams, poses: &[motion::Pose]) 
         }),
         strides,
         end_s,
+        load: spec.force_model.profile.shape(),
     }
 }
 

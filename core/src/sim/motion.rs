@@ -6,6 +6,7 @@
 //! the module. Foot attitude `R = Rz(yaw) Ry(pitch) Rx(roll)`; positive pitch is toe down
 //! (heel up).
 
+use super::force::LoadShape;
 use super::jet::{pulse, rotate_zyx, step, step_late, Jet, Jet3};
 use crate::types::STANDARD_GRAVITY_MPS2;
 
@@ -97,10 +98,6 @@ const ROCKER_BEFORE_STRIKE: f64 = 0.10;
 /// Time warp of the heel-off rotation (1 = symmetric smooth step; larger = rate peaks later).
 const HEEL_OFF_WARP: f64 = 1.3;
 
-/// Load levels while standing still.
-const HEEL_STAND: f64 = 0.6;
-const TOE_STAND: f64 = 0.4;
-
 /// The whole walk's motion.
 #[derive(Clone, Debug)]
 pub(crate) struct Motion {
@@ -112,6 +109,8 @@ pub(crate) struct Motion {
     pub strides: Vec<StrideMotion>,
     /// End of the walk (end of the last foot flat), s.
     pub end_s: f64,
+    /// How the foot loads the force sensors.
+    pub load: LoadShape,
 }
 
 impl Motion {
@@ -125,10 +124,10 @@ impl Motion {
     /// Kinematics at time `t`, s.
     pub(crate) fn eval(&self, t: f64) -> Kinematics {
         match self.stride_at(t) {
-            None => still(self.start, HEEL_STAND, TOE_STAND),
+            None => still(self.start, self.load.heel_flat, self.load.toe_flat),
             Some(i) => {
                 let s = &self.strides[i];
-                let (heel, toe) = loads(s, t);
+                let (heel, toe) = loads(s, t, &self.load);
                 if t >= s.t_foot_flat {
                     still(s.to, heel, toe)
                 } else {
@@ -215,28 +214,37 @@ fn still(pose: Pose, heel: f64, toe: f64) -> Kinematics {
     }
 }
 
-/// Force-sensor loads (0..1) over one stride span: the heel unloads at heel-off and loads from
-/// heel strike; the toe loads at foot flat, peaks at push-off and unloads at toe-off.
-fn loads(s: &StrideMotion, t: f64) -> (f64, f64) {
+/// Force-sensor loads (0..1) over one stride span, shaped by the profile's levels: the heel
+/// unloads at heel-off and loads from heel strike (peak, then the flat level); the toe loads
+/// at foot flat (or at initial contact for a forefoot striker), peaks at push-off and unloads
+/// at toe-off.
+fn loads(s: &StrideMotion, t: f64, shape: &LoadShape) -> (f64, f64) {
     let roll_off = s.t_toe_off - s.t_heel_off;
     let loading = s.t_foot_flat - s.t_heel_strike;
     let flat = s.t_flat_end - s.t_foot_flat;
     let heel = if t < s.t_heel_strike {
-        HEEL_STAND * (1.0 - step(t, s.t_heel_off, 0.25 * roll_off).v)
+        shape.heel_flat * (1.0 - step(t, s.t_heel_off, 0.25 * roll_off).v)
     } else {
         let up = 0.5 * loading;
         let relax_end = s.t_foot_flat + 0.5 * flat.max(1e-3);
-        HEEL_STAND * step(t, s.t_heel_strike, up).v
-            + (1.0 - HEEL_STAND) * pulse(t, s.t_heel_strike, s.t_heel_strike + up, relax_end).v
+        shape.heel_flat * step(t, s.t_heel_strike, up).v
+            + (shape.heel_peak - shape.heel_flat)
+                * pulse(t, s.t_heel_strike, s.t_heel_strike + up, relax_end).v
+    };
+    let toe_on = if shape.toe_from_strike {
+        s.t_heel_strike
+    } else {
+        s.t_foot_flat
     };
     let toe = if t < s.t_toe_off {
         let peak = s.t_heel_off + 0.6 * roll_off;
-        (TOE_STAND + (1.0 - TOE_STAND) * step(t, s.t_heel_off, peak - s.t_heel_off).v)
+        (shape.toe_flat
+            + (shape.toe_peak - shape.toe_flat) * step(t, s.t_heel_off, peak - s.t_heel_off).v)
             * (1.0 - step(t, peak, s.t_toe_off - peak).v)
-    } else if t < s.t_foot_flat {
+    } else if t < toe_on {
         0.0
     } else {
-        TOE_STAND * step(t, s.t_foot_flat, (0.5 * flat).clamp(1e-3, 0.06)).v
+        shape.toe_flat * step(t, toe_on, (0.5 * flat).clamp(1e-3, 0.06)).v
     };
     (heel, toe)
 }

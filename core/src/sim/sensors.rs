@@ -6,6 +6,7 @@ use rand_chacha::ChaCha20Rng;
 use rand_distr::{Distribution, StandardNormal};
 use serde::Serialize;
 
+use super::force::ChannelBehaviour;
 use crate::types::STANDARD_GRAVITY_MPS2;
 
 fn normal(rng: &mut ChaCha20Rng) -> f64 {
@@ -177,15 +178,27 @@ impl ForceSensor {
         }
     }
 
-    /// Noise-free reading for a load in 0..1 (the A201's conductance rises sub-linearly).
-    pub(crate) fn ideal(&self, load: f64) -> f64 {
-        (self.offset_counts + self.span_counts * load.clamp(0.0, 1.0).powf(0.8))
-            .min(self.full_scale_counts)
+    /// Noise-free reading for a load in 0..1 at time `t_s` with the channel's behaviour (the
+    /// A201's conductance rises sub-linearly).
+    pub(crate) fn ideal(&self, load: f64, t_s: f64, b: &ChannelBehaviour) -> f64 {
+        b.counts(
+            self.offset_counts,
+            self.span_counts,
+            self.full_scale_counts,
+            load,
+            t_s,
+        )
     }
 
     /// ADC counts with noise, rounded and clipped to the ADC range.
-    pub(crate) fn measure(&self, load: f64, rng: &mut ChaCha20Rng) -> u16 {
-        let v = self.ideal(load) + self.noise_counts * normal(rng);
+    pub(crate) fn measure(
+        &self,
+        load: f64,
+        t_s: f64,
+        b: &ChannelBehaviour,
+        rng: &mut ChaCha20Rng,
+    ) -> u16 {
+        let v = self.ideal(load, t_s, b) + self.noise_counts * normal(rng);
         v.round().clamp(0.0, self.full_scale_counts) as u16
     }
 }
