@@ -151,6 +151,7 @@ fn print_sim(r: &SimResults) {
     }
     println!("  (thesis per gait for ZUPT+AUPT: 13.7 slow, 8.1 normal, 5.9 fast; best 8.172% with force-sensor stance)");
     print_force(r);
+    print_activity(r);
     println!("== Simulator: longer walks ==");
     println!("  scenario  gait    method              truth_m  ours_m   err%   end_err%  strides");
     for w in &r.long_walks {
@@ -264,6 +265,36 @@ fn print_force(r: &SimResults) {
                     b.walks
                 );
             }
+        }
+        println!("{line}");
+    }
+}
+
+fn print_activity(r: &SimResults) {
+    let a = &r.activity;
+    if a.walks == 0 {
+        return;
+    }
+    println!(
+        "== Simulator: activity per stride (ekf; {} walks, {} skipped for a stride count off the truth) ==",
+        a.walks, a.skipped_walks
+    );
+    println!(
+        "  {} of {} strides right: {:.1} %  (rows: truth, columns: ours)",
+        a.correct, a.strides, a.accuracy_pct
+    );
+    let mut head = format!("  {:<12}", "");
+    for l in &a.labels {
+        head += &format!(" {l:>11}");
+    }
+    println!("{head}");
+    for (l, row) in a.labels.iter().zip(&a.confusion) {
+        if row.iter().all(|v| *v == 0) {
+            continue;
+        }
+        let mut line = format!("  {l:<12}");
+        for v in row {
+            line += &format!(" {v:>11}");
         }
         println!("{line}");
     }

@@ -42,10 +42,17 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     };
     cfg.filter.hdr = args.hdr;
     let s = navigate(&cfg, &rec.samples)?;
-    let strides_enu: Vec<[f64; 4]> = s
+    let strides_enu: Vec<serde_json::Value> = s
         .track
         .iter()
-        .map(|r| [r.t_s, r.position_m[0], r.position_m[1], r.position_m[2]])
+        .map(|r| {
+            json!({
+                "t_s": r.t_s,
+                "enu_m": r.position_m,
+                "activity": r.activity.name(),
+                "floor": r.floor,
+            })
+        })
         .collect();
     if args.json {
         let v = json!({
@@ -64,6 +71,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             "import_dropped_timestamps": rec.report.dropped_timestamps,
             "import_dropped_non_finite": rec.report.dropped_non_finite,
             "strides_enu_m": strides_enu,
+            "activity": s.activity,
+            "stairs_height_m": s.stairs_height_m,
+            "floor": s.floor,
             "track": s.track,
         });
         println!("{}", serde_json::to_string_pretty(&v)?);
@@ -75,6 +85,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     println!("duration        {:.2} s", s.duration_s);
     println!("distance        {:.2} m", s.distance_m);
     println!("strides         {} ({} steps)", s.strides, s.steps);
+    if !s.track.is_empty() {
+        println!("activity        {}", activity_line(&s.activity));
+        println!(
+            "floors          {:+} ({:+.2} m on stairs)",
+            s.floor, s.stairs_height_m
+        );
+    }
     println!(
         "final position  [{:.2}, {:.2}, {:.2}] m (E, N, U; first stride along +E)",
         f[0], f[1], f[2]
@@ -90,4 +107,18 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         );
     }
     Ok(())
+}
+
+/// `walk 40, run 3, stairs-up 10` (activities with no stride left out).
+pub fn activity_line(c: &plasys_core::nav::ActivityCounts) -> String {
+    let parts: Vec<String> = plasys_core::nav::Activity::ALL
+        .into_iter()
+        .filter(|a| c.get(*a) > 0)
+        .map(|a| format!("{a} {}", c.get(a)))
+        .collect();
+    if parts.is_empty() {
+        "none".to_owned()
+    } else {
+        parts.join(", ")
+    }
 }

@@ -235,7 +235,16 @@ fn run_to(args: Args, out: &mut dyn Write) -> anyhow::Result<()> {
             let mut db = open(args.db)?;
             let d = db.trip(id)?;
             if json {
-                serde_json::to_writer_pretty(&mut *out, &detail_json(&d))?;
+                let mut v = detail_json(&d);
+                if let (Some(obj), Some(sm)) = (
+                    v.as_object_mut(),
+                    db.latest_track(id)?.and_then(|t| t.to_summary()),
+                ) {
+                    obj.insert("activity".into(), serde_json::json!(sm.activity));
+                    obj.insert("floor".into(), sm.floor.into());
+                    obj.insert("stairs_height_m".into(), sm.stairs_height_m.into());
+                }
+                serde_json::to_writer_pretty(&mut *out, &v)?;
                 writeln!(out)?;
             } else {
                 let t = &d.trip;
@@ -261,6 +270,20 @@ fn run_to(args: Args, out: &mut dyn Write) -> anyhow::Result<()> {
                     )?;
                 }
                 writeln!(out, "  gaps        {} s", opt_num(t.gap_s, 2))?;
+                if let Some(track) = db.latest_track(id)? {
+                    if let Some(sm) = track.to_summary() {
+                        writeln!(
+                            out,
+                            "  activity    {}",
+                            crate::cmd_replay::activity_line(&sm.activity)
+                        )?;
+                        writeln!(
+                            out,
+                            "  floors      {:+} ({:+.2} m on stairs)",
+                            sm.floor, sm.stairs_height_m
+                        )?;
+                    }
+                }
                 if let Some(dev) = &t.device_id {
                     writeln!(out, "  device      {dev}")?;
                 }
@@ -388,7 +411,7 @@ fn now_unix_s() -> f64 {
 mod tests {
     use super::*;
     use clap::Parser;
-    use plasys_core::nav::{Method, NavSummary, StrideRecord};
+    use plasys_core::nav::{Activity, Method, NavSummary, StrideRecord};
     use plasys_storage::NewTrip;
 
     #[derive(Parser)]
@@ -413,6 +436,8 @@ mod tests {
                 position_m: [1.3 * (i + 1) as f64, 0.1 * i as f64, 0.0],
                 heading_rad: 0.05,
                 sigma_m: [0.1, 0.1, 0.05],
+                activity: Activity::default(),
+                floor: 0,
             })
             .collect();
         NavSummary {
@@ -425,6 +450,9 @@ mod tests {
             gap_s: 0.0,
             skipped_samples: 0,
             track,
+            activity: Default::default(),
+            stairs_height_m: 0.0,
+            floor: 0,
         }
     }
 

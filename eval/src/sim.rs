@@ -2,7 +2,7 @@
 //! of slow, normal and fast, every method) and longer walks (turns, loop, stairs, running).
 
 use plasys_core::nav::thesis::ThesisMethod;
-use plasys_core::nav::{navigate, Method, NavConfig, StanceKind};
+use plasys_core::nav::{navigate, Activity, Method, NavConfig, StanceKind};
 use plasys_core::sim::{simulate, ForceModel, Gait, Scenario, SimWalk, WalkSpec};
 use serde::Serialize;
 
@@ -61,6 +61,110 @@ pub struct SimResults {
     /// The force-sensor family: every load profile and sensor behaviour, every stance
     /// detector, with and without the force sensors.
     pub force_sensors: Vec<ForceCell>,
+    /// Activity per stride against the simulator's truth.
+    pub activity: ActivityResults,
+}
+
+/// Activity per stride (EKF) against labels from the simulator's truth: stairs when the true
+/// stride rises or falls more than 0.1 m, run for the running gait, walk otherwise.
+#[derive(Debug, Clone, Serialize, Default)]
+pub struct ActivityResults {
+    /// Row and column labels (activity names).
+    pub labels: Vec<String>,
+    /// `confusion[truth][ours]`: strides.
+    pub confusion: Vec<Vec<u32>>,
+    /// Strides compared.
+    pub strides: u32,
+    /// Strides classified as the truth says.
+    pub correct: u32,
+    /// `correct / strides`, %.
+    pub accuracy_pct: f64,
+    /// Walks whose stride count differed from the truth (not compared).
+    pub skipped_walks: u32,
+    /// Walks run.
+    pub walks: u32,
+}
+
+/// The walks of the activity table: scenario, distance (m), gait.
+pub const ACTIVITY_WALKS: [(Scenario, f64, Gait); 13] = [
+    (Scenario::Straight, 30.0, Gait::Slow),
+    (Scenario::Straight, 30.0, Gait::Normal),
+    (Scenario::Straight, 30.0, Gait::Fast),
+    (Scenario::Straight, 60.0, Gait::Run),
+    (Scenario::Turns, 50.0, Gait::Slow),
+    (Scenario::Turns, 50.0, Gait::Normal),
+    (Scenario::Turns, 50.0, Gait::Fast),
+    (Scenario::Turns, 60.0, Gait::Run),
+    (Scenario::Stairs, 12.0, Gait::Slow),
+    (Scenario::Stairs, 12.0, Gait::Normal),
+    (Scenario::Stairs, 12.0, Gait::Fast),
+    (Scenario::Loop, 60.0, Gait::Normal),
+    (Scenario::Loop, 80.0, Gait::Run),
+];
+
+/// The truth's activity for stride `k` (1-based) of a simulated walk.
+pub fn true_activity(walk: &SimWalk, k: usize) -> Option<Activity> {
+    let p = &walk.truth.stride_positions_m;
+    let (a, b) = (p.get(k - 1)?, p.get(k)?);
+    let dz = b[3] - a[3];
+    Some(if dz > 0.1 {
+        Activity::StairsUp
+    } else if dz < -0.1 {
+        Activity::StairsDown
+    } else if walk.truth.gait == Gait::Run {
+        Activity::Run
+    } else {
+        Activity::Walk
+    })
+}
+
+/// Runs the activity table with `cfg` (method EKF).
+pub fn evaluate_activity(
+    cfg: &NavConfig,
+    mut tick: impl FnMut(&str),
+) -> Result<ActivityResults, EvalError> {
+    let n = Activity::ALL.len();
+    let mut out = ActivityResults {
+        labels: Activity::ALL.iter().map(|a| a.name().to_owned()).collect(),
+        confusion: vec![vec![0; n]; n],
+        ..ActivityResults::default()
+    };
+    let idx = |a: Activity| Activity::ALL.iter().position(|x| *x == a).unwrap_or(0);
+    for (i, (sc, d, gait)) in ACTIVITY_WALKS.into_iter().enumerate() {
+        tick(&format!("activity {sc} {gait}"));
+        let walk = sim(&WalkSpec::new(sc, d, gait, 80_000 + i as u64))?;
+        let c = NavConfig {
+            method: Method::Ekf,
+            height_m: walk.truth.height_m,
+            ..cfg.clone()
+        };
+        out.walks += 1;
+        let Ok(s) = navigate(&c, &walk.samples) else {
+            out.skipped_walks += 1;
+            continue;
+        };
+        if s.strides != walk.truth.strides {
+            out.skipped_walks += 1;
+            continue;
+        }
+        for k in 1..s.track.len() {
+            let Some(t) = true_activity(&walk, k) else {
+                continue;
+            };
+            let ours = s.track[k].activity;
+            out.confusion[idx(t)][idx(ours)] += 1;
+            out.strides += 1;
+            if ours == t {
+                out.correct += 1;
+            }
+        }
+    }
+    out.accuracy_pct = if out.strides > 0 {
+        100.0 * f64::from(out.correct) / f64::from(out.strides)
+    } else {
+        f64::NAN
+    };
+    Ok(out)
 }
 
 /// One stance detector on one force-sensor model at one gait, with or without the force
@@ -187,6 +291,7 @@ pub fn ticks() -> u64 {
     GAITS.len() as u64 * WALKS_PER_GAIT
         + LONG_WALKS.len() as u64
         + ForceModel::family().len() as u64
+        + ACTIVITY_WALKS.len() as u64
 }
 
 fn sim(spec: &WalkSpec) -> Result<SimWalk, EvalError> {
@@ -298,5 +403,6 @@ pub fn evaluate(
         }
     }
     out.force_sensors = evaluate_force_family(cfg, ekf_only, &mut tick)?;
+    out.activity = evaluate_activity(cfg, &mut tick)?;
     Ok(out)
 }

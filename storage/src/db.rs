@@ -5,7 +5,7 @@ use crate::error::{Error, Result, StorageResult};
 use crate::model::*;
 use crate::schema;
 use crate::writer::{self, TripWriter};
-use plasys_core::nav::{NavSummary, StrideRecord};
+use plasys_core::nav::{Activity, NavSummary, StrideRecord};
 use plasys_core::protocol::DeviceInfo;
 use plasys_core::GpsFix;
 use rusqlite::{params, Connection, OpenFlags, OptionalExtension, Row, Transaction};
@@ -902,19 +902,41 @@ pub(crate) fn load_track(conn: &Connection, track: TrackId) -> Result<Track> {
             id: track,
         })?;
     let mut stmt = conn.prepare(
-        "SELECT t_s, e_m, n_m, u_m, heading_rad, sigma_e_m, sigma_n_m, sigma_u_m
+        "SELECT t_s, e_m, n_m, u_m, heading_rad, sigma_e_m, sigma_n_m, sigma_u_m, activity, floor,
+                idx
          FROM track_points WHERE track_id = ?1 ORDER BY idx",
     )?;
-    let points = stmt
+    let rows = stmt
         .query_map([track], |r| {
-            Ok(StrideRecord {
-                t_s: r.get(0)?,
-                position_m: [r.get(1)?, r.get(2)?, r.get(3)?],
-                heading_rad: r.get(4)?,
-                sigma_m: [r.get(5)?, r.get(6)?, r.get(7)?],
-            })
+            Ok((
+                StrideRecord {
+                    t_s: r.get(0)?,
+                    position_m: [r.get(1)?, r.get(2)?, r.get(3)?],
+                    heading_rad: r.get(4)?,
+                    sigma_m: [r.get(5)?, r.get(6)?, r.get(7)?],
+                    activity: Activity::default(),
+                    floor: r.get(9)?,
+                },
+                r.get::<_, String>(8)?,
+                r.get::<_, i64>(10)?,
+            ))
         })?
-        .collect::<rusqlite::Result<_>>()?;
+        .collect::<rusqlite::Result<Vec<_>>>()?;
+    let mut points = Vec::with_capacity(rows.len());
+    for (mut p, activity, idx) in rows {
+        p.activity =
+            activity
+                .parse()
+                .map_err(|e: plasys_core::nav::activity::UnknownActivity| {
+                    Error::BadStoredValue {
+                        table: "track_points",
+                        column: "activity",
+                        row: idx,
+                        detail: e.to_string(),
+                    }
+                })?;
+        points.push(p);
+    }
     Ok(Track { info, points })
 }
 

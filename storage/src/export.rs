@@ -24,7 +24,7 @@
 use crate::db::{self, Database};
 use crate::error::{Error, Result, StorageResult};
 use crate::model::{Track, TrackId, TripId, TripRow};
-use plasys_core::nav::StrideRecord;
+use plasys_core::nav::{Activity, StrideRecord};
 use plasys_core::{GpsFix, ImuSample};
 use std::io::Write;
 use std::str::FromStr;
@@ -254,6 +254,8 @@ pub fn path_points(track: &Track) -> Vec<StrideRecord> {
             position_m: [0.0; 3],
             heading_rad: track.points.first().map_or(0.0, |p| p.heading_rad),
             sigma_m: [0.0; 3],
+            activity: Activity::default(),
+            floor: 0,
         });
     }
     out.extend_from_slice(&track.points);
@@ -575,6 +577,8 @@ mod tests {
             position_m: [e, n, 0.0],
             heading_rad: 0.0,
             sigma_m: [0.1; 3],
+            activity: Activity::default(),
+            floor: 0,
         }
     }
 

@@ -1,6 +1,7 @@
 //! The values that go in and come out of the database.
 
-use plasys_core::nav::{Method, NavSummary, StrideRecord};
+use plasys_core::nav::activity;
+use plasys_core::nav::{ActivityCounts, Method, NavSummary, StrideRecord};
 use plasys_core::protocol::DeviceInfo;
 use serde::{Deserialize, Serialize};
 use std::fmt;
@@ -171,6 +172,9 @@ impl Track {
             gap_s: self.info.gap_s,
             skipped_samples: self.info.skipped_samples,
             track: self.points.clone(),
+            activity: ActivityCounts::of_track(&self.points),
+            stairs_height_m: activity::stairs_height_m(&self.points),
+            floor: self.points.last().map_or(0, |r| r.floor),
         })
     }
 }

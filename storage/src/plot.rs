@@ -10,6 +10,7 @@
 use crate::error::{Error, Result, StorageResult};
 use crate::export::path_points;
 use crate::model::Track;
+use plasys_core::nav::Activity;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::Path;
@@ -174,12 +175,33 @@ fn draw<DB: DrawingBackend>(
         ))?
         .label(format!("path ({})", track.info.method))
         .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], path_color.stroke_width(2)));
+    // Stride points coloured by activity, one legend entry per activity present (the first
+    // record is the start, drawn in the path's colour).
     chart.draw_series(
         track
             .points
             .iter()
+            .take(1)
             .map(|p| Circle::new((p.position_m[0], p.position_m[1]), 3, path_color.filled())),
     )?;
+    for a in Activity::ALL {
+        let color = activity_color(a);
+        let pts: Vec<(f64, f64)> = track
+            .points
+            .iter()
+            .skip(1)
+            .filter(|p| p.activity == a)
+            .map(|p| (p.position_m[0], p.position_m[1]))
+            .collect();
+        if pts.is_empty() {
+            continue;
+        }
+        let n = pts.len();
+        chart
+            .draw_series(pts.into_iter().map(|xy| Circle::new(xy, 4, color.filled())))?
+            .label(format!("{a} ({n})"))
+            .legend(move |(x, y)| Circle::new((x + 10, y), 4, color.filled()));
+    }
     let start = (0.0, 0.0);
     chart
         .draw_series(std::iter::once(TriangleMarker::new(
@@ -228,6 +250,19 @@ fn draw<DB: DrawingBackend>(
         .draw()?;
     root.present()?;
     Ok(())
+}
+
+/// The colour of an activity's stride points.
+fn activity_color(a: Activity) -> RGBColor {
+    match a {
+        Activity::Still => RGBColor(130, 130, 130),
+        Activity::Walk => RGBColor(20, 60, 160),
+        Activity::Run => RGBColor(230, 120, 0),
+        Activity::StairsUp => RGBColor(150, 30, 170),
+        Activity::StairsDown => RGBColor(0, 150, 150),
+        Activity::SideStep => RGBColor(190, 170, 0),
+        Activity::Backwards => RGBColor(200, 30, 30),
+    }
 }
 
 fn title_of(track: &Track) -> String {
@@ -285,6 +320,65 @@ fn plot_to_file_inner(track: &Track, path: &Path) -> Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn stride_points_are_labelled_by_activity() {
+        use plasys_core::nav::{NavSummary, StrideRecord};
+        // Start, 4 level strides of 1.4 m, 3 stair strides (0.56 m on, 0.34 m up).
+        let mut pos = [0.0f64; 3];
+        let mut track = Vec::new();
+        for i in 0..8 {
+            if i > 0 {
+                let (run, rise) = if i <= 4 { (1.4, 0.0) } else { (0.56, 0.34) };
+                pos = [pos[0] + run, 0.0, pos[2] + rise];
+            }
+            track.push(StrideRecord {
+                t_s: 1.1 * f64::from(i),
+                position_m: pos,
+                heading_rad: 0.0,
+                sigma_m: [0.05; 3],
+                activity: Activity::Walk,
+                floor: 0,
+            });
+        }
+        let n = track.len() as u32;
+        let mut sm = NavSummary {
+            method: plasys_core::nav::Method::Ekf,
+            distance_m: 8.0,
+            strides: n - 1,
+            steps: 2 * (n - 1),
+            duration_s: 9.0,
+            final_position_m: track[track.len() - 1].position_m,
+            gap_s: 0.0,
+            skipped_samples: 0,
+            track,
+            activity: Default::default(),
+            stairs_height_m: 0.0,
+            floor: 0,
+        };
+        sm.annotate_activity();
+        let t = Track {
+            info: crate::model::TrackInfo {
+                id: 1,
+                trip_id: 1,
+                method: "ekf".into(),
+                source: "live".into(),
+                created_at: 0.0,
+                distance_m: sm.distance_m,
+                strides: sm.strides,
+                steps: sm.steps,
+                duration_s: sm.duration_s,
+                final_position_m: sm.final_position_m,
+                gap_s: 0.0,
+                skipped_samples: 0,
+            },
+            points: sm.track.clone(),
+        };
+        let svg = plot_svg_string(&t).expect("plots");
+        assert!(svg.contains("walk (4)"), "walk legend");
+        assert!(svg.contains("stairs-up (3)"), "stairs legend");
+        assert!(!svg.contains("run ("));
+    }
 
     #[test]
     fn scale_bar_lengths_are_nice() {

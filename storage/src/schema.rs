@@ -11,7 +11,7 @@ use crate::error::{Error, Result};
 use rusqlite::Transaction;
 
 /// The schema version this build writes (`PRAGMA user_version`).
-pub const VERSION: u32 = 2;
+pub const VERSION: u32 = 3;
 
 /// `PRAGMA application_id` of a PLASYS database: ASCII "PLSY".
 pub const APPLICATION_ID: i32 = 0x504C_5359;
@@ -119,6 +119,8 @@ CREATE TABLE track_points (
     sigma_e_m     REAL NOT NULL,
     sigma_n_m     REAL NOT NULL,
     sigma_u_m     REAL NOT NULL,
+    activity      TEXT NOT NULL DEFAULT 'walk',  -- nav::Activity name (still, walk, run, stairs-up, ...)
+    floor         INTEGER NOT NULL DEFAULT 0,    -- storeys from the start (stair strides' height)
     PRIMARY KEY (track_id, idx)
 ) WITHOUT ROWID;
 
@@ -165,6 +167,11 @@ fn migrate_step(tx: &Transaction<'_>, from: u32) -> Result<()> {
         1 => tx.execute_batch(
             "ALTER TABLE trips ADD COLUMN skipped_samples INTEGER;
              ALTER TABLE tracks ADD COLUMN skipped_samples INTEGER NOT NULL DEFAULT 0;",
+        )?,
+        // v3: activity and floor per stride (tracks stored before read as walking on floor 0).
+        2 => tx.execute_batch(
+            "ALTER TABLE track_points ADD COLUMN activity TEXT NOT NULL DEFAULT 'walk';
+             ALTER TABLE track_points ADD COLUMN floor INTEGER NOT NULL DEFAULT 0;",
         )?,
         other => {
             return Err(Error::InvalidInput(format!(

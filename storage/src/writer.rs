@@ -433,8 +433,8 @@ pub(crate) fn insert_track(
     let track = tx.last_insert_rowid();
     let mut stmt = tx.prepare_cached(
         "INSERT INTO track_points (track_id, idx, t_s, e_m, n_m, u_m, heading_rad,
-                                   sigma_e_m, sigma_n_m, sigma_u_m)
-         VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10)",
+                                   sigma_e_m, sigma_n_m, sigma_u_m, activity, floor)
+         VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12)",
     )?;
     for (i, r) in summary.track.iter().enumerate() {
         stmt.execute(params![
@@ -447,7 +447,9 @@ pub(crate) fn insert_track(
             r.heading_rad,
             r.sigma_m[0],
             r.sigma_m[1],
-            r.sigma_m[2]
+            r.sigma_m[2],
+            r.activity.name(),
+            r.floor
         ])?;
     }
     Ok(track)

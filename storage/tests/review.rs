@@ -93,6 +93,40 @@ fn detail_counts_events_fixes_and_tracks() {
     assert_eq!(d.trip.state, TripState::Finished);
 }
 
+/// Each stride's activity and floor are stored with the track and read back, and the summary
+/// rebuilt from a stored track counts them.
+#[test]
+fn activity_and_floor_are_stored_with_the_track() {
+    use plasys_core::nav::Activity;
+    let dir = tempfile::tempdir().expect("tempdir");
+    let mut db = Database::open(dir.path().join("t.db")).expect("open");
+    let w = db.start_trip(&new_trip(1.7e9)).expect("start");
+    let id = w.trip_id();
+    let mut sm = summary(Method::Ekf, 6);
+    let kinds = [
+        Activity::Still,
+        Activity::Walk,
+        Activity::Run,
+        Activity::StairsUp,
+        Activity::StairsDown,
+        Activity::SideStep,
+    ];
+    for (k, (p, a)) in sm.track.iter_mut().zip(kinds).enumerate() {
+        p.activity = a;
+        p.floor = k as i32 - 2;
+    }
+    w.finish(&sm, 1.7e9 + 10.0).expect("finish");
+    let t = db.latest_track(id).expect("latest").expect("some");
+    let got: Vec<(Activity, i32)> = t.points.iter().map(|p| (p.activity, p.floor)).collect();
+    let want: Vec<(Activity, i32)> = sm.track.iter().map(|p| (p.activity, p.floor)).collect();
+    assert_eq!(got, want);
+    let back = t.to_summary().expect("summary");
+    assert_eq!(back.activity.run, 1);
+    assert_eq!(back.activity.stairs_up, 1);
+    assert_eq!(back.activity.still, 0, "the first record is the start");
+    assert_eq!(back.floor, 3);
+}
+
 #[test]
 fn devices_users_and_calibration_walks() {
     let dir = tempfile::tempdir().expect("tempdir");

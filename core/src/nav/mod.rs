@@ -9,6 +9,7 @@
 //!
 //! Shared output types live in [`output`].
 
+pub mod activity;
 pub mod calib;
 pub mod config;
 pub mod ekf;
@@ -18,6 +19,7 @@ pub mod output;
 pub mod smoother;
 pub mod stance;
 
+pub use activity::{Activity, ActivityCounts};
 pub use config::{NavConfig, StanceKind};
 pub use error::NavError;
 pub use navigator::{navigate, Navigator};

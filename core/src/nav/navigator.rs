@@ -16,11 +16,12 @@
 //! period, and the horizontal axes rotated so that the first stride's horizontal displacement
 //! points along +east (the mounting yaw is unknown, so this defines "initial heading").
 
+use super::activity;
 use super::calib::{SetupCalibration, StillCalibrator};
 use super::config::NavConfig;
 use super::ekf::{attitude_from_gravity, wrap_pi, Ekf, POS};
 use super::error::NavError;
-use super::output::{Method, NavEvent, NavSummary, StrideEvent, StrideRecord};
+use super::output::{Activity, Method, NavEvent, NavSummary, StrideEvent, StrideRecord};
 use super::smoother::SmootherLog;
 use super::stance::StanceDetector;
 use super::steps::{StepDetectorConfig, StepLengthModel, StepNav};
@@ -66,6 +67,8 @@ struct Running {
     recal: StillCalibrator,
     /// Forward log for the smoother (`ekf-smoothed`).
     log: Option<SmootherLog>,
+    /// Net height climbed on stairs so far (live events), m.
+    stairs_m: f64,
 }
 
 /// The streaming navigator.
@@ -237,6 +240,7 @@ impl Navigator {
                 self.cfg.calib.accel_dev_mps2,
             ),
             log: (self.cfg.method == Method::EkfSmoothed).then(SmootherLog::default),
+            stairs_m: 0.0,
             calib,
         });
     }
@@ -491,7 +495,12 @@ impl Navigator {
                     strides: *strides,
                     steps: 2 * *strides,
                     distance_m: *distance_m,
-                    record: record(run, track_nav.last()),
+                    record: {
+                        let mut stairs_m = run.stairs_m;
+                        let rec = record(run, track_nav, &mut stairs_m);
+                        run.stairs_m = stairs_m;
+                        rec
+                    },
                 }));
             } else if let Some(last) = track_nav.last_mut() {
                 // A merged stance: the last stance position moves with it.
@@ -582,7 +591,7 @@ impl Navigator {
             (Some(a), Some(b)) => b - a,
             _ => 0.0,
         };
-        Ok(NavSummary {
+        let mut summary = NavSummary {
             method: self.cfg.method,
             distance_m: self.distance_m,
             strides: self.strides,
@@ -592,7 +601,12 @@ impl Navigator {
             gap_s: self.gap_s,
             skipped_samples: self.skipped,
             track,
-        })
+            activity: Default::default(),
+            stairs_height_m: 0.0,
+            floor: 0,
+        };
+        summary.annotate_activity();
+        Ok(summary)
     }
 }
 
@@ -648,13 +662,30 @@ fn to_record(
             c[(1, 1)].max(0.0).sqrt(),
             c[(2, 2)].max(0.0).sqrt(),
         ],
+        activity: Activity::default(),
+        floor: 0,
     }
 }
 
-fn record(run: &Running, last: Option<&TrackPoint>) -> Option<StrideRecord> {
+/// The output record of the last stride of `track`, with its activity and floor (`stairs_m`:
+/// the net stair height before it, updated).
+fn record(run: &Running, track: &[TrackPoint], stairs_m: &mut f64) -> Option<StrideRecord> {
     let rot = run.frame_rot?;
-    let (t, p, yaw, cov, _) = last?;
-    Some(to_record(*t, p, *yaw, cov, &rot_z(rot), run.yaw0))
+    let r = rot_z(rot);
+    let out = |tp: &TrackPoint| {
+        let (t, p, yaw, cov, _) = tp;
+        to_record(*t, p, *yaw, cov, &r, run.yaw0)
+    };
+    let mut cur = out(track.last()?);
+    if let Some(prev) = track.len().checked_sub(2).and_then(|i| track.get(i)) {
+        let prev = out(prev);
+        cur.activity = activity::classify(&prev, &cur);
+        if cur.activity.is_stairs() {
+            *stairs_m += cur.position_m[2] - prev.position_m[2];
+        }
+    }
+    cur.floor = activity::floor_of(*stairs_m);
+    Some(cur)
 }
 
 /// Navigates a whole recording: the same code path as streaming.

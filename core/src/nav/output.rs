@@ -1,6 +1,8 @@
 //! What navigation hands out: events while walking, a summary at the end.
 
 use serde::{Deserialize, Serialize};
+
+pub use super::activity::{Activity, ActivityCounts};
 use std::fmt;
 use std::str::FromStr;
 
@@ -107,6 +109,12 @@ pub struct StrideRecord {
     pub heading_rad: f64,
     /// 1-sigma uncertainty of the position [east, north, up], m.
     pub sigma_m: [f64; 3],
+    /// What the stride that ended here was (the trip's first record, its start: `still`).
+    #[serde(default)]
+    pub activity: Activity,
+    /// Floor after this stride: storeys from the start from the stair strides' height change.
+    #[serde(default)]
+    pub floor: i32,
 }
 
 /// One stride of the instrumented foot, as every method publishes it (one event per stride,
@@ -181,4 +189,22 @@ pub struct NavSummary {
     pub skipped_samples: u32,
     /// One record per stance phase.
     pub track: Vec<StrideRecord>,
+    /// Strides per activity (empty for the step counters, which have no track).
+    #[serde(default)]
+    pub activity: ActivityCounts,
+    /// Net height climbed on stairs, m (down negative).
+    #[serde(default)]
+    pub stairs_height_m: f64,
+    /// Floor at the end (storeys from the start).
+    #[serde(default)]
+    pub floor: i32,
+}
+
+impl NavSummary {
+    /// Classifies every stride of the track and fills the activity counts and the floors.
+    pub fn annotate_activity(&mut self) {
+        self.stairs_height_m = super::activity::annotate(&mut self.track);
+        self.activity = ActivityCounts::of_track(&self.track);
+        self.floor = self.track.last().map_or(0, |r| r.floor);
+    }
 }

@@ -761,6 +761,9 @@ impl StepNav {
             gap_s: 0.0,
             skipped_samples: 0,
             track: Vec::new(),
+            activity: Default::default(),
+            stairs_height_m: 0.0,
+            floor: 0,
         }
     }
 }

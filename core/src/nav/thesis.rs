@@ -50,7 +50,7 @@
 use nalgebra::{Rotation3, Vector3};
 
 use crate::nav::calib::SetupCalibration;
-use crate::nav::output::{Method, NavEvent, NavSummary, StrideEvent, StrideRecord};
+use crate::nav::output::{Activity, Method, NavEvent, NavSummary, StrideEvent, StrideRecord};
 use crate::nav::tilt::{accel_roll_pitch_rad, ComplementaryFilter, TiltKalman, TiltKalmanConfig};
 use crate::nav::wiener::{WienerAxis, WienerModel, DIS, VEL};
 use crate::types::ImuSample;
@@ -571,12 +571,20 @@ impl ThesisIns {
 
     /// The event for the stride just counted at `t_s`.
     pub(crate) fn stride_event(&self, t_s: f64) -> StrideEvent {
+        let n = self.track.len();
+        let record = self.track.last().map(|r| {
+            let mut r = *r;
+            if n >= 2 {
+                r.activity = crate::nav::activity::classify(&self.track[n - 2], &r);
+            }
+            r
+        });
         StrideEvent {
             t_s,
             strides: self.strides,
             steps: self.strides.saturating_mul(2),
             distance_m: self.distance_m,
-            record: self.track.last().copied(),
+            record,
         }
     }
 
@@ -600,6 +608,8 @@ impl ThesisIns {
                 position_m: self.pos.into(),
                 heading_rad: self.heading_rad(),
                 sigma_m: sigma,
+                activity: Activity::default(),
+                floor: 0,
             });
         }
         self.was_stationary = stationary;
@@ -678,7 +688,7 @@ impl ThesisIns {
             (Some(a), Some(p)) => p.t_s - a,
             _ => 0.0,
         };
-        NavSummary {
+        let mut sm = NavSummary {
             method: self.method.method(),
             distance_m: self.distance_m(),
             strides: self.strides,
@@ -688,7 +698,12 @@ impl ThesisIns {
             gap_s: self.gap_s,
             skipped_samples: u32::try_from(self.skipped).unwrap_or(u32::MAX),
             track: self.track.clone(),
-        }
+            activity: Default::default(),
+            stairs_height_m: 0.0,
+            floor: 0,
+        };
+        sm.annotate_activity();
+        sm
     }
 
     /// Samples accepted / skipped (non-finite or not advancing in time).

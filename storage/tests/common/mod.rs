@@ -1,7 +1,7 @@
 //! Helpers shared by the storage tests.
 #![allow(dead_code)]
 
-use plasys_core::nav::{Method, NavSummary, StrideRecord};
+use plasys_core::nav::{Activity, Method, NavSummary, StrideRecord};
 use plasys_core::protocol::DeviceInfo;
 use plasys_storage::{Database, NewTrip};
 
@@ -20,6 +20,8 @@ pub fn summary(method: Method, n: usize) -> NavSummary {
             position_m: [e, nn, 0.01 * i as f64],
             heading_rad: heading,
             sigma_m: [0.05 + 0.01 * i as f64, 0.05 + 0.012 * i as f64, 0.02],
+            activity: Activity::default(),
+            floor: 0,
         });
     }
     NavSummary {
@@ -32,6 +34,9 @@ pub fn summary(method: Method, n: usize) -> NavSummary {
         gap_s: 0.0,
         skipped_samples: 0,
         track,
+        activity: Default::default(),
+        stairs_height_m: 0.0,
+        floor: 0,
     }
 }
 
