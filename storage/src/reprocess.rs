@@ -90,9 +90,7 @@ fn navigate(cfg: &NavConfig, samples: &[ImuSample]) -> Result<NavSummary> {
     }
     nav::navigate(cfg, samples).map_err(|e| match e {
         // The request can be fixed (another method, another configuration).
-        nav::NavError::InvalidConfig { .. } | nav::NavError::MethodUnavailable { .. } => {
-            Error::InvalidInput(e.to_string())
-        }
+        nav::NavError::InvalidConfig { .. } => Error::InvalidInput(e.to_string()),
         _ => Error::Reprocess(e.to_string()),
     })
 }

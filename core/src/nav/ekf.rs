@@ -54,6 +54,11 @@ pub fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
     Matrix3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)
 }
 
+/// The 99.9 % point of the chi-square distribution with 3 degrees of freedom (ZARU gate).
+const CHI2_3DOF_999: f64 = 16.27;
+/// Initial position variance, m^2: tiny, not zero, so the smoother can invert the covariance.
+const INIT_POS_VAR_M2: f64 = 1e-8;
+
 /// The transition of one propagation step, kept for the smoother: the non-zero blocks of `E`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Transition {
@@ -61,8 +66,8 @@ pub struct Transition {
     pub dt_s: f64,
     /// `-[R f]x dt` (velocity from attitude error).
     pub f_va: Matrix3<f64>,
-    /// `-R dt` (attitude from gyro bias).
-    pub f_vb: Matrix3<f64>,
+    /// `-R dt` (attitude error from gyro bias).
+    pub f_ag: Matrix3<f64>,
     /// Velocity from accelerometer bias: `-R dt`, plus `z u^T dt` when the gravity magnitude is
     /// taken from the still period's bias-corrected reading (`u` its direction, sensor frame).
     pub f_vba: Matrix3<f64>,
@@ -78,7 +83,7 @@ impl Transition {
         let dv = self.f_va * m.fixed_rows::<3>(ATT) + self.f_vba * m.fixed_rows::<3>(BA);
         let mut v = a.fixed_rows_mut::<3>(VEL);
         v += dv;
-        let da = self.f_vb * m.fixed_rows::<3>(BG);
+        let da = self.f_ag * m.fixed_rows::<3>(BG);
         let mut at = a.fixed_rows_mut::<3>(ATT);
         at += da;
         a
@@ -96,7 +101,7 @@ impl Transition {
             let b = Vector3::new(p[(BA, c)], p[(BA + 1, c)], p[(BA + 2, c)]);
             let g = Vector3::new(p[(BG, c)], p[(BG + 1, c)], p[(BG + 2, c)]);
             let dv = self.f_va * a + self.f_vba * b;
-            let da = self.f_vb * g;
+            let da = self.f_ag * g;
             for i in 0..3 {
                 p[(VEL + i, c)] += dv[i];
                 p[(ATT + i, c)] += da[i];
@@ -110,7 +115,7 @@ impl Transition {
             let b = Vector3::new(p[(r, BA)], p[(r, BA + 1)], p[(r, BA + 2)]);
             let g = Vector3::new(p[(r, BG)], p[(r, BG + 1)], p[(r, BG + 2)]);
             let dv = self.f_va * a + self.f_vba * b;
-            let da = self.f_vb * g;
+            let da = self.f_ag * g;
             for i in 0..3 {
                 p[(r, VEL + i)] += dv[i];
                 p[(r, ATT + i)] += da[i];
@@ -128,7 +133,7 @@ impl Transition {
             + m.fixed_columns::<3>(BA) * self.f_vba.transpose();
         let mut v = a.fixed_columns_mut::<3>(VEL);
         v += dv;
-        let da = m.fixed_columns::<3>(BG) * self.f_vb.transpose();
+        let da = m.fixed_columns::<3>(BG) * self.f_ag.transpose();
         let mut at = a.fixed_columns_mut::<3>(ATT);
         at += da;
         a
@@ -181,7 +186,7 @@ impl Ekf {
         };
         let t2 = params.init_tilt_sigma_rad.powi(2);
         // Tiny, not zero: keeps the covariance invertible for the smoother.
-        set(&mut p, POS, [1e-8; 3]);
+        set(&mut p, POS, [INIT_POS_VAR_M2; 3]);
         set(&mut p, VEL, [1e-4; 3]);
         set(&mut p, ATT, [t2, t2, t2]);
         let ba2 = params.init_accel_bias_sigma_mps2.powi(2);
@@ -232,8 +237,8 @@ impl Ekf {
         };
         self.x.att *= UnitQuaternion::from_scaled_axis(w_step * dt_s);
         // The sample's specific force belongs to the attitude at its own time (end of the step).
-        let r_mid = self.x.att.to_rotation_matrix().into_inner();
-        let f_n = r_mid * f;
+        let r_end = self.x.att.to_rotation_matrix().into_inner();
+        let f_n = r_end * f;
         let a_n = f_n - self.gravity;
         let a_step = match self.prev {
             Some((_, a0)) => (a0 + a_n) * 0.5,
@@ -244,18 +249,18 @@ impl Ekf {
         self.x.vel_m_s += a_step * dt_s;
         self.x.pos_m += (v_old + self.x.vel_m_s) * (0.5 * dt_s);
 
-        let f_vb = r_mid * (-dt_s);
+        let minus_r_dt = r_end * (-dt_s);
         let f_vba = match self.still_accel {
             Some(fs) => {
                 let u = (fs - self.x.accel_bias_mps2).normalize();
-                f_vb + Vector3::z() * u.transpose() * dt_s
+                minus_r_dt + Vector3::z() * u.transpose() * dt_s
             }
-            None => f_vb,
+            None => minus_r_dt,
         };
         let tr = Transition {
             dt_s,
             f_va: skew(&f_n) * (-dt_s),
-            f_vb,
+            f_ag: minus_r_dt,
             f_vba,
         };
         tr.propagate_cov(&mut self.p);
@@ -429,7 +434,7 @@ impl Ekf {
             + self.p[(BG, BG)]
                 .max(self.p[(BG + 1, BG + 1)])
                 .max(self.p[(BG + 2, BG + 2)]);
-        if r.norm_squared() / s_diag > 16.27 {
+        if r.norm_squared() / s_diag > CHI2_3DOF_999 {
             return Ok(false);
         }
         let var = self.r_zaru + (self.zaru_rate_weight * r.norm()).powi(2);
@@ -563,7 +568,7 @@ mod tests {
         let tr = Transition {
             dt_s: 0.01,
             f_va: skew(&Vector3::new(1.0, -2.0, 9.8)) * -0.01,
-            f_vb: Matrix3::new(0.9, 0.1, 0.0, -0.1, 0.9, 0.2, 0.0, -0.2, 1.0) * -0.01,
+            f_ag: Matrix3::new(0.9, 0.1, 0.0, -0.1, 0.9, 0.2, 0.0, -0.2, 1.0) * -0.01,
             f_vba: Matrix3::new(0.9, 0.1, 0.3, -0.1, 0.9, 0.2, 0.0, -0.2, 1.1) * -0.01,
         };
         let mut p = Cov::from_fn(|i, j| ((i * 7 + j * 3) % 11) as f64 * 0.01);
@@ -574,7 +579,7 @@ mod tests {
         }
         f.fixed_view_mut::<3, 3>(VEL, ATT).copy_from(&tr.f_va);
         f.fixed_view_mut::<3, 3>(VEL, BA).copy_from(&tr.f_vba);
-        f.fixed_view_mut::<3, 3>(ATT, BG).copy_from(&tr.f_vb);
+        f.fixed_view_mut::<3, 3>(ATT, BG).copy_from(&tr.f_ag);
         let dense = f * p * f.transpose();
         let mut fast = p;
         tr.propagate_cov(&mut fast);

@@ -13,14 +13,6 @@ pub enum NavError {
         /// Why it is rejected (the valid range).
         reason: &'static str,
     },
-    /// The method is not available in this build of the navigator.
-    #[error("navigation method {method} is not available: {reason}")]
-    MethodUnavailable {
-        /// The method's name.
-        method: &'static str,
-        /// Why.
-        reason: &'static str,
-    },
     /// The Kalman filter's innovation covariance was not positive definite
     /// (numerical failure); the filter state is left as it was before the update.
     #[error("numerical failure in the {stage} of the error-state filter at t = {t_s} s")]
@@ -35,14 +27,6 @@ pub enum NavError {
     SmootherCapacity {
         /// The limit, samples.
         max_samples: usize,
-    },
-    /// A sample's time went backwards.
-    #[error("sample time went backwards: previous {previous_s} s, got {got_s} s")]
-    TimeWentBackwards {
-        /// Time of the previous accepted sample, s.
-        previous_s: f64,
-        /// Time of the offending sample, s.
-        got_s: f64,
     },
     /// The recording ended without any still period, so nothing could be calibrated.
     #[error("no still period found to calibrate on ({samples} samples, {duration_s} s); the foot must rest for {needed_s} s")]

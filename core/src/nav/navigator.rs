@@ -29,9 +29,83 @@ use super::thesis::{ThesisConfig, ThesisIns, ThesisMethod};
 use crate::types::ImuSample;
 use nalgebra::{Matrix3, Vector3};
 
-/// A stance position in the navigation frame: time, position, yaw, position covariance, and the
-/// smoother log index of the step it was taken at.
-type TrackPoint = (f64, Vector3<f64>, f64, Matrix3<f64>, Option<usize>);
+/// A stance position in the navigation frame (rotated on output).
+#[derive(Clone, Copy, Debug)]
+struct TrackPoint {
+    /// When the stance ended, s.
+    t_s: f64,
+    /// Position, m.
+    pos_m: Vector3<f64>,
+    /// Filter yaw, rad.
+    yaw_rad: f64,
+    /// Position covariance, m^2.
+    pos_cov_m2: Matrix3<f64>,
+    /// Index of the smoother log entry it was taken at (`ekf-smoothed`).
+    log_idx: Option<usize>,
+}
+
+/// Where the foot is in its stride, as the debounced stance detector sees it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Phase {
+    /// The foot moves.
+    Swing,
+    /// At rest since `since_t_s`, not yet for `min_stance_s`.
+    Resting {
+        /// Start of the rest, s.
+        since_t_s: f64,
+    },
+    /// A stance phase since `since_t_s`. `new_stride`: it ends a stride (false for the stance
+    /// that continues the set-up still period and for a stance merged with the previous one
+    /// after too short a swing).
+    Stance {
+        /// Start of the stance, s.
+        since_t_s: f64,
+        /// Its end closes a new stride.
+        new_stride: bool,
+    },
+}
+
+impl Phase {
+    fn since_t_s(self) -> Option<f64> {
+        match self {
+            Phase::Swing => None,
+            Phase::Resting { since_t_s } | Phase::Stance { since_t_s, .. } => Some(since_t_s),
+        }
+    }
+}
+
+/// What integrates the samples, chosen by the method.
+#[derive(Clone, Debug)]
+enum Engine {
+    /// The error-state Kalman filter (`ekf`, `ekf-smoothed`).
+    Ekf,
+    /// One of the thesis's INS methods 1-6, driven by our stance flag once calibrated.
+    Thesis(Option<ThesisIns>),
+    /// Step counting with a step-length model (no calibration, no stance detector).
+    Steps(StepNav),
+}
+
+/// The trip so far: the stance positions, the stride count and the running distance.
+#[derive(Clone, Debug, Default)]
+struct Trip {
+    /// Stance positions in the navigation frame (the first is the start).
+    track: Vec<TrackPoint>,
+    /// Strides counted.
+    strides: u32,
+    /// Running distance, m.
+    distance_m: f64,
+}
+
+/// A stride shorter than this (horizontally) gives no heading reference to HDR, m.
+const HDR_MIN_STRIDE_M: f64 = 0.2;
+/// The nominal sample period is followed only by steps shorter than this many periods.
+const PERIOD_TRACK_MAX_PERIODS: f64 = 3.0;
+/// Gain of the running estimate of the sample period.
+const PERIOD_TRACK_GAIN: f64 = 0.01;
+/// Sample period assumed when the still period could not measure one, s.
+const FALLBACK_PERIOD_S: f64 = 0.01;
+/// Later still periods must last this many times the set-up's to recalibrate.
+const RECAL_STILL_FACTOR: f64 = 2.0;
 
 /// The running filter and detector once calibrated.
 #[derive(Clone, Debug)]
@@ -41,15 +115,11 @@ struct Running {
     calib: SetupCalibration,
     nominal_dt: f64,
     last_t: f64,
-    /// After a gap: integration paused until the next stance.
-    waiting: bool,
-    /// Time of the last sample integrated before the current gap, s.
-    gap_from_t: f64,
-    /// Current (debounced) stance state.
-    in_stance: bool,
-    raw_stance: bool,
-    raw_stance_from: f64,
-    stance_qualified: bool,
+    /// After a gap, integration is paused until the next stance: the time of the last sample
+    /// integrated before it, s.
+    gap_since_t_s: Option<f64>,
+    /// The debounced stance phase.
+    phase: Phase,
     last_stance_end_t: f64,
     /// Position of the last stance phase (navigation frame), m.
     last_stance_pos: Vector3<f64>,
@@ -62,8 +132,6 @@ struct Running {
     /// Direction of the previous stride in the navigation frame (HDR reference), rad.
     prev_stride_dir: Option<f64>,
     next_position_t: f64,
-    /// The stance phase that continues the initial still period has ended.
-    initial_done: bool,
     recal: StillCalibrator,
     /// Forward log for the smoother (`ekf-smoothed`).
     log: Option<SmootherLog>,
@@ -82,16 +150,10 @@ pub struct Navigator {
     samples_seen: usize,
     skipped: u32,
     gap_s: f64,
-    distance_m: f64,
-    strides: u32,
-    /// Track in the navigation frame (rotated on output).
-    track_nav: Vec<TrackPoint>,
+    trip: Trip,
     /// Samples the stance detector has decided (reused buffer).
     decided: Vec<(ImuSample, bool)>,
-    /// The thesis's INS (methods 1-6), driven by our stance flag, once calibrated.
-    thesis: Option<ThesisIns>,
-    /// The step-counting methods (no calibration needed).
-    steps: Option<StepNav>,
+    engine: Engine,
 }
 
 fn rot_z(a: f64) -> Matrix3<f64> {
@@ -103,20 +165,30 @@ impl Navigator {
     /// A navigator with the given configuration.
     pub fn new(cfg: NavConfig) -> Result<Navigator, NavError> {
         cfg.validate()?;
-        let steps = match cfg.method {
-            Method::StepsZhao => Some(StepLengthModel::Zhao {
+        let steps = |m| {
+            Engine::Steps(
+                StepNav::new(m, StepDetectorConfig::default()).with_window_s(cfg.step.window_s),
+            )
+        };
+        let engine = match cfg.method {
+            Method::StepsZhao => steps(StepLengthModel::Zhao {
                 height_m: cfg.height_m,
             }),
-            Method::StepsThesis => Some(StepLengthModel::Thesis {
+            Method::StepsThesis => steps(StepLengthModel::Thesis {
                 height_m: cfg.height_m,
             }),
-            Method::StepsCalibrated => Some(StepLengthModel::Calibrated {
+            Method::StepsCalibrated => steps(StepLengthModel::Calibrated {
                 a_m: cfg.step.calibrated_a_m,
                 b_m_s: cfg.step.calibrated_b_m_s,
             }),
-            _ => None,
-        }
-        .map(|m| StepNav::new(m, StepDetectorConfig::default()));
+            Method::Ekf | Method::EkfSmoothed => Engine::Ekf,
+            Method::InsZupt
+            | Method::InsZuptZaru
+            | Method::InsZuptZaupt
+            | Method::InsZuptZauptInit
+            | Method::InsZuptAupt
+            | Method::KalmanZuptAupt => Engine::Thesis(None),
+        };
 
         let calibrator = StillCalibrator::new(
             cfg.calib.min_still_s,
@@ -132,12 +204,9 @@ impl Navigator {
             samples_seen: 0,
             skipped: 0,
             gap_s: 0.0,
-            distance_m: 0.0,
-            strides: 0,
-            track_nav: Vec::new(),
+            trip: Trip::default(),
             decided: Vec::with_capacity(4),
-            thesis: None,
-            steps,
+            engine,
         })
     }
 
@@ -198,34 +267,36 @@ impl Navigator {
         let nominal_dt = if calib.period_s() > 0.0 {
             calib.period_s()
         } else {
-            0.01
+            FALLBACK_PERIOD_S
         };
-        if let Some(m) = ThesisMethod::from_method(self.cfg.method) {
+        if let (Engine::Thesis(ins), Some(m)) =
+            (&mut self.engine, ThesisMethod::from_method(self.cfg.method))
+        {
             let thesis_cfg = ThesisConfig {
                 min_swing_s: self.cfg.stance_params.min_swing_s,
                 ..ThesisConfig::default()
             };
-            self.thesis = Some(ThesisIns::with_config(m, &calib, thesis_cfg));
+            *ins = Some(ThesisIns::with_config(m, &calib, thesis_cfg));
         }
         out.push(NavEvent::Calibrated(calib.clone()));
-        self.track_nav.push((
-            calib.still_to_s,
-            Vector3::zeros(),
-            0.0,
-            Matrix3::zeros(),
-            None,
-        ));
+        self.trip.track.push(TrackPoint {
+            t_s: calib.still_to_s,
+            pos_m: Vector3::zeros(),
+            yaw_rad: 0.0,
+            pos_cov_m2: Matrix3::zeros(),
+            log_idx: None,
+        });
         self.run = Some(Running {
             ekf,
             det,
             last_t: calib.still_to_s,
             nominal_dt,
-            waiting: false,
-            gap_from_t: calib.still_to_s,
-            in_stance: true,
-            raw_stance: true,
-            raw_stance_from: calib.still_from_s,
-            stance_qualified: true,
+            gap_since_t_s: None,
+            // The stance that continues the still period closes no stride.
+            phase: Phase::Stance {
+                since_t_s: calib.still_from_s,
+                new_stride: false,
+            },
             last_stance_end_t: calib.still_to_s,
             last_stance_pos: Vector3::zeros(),
             stand_pos: None,
@@ -233,9 +304,8 @@ impl Navigator {
             yaw0: 0.0,
             prev_stride_dir: None,
             next_position_t: calib.still_to_s,
-            initial_done: false,
             recal: StillCalibrator::new(
-                self.cfg.calib.min_still_s * 2.0,
+                self.cfg.calib.min_still_s * RECAL_STILL_FACTOR,
                 self.cfg.calib.gyro_dev_rad_s,
                 self.cfg.calib.accel_dev_mps2,
             ),
@@ -262,7 +332,7 @@ impl Navigator {
         if self.first_t.is_none() {
             self.first_t = Some(s.t_s);
         }
-        if let Some(st) = self.steps.as_mut() {
+        if let Engine::Steps(st) = &mut self.engine {
             out.extend(st.push(s));
             return Ok(());
         }
@@ -294,7 +364,7 @@ impl Navigator {
         still: bool,
         out: &mut Vec<NavEvent>,
     ) -> Result<(), NavError> {
-        if let Some(ins) = self.thesis.as_mut() {
+        if let Engine::Thesis(Some(ins)) = &mut self.engine {
             let before = ins.strides();
             ins.push(s, still);
             if ins.strides() > before {
@@ -311,28 +381,25 @@ impl Navigator {
         let gap_limit = (cfg.filter.gap_factor * run.nominal_dt).max(cfg.filter.gap_min_s);
         if dt > gap_limit {
             self.gap_s += dt;
-            if !run.waiting {
-                run.gap_from_t = s.t_s - dt;
-            }
-            run.waiting = true;
-        } else if dt < 3.0 * run.nominal_dt {
-            run.nominal_dt += (dt - run.nominal_dt) * 0.01;
+            run.gap_since_t_s.get_or_insert(s.t_s - dt);
+        } else if dt < PERIOD_TRACK_MAX_PERIODS * run.nominal_dt {
+            run.nominal_dt += (dt - run.nominal_dt) * PERIOD_TRACK_GAIN;
         }
         // Later still periods re-estimate the calibration.
         if let Some(c) = run.recal.push(s) {
             run.det.recalibrate(&c);
             out.push(NavEvent::Calibrated(c));
         }
-        if run.waiting {
+        if let Some(gap_since_t_s) = run.gap_since_t_s {
             if !still {
                 return Ok(());
             }
-            run.waiting = false;
+            run.gap_since_t_s = None;
             // Nothing was observed since the last integrated sample (the gap and the swing
             // samples after it): the attitude held may be a foot's in mid-swing, so re-level
             // from the accelerometer at rest (heading kept), and grow the uncertainty of what
             // the foot may have done meanwhile.
-            let unobserved_s = (s.t_s - run.gap_from_t).max(0.0);
+            let unobserved_s = (s.t_s - gap_since_t_s).max(0.0);
             let f = &cfg.filter;
             run.ekf.reset_velocity(f.zupt_sigma_m_s);
             run.ekf
@@ -384,43 +451,33 @@ impl Navigator {
 
         // Stance phase bookkeeping (debounce: min stance duration, min swing to count a stride).
         let sp = &cfg.stance_params;
-        if still && !run.raw_stance {
-            run.raw_stance = true;
-            run.raw_stance_from = s.t_s;
-            run.stance_qualified = false;
-            run.stand_pos = None;
-        }
-        if still
-            && run.raw_stance
-            && run.stand_pos.is_none()
-            && s.t_s - run.raw_stance_from >= sp.stand_after_s
-        {
-            run.stand_pos = Some(run.ekf.x.pos_m);
-        }
-        if still
-            && run.raw_stance
-            && !run.stance_qualified
-            && s.t_s - run.raw_stance_from >= sp.min_stance_s
-        {
-            run.stance_qualified = true;
-            let merged = run.raw_stance_from - run.last_stance_end_t < sp.min_swing_s;
-            if !merged {
-                run.in_stance = true;
-                out.push(NavEvent::StanceStart {
-                    t_s: run.raw_stance_from,
-                });
+        if still {
+            if run.phase == Phase::Swing {
+                run.phase = Phase::Resting { since_t_s: s.t_s };
+                run.stand_pos = None;
             }
-        }
-        if !still && run.raw_stance {
-            Self::end_stance(
-                cfg,
-                run,
-                s.t_s,
-                &mut self.track_nav,
-                &mut self.strides,
-                &mut self.distance_m,
-                out,
-            )?;
+            if run.stand_pos.is_none()
+                && run
+                    .phase
+                    .since_t_s()
+                    .is_some_and(|t0| s.t_s - t0 >= sp.stand_after_s)
+            {
+                run.stand_pos = Some(run.ekf.x.pos_m);
+            }
+            if let Phase::Resting { since_t_s } = run.phase {
+                if s.t_s - since_t_s >= sp.min_stance_s {
+                    let merged = since_t_s - run.last_stance_end_t < sp.min_swing_s;
+                    run.phase = Phase::Stance {
+                        since_t_s,
+                        new_stride: !merged,
+                    };
+                    if !merged {
+                        out.push(NavEvent::StanceStart { t_s: since_t_s });
+                    }
+                }
+            }
+        } else if run.phase != Phase::Swing {
+            Self::end_stance(cfg, run, &mut self.trip, s.t_s, out)?;
         }
         if let Some(rot) = run.frame_rot {
             if s.t_s >= run.next_position_t {
@@ -436,7 +493,7 @@ impl Navigator {
                         cov[(1, 1)].max(0.0).sqrt(),
                         cov[(2, 2)].max(0.0).sqrt(),
                     ],
-                    distance_m: self.distance_m,
+                    distance_m: self.trip.distance_m,
                 });
             }
         }
@@ -447,76 +504,78 @@ impl Navigator {
     fn end_stance(
         cfg: &NavConfig,
         run: &mut Running,
+        trip: &mut Trip,
         t_s: f64,
-        track_nav: &mut Vec<TrackPoint>,
-        strides: &mut u32,
-        distance_m: &mut f64,
         out: &mut Vec<NavEvent>,
     ) -> Result<(), NavError> {
-        run.raw_stance = false;
-        if run.stance_qualified {
-            run.last_stance_end_t = t_s;
-            let pos = run.ekf.x.pos_m;
-            // The stance that continues the calibration's still period is not a stride.
-            let was_new = run.in_stance && run.initial_done;
-            run.initial_done = true;
-            if was_new {
-                out.push(NavEvent::StanceEnd { t_s });
+        let Phase::Stance { new_stride, .. } = std::mem::replace(&mut run.phase, Phase::Swing)
+        else {
+            // A rest too short to count.
+            return Ok(());
+        };
+        run.last_stance_end_t = t_s;
+        let pos = run.ekf.x.pos_m;
+        if new_stride {
+            out.push(NavEvent::StanceEnd { t_s });
+        }
+        // A stand ends the stride where it began; what is corrected later in it is not
+        // walked (and the next stride starts from the corrected position).
+        let d = run.stand_pos.take().unwrap_or(pos) - run.last_stance_pos;
+        let dh = d.x.hypot(d.y);
+        let point = TrackPoint {
+            t_s,
+            pos_m: pos,
+            yaw_rad: run.ekf.yaw_rad(),
+            pos_cov_m2: run.ekf.p.fixed_view::<3, 3>(POS, POS).into_owned(),
+            log_idx: run.log.as_ref().and_then(|l| l.len().checked_sub(1)),
+        };
+        if new_stride && !trip.track.is_empty() {
+            trip.strides += 1;
+            trip.distance_m += dh;
+            let dir = d.y.atan2(d.x);
+            if run.frame_rot.is_none() {
+                run.frame_rot = Some(-dir);
+                run.yaw0 = run.ekf.yaw_rad();
             }
-            // A stand ends the stride where it began; what is corrected later in it is not
-            // walked (and the next stride starts from the corrected position).
-            let d = run.stand_pos.take().unwrap_or(pos) - run.last_stance_pos;
-            let dh = (d.x * d.x + d.y * d.y).sqrt();
-            let p_pos = run.ekf.p.fixed_view::<3, 3>(POS, POS).into_owned();
-            if was_new && !track_nav.is_empty() {
-                // A new stride.
-                *strides += 1;
-                *distance_m += dh;
-                let dir = d.y.atan2(d.x);
-                if run.frame_rot.is_none() {
-                    run.frame_rot = Some(-dir);
-                    run.yaw0 = run.ekf.yaw_rad();
-                }
-                if cfg.filter.hdr {
-                    if let Some(prev) = run.prev_stride_dir {
-                        let diff = wrap_pi(prev - dir);
-                        if diff.abs() < cfg.filter.hdr_window_rad && dh > 0.2 {
-                            let yaw_ref = run.ekf.yaw_rad() + diff;
-                            run.ekf
-                                .heading_update(yaw_ref, cfg.filter.hdr_sigma_rad, t_s)?;
-                        }
+            if cfg.filter.hdr {
+                if let Some(prev) = run.prev_stride_dir {
+                    let diff = wrap_pi(prev - dir);
+                    if diff.abs() < cfg.filter.hdr_window_rad && dh > HDR_MIN_STRIDE_M {
+                        let yaw_ref = run.ekf.yaw_rad() + diff;
+                        run.ekf
+                            .heading_update(yaw_ref, cfg.filter.hdr_sigma_rad, t_s)?;
                     }
                 }
-                run.prev_stride_dir = Some(dir);
-                let idx = run.log.as_ref().and_then(|l| l.len().checked_sub(1));
-                track_nav.push((t_s, pos, run.ekf.yaw_rad(), p_pos, idx));
-                out.push(NavEvent::Stride(StrideEvent {
-                    t_s,
-                    strides: *strides,
-                    steps: 2 * *strides,
-                    distance_m: *distance_m,
-                    record: {
-                        let mut stairs_m = run.stairs_m;
-                        let rec = record(run, track_nav, &mut stairs_m);
-                        run.stairs_m = stairs_m;
-                        rec
-                    },
-                }));
-            } else if let Some(last) = track_nav.last_mut() {
-                // A merged stance: the last stance position moves with it.
-                *distance_m += dh;
-                let idx = run.log.as_ref().and_then(|l| l.len().checked_sub(1));
-                *last = (t_s, pos, run.ekf.yaw_rad(), p_pos, idx);
             }
-            run.last_stance_pos = pos;
-            run.in_stance = false;
+            run.prev_stride_dir = Some(dir);
+            // The heading update moved the yaw: record it after.
+            trip.track.push(TrackPoint {
+                yaw_rad: run.ekf.yaw_rad(),
+                ..point
+            });
+            let mut stairs_m = run.stairs_m;
+            let record = record(run, &trip.track, &mut stairs_m);
+            run.stairs_m = stairs_m;
+            out.push(NavEvent::Stride(StrideEvent {
+                t_s,
+                strides: trip.strides,
+                steps: 2 * trip.strides,
+                distance_m: trip.distance_m,
+                record,
+            }));
+        } else if let Some(last) = trip.track.last_mut() {
+            // The stance that continues the still period, or one merged with the previous
+            // stance: the last stance position moves with it.
+            trip.distance_m += dh;
+            *last = point;
         }
+        run.last_stance_pos = pos;
         Ok(())
     }
 
     /// Ends the trip and returns its summary.
     pub fn finish(mut self) -> Result<NavSummary, NavError> {
-        if let Some(st) = self.steps.take() {
+        if let Engine::Steps(st) = self.engine {
             let mut sm = st.finish();
             sm.skipped_samples = self.skipped;
             return Ok(sm);
@@ -549,25 +608,17 @@ impl Navigator {
         for (smp, still) in decided.drain(..) {
             self.step(&smp, still, &mut sink)?;
         }
-        if let Some(ins) = self.thesis.take() {
+        if let Engine::Thesis(Some(ins)) = &self.engine {
             let mut sm = ins.summary();
             sm.skipped_samples += self.skipped;
             return Ok(sm);
         }
         // A trip that ends standing still closes its last stance phase.
         if let Some(run) = self.run.as_mut() {
-            if run.raw_stance {
+            if run.phase != Phase::Swing {
                 let t = run.last_t;
                 let mut sink = Vec::new();
-                Self::end_stance(
-                    &self.cfg,
-                    run,
-                    t,
-                    &mut self.track_nav,
-                    &mut self.strides,
-                    &mut self.distance_m,
-                    &mut sink,
-                )?;
+                Self::end_stance(&self.cfg, run, &mut self.trip, t, &mut sink)?;
             }
         }
         if let Some(run) = self.run.as_mut() {
@@ -579,9 +630,10 @@ impl Navigator {
         let yaw0 = self.run.as_ref().map_or(0.0, |r| r.yaw0);
         let r = rot_z(rot);
         let track: Vec<StrideRecord> = self
-            .track_nav
+            .trip
+            .track
             .iter()
-            .map(|(t, p, yaw, cov, _)| to_record(*t, p, *yaw, cov, &r, yaw0))
+            .map(|tp| to_record(tp, &r, yaw0))
             .collect();
         let final_position_m = self.run.as_ref().map_or([0.0; 3], |run| {
             let p = r * run.ekf.x.pos_m;
@@ -593,9 +645,9 @@ impl Navigator {
         };
         let mut summary = NavSummary {
             method: self.cfg.method,
-            distance_m: self.distance_m,
-            strides: self.strides,
-            steps: 2 * self.strides,
+            distance_m: self.trip.distance_m,
+            strides: self.trip.strides,
+            steps: 2 * self.trip.strides,
             duration_s,
             final_position_m,
             gap_s: self.gap_s,
@@ -617,24 +669,27 @@ impl Navigator {
         if sm.is_empty() {
             return;
         }
-        for tp in self.track_nav.iter_mut() {
-            if let Some((x, p)) = tp.4.and_then(|i| sm.get(i)) {
-                tp.1 = x.pos_m;
-                tp.2 = x.att.euler_angles().2;
-                tp.3 = p.fixed_view::<3, 3>(POS, POS).into_owned();
+        for tp in self.trip.track.iter_mut() {
+            if let Some((x, p)) = tp.log_idx.and_then(|i| sm.get(i)) {
+                tp.pos_m = x.pos_m;
+                tp.yaw_rad = x.att.euler_angles().2;
+                tp.pos_cov_m2 = p.fixed_view::<3, 3>(POS, POS).into_owned();
             }
         }
-        let mut dist = 0.0;
-        for w in self.track_nav.windows(2) {
-            let d = w[1].1 - w[0].1;
-            dist += d.x.hypot(d.y);
-        }
-        self.distance_m = dist;
+        self.trip.distance_m = self
+            .trip
+            .track
+            .windows(2)
+            .map(|w| {
+                let d = w[1].pos_m - w[0].pos_m;
+                d.x.hypot(d.y)
+            })
+            .sum();
         if let Some(run) = self.run.as_mut() {
-            if let Some(first) = self.track_nav.get(1) {
-                let d = first.1 - self.track_nav[0].1;
+            if let (Some(start), Some(first)) = (self.trip.track.first(), self.trip.track.get(1)) {
+                let d = first.pos_m - start.pos_m;
                 run.frame_rot = Some(-d.y.atan2(d.x));
-                run.yaw0 = first.2;
+                run.yaw0 = first.yaw_rad;
             }
             if let Some((x, _)) = sm.last() {
                 run.ekf.x.pos_m = x.pos_m;
@@ -643,20 +698,13 @@ impl Navigator {
     }
 }
 
-fn to_record(
-    t: f64,
-    p: &Vector3<f64>,
-    yaw: f64,
-    cov: &Matrix3<f64>,
-    r: &Matrix3<f64>,
-    yaw0: f64,
-) -> StrideRecord {
-    let q = r * p;
-    let c = r * cov * r.transpose();
+fn to_record(tp: &TrackPoint, r: &Matrix3<f64>, yaw0: f64) -> StrideRecord {
+    let q = r * tp.pos_m;
+    let c = r * tp.pos_cov_m2 * r.transpose();
     StrideRecord {
-        t_s: t,
+        t_s: tp.t_s,
         position_m: [q.x, q.y, q.z],
-        heading_rad: wrap_pi(yaw - yaw0),
+        heading_rad: wrap_pi(tp.yaw_rad - yaw0),
         sigma_m: [
             c[(0, 0)].max(0.0).sqrt(),
             c[(1, 1)].max(0.0).sqrt(),
@@ -670,15 +718,10 @@ fn to_record(
 /// The output record of the last stride of `track`, with its activity and floor (`stairs_m`:
 /// the net stair height before it, updated).
 fn record(run: &Running, track: &[TrackPoint], stairs_m: &mut f64) -> Option<StrideRecord> {
-    let rot = run.frame_rot?;
-    let r = rot_z(rot);
-    let out = |tp: &TrackPoint| {
-        let (t, p, yaw, cov, _) = tp;
-        to_record(*t, p, *yaw, cov, &r, run.yaw0)
-    };
-    let mut cur = out(track.last()?);
+    let r = rot_z(run.frame_rot?);
+    let mut cur = to_record(track.last()?, &r, run.yaw0);
     if let Some(prev) = track.len().checked_sub(2).and_then(|i| track.get(i)) {
-        let prev = out(prev);
+        let prev = to_record(prev, &r, run.yaw0);
         cur.activity = activity::classify(&prev, &cur);
         if cur.activity.is_stairs() {
             *stairs_m += cur.position_m[2] - prev.position_m[2];

@@ -395,7 +395,7 @@ impl StepDetector {
             if self.armed && refractory_ok {
                 if let Some(last) = self.last_stride_s {
                     let dt = s.t_s - last;
-                    if dt <= 2.5 {
+                    if dt <= MAX_STRIDE_INTERVAL_S {
                         self.stride_interval_s = Some(match self.stride_interval_s {
                             Some(i) => i + 0.3 * (dt - i),
                             None => dt,
@@ -704,6 +704,13 @@ impl StepNav {
             last_t_s: 0.0,
             stride_times_s: Vec::new(),
         }
+    }
+
+    /// The same, with distance in windows of `window_s` (the thesis's tables are for 2 s
+    /// windows; a non-positive or non-finite value keeps 2 s).
+    pub fn with_window_s(mut self, window_s: f64) -> Self {
+        self.distance = StepDistance::new(self.model, window_s);
+        self
     }
 
     /// The navigation [`Method`](crate::nav::output::Method) this model implements.
