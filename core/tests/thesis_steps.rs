@@ -200,9 +200,9 @@ fn step_nav_summary() {
     );
     let mut events = 0;
     for s in &walk.samples {
-        events += nav.push(s).len();
+        events += usize::from(nav.push(s).is_some());
     }
-    assert_eq!(events, 24);
+    assert_eq!(events, 12, "one stride event per stride");
     let sum = nav.finish();
     assert_eq!(sum.method, Method::StepsThesis);
     assert_eq!(sum.strides, 12);

@@ -210,7 +210,15 @@ impl From<StorageError> for PlasysError {
                 what: what.to_owned(),
                 id,
             },
-            StorageError::Busy => PlasysError::DatabaseBusy,
+            StorageError::Busy(_) => PlasysError::DatabaseBusy,
+            // The storage messages name the file and say what to do.
+            StorageError::NoDatabase(reason)
+            | StorageError::ReadOnly(reason)
+            | StorageError::DiskFull(reason)
+            | StorageError::WriterStopped(reason) => PlasysError::Io {
+                path: "database".to_owned(),
+                reason,
+            },
             StorageError::Corrupt(reason) => PlasysError::DatabaseDamaged { reason },
             StorageError::NotAPlasysDatabase(reason) => PlasysError::NotAPlasysDatabase { reason },
             StorageError::NewerSchema { found, supported } => {
@@ -242,7 +250,7 @@ mod tests {
         .into();
         assert_eq!(e, PlasysError::TripNotFound { trip_id: 7 });
         assert_eq!(e.to_string(), "trip 7 not found");
-        let e: PlasysError = StorageError::Busy.into();
+        let e: PlasysError = StorageError::Busy("t.db is locked".to_owned()).into();
         assert_eq!(e, PlasysError::DatabaseBusy);
         let e: PlasysError = StorageError::NewerSchema {
             found: 9,

@@ -594,6 +594,9 @@ mod tests {
             gap_s: 0.0,
             skipped_samples: 0,
             track: Vec::new(),
+            activity: Default::default(),
+            stairs_height_m: 0.0,
+            floor: 0,
         }
     }
 
