@@ -11,7 +11,7 @@ use crate::error::{Error, Result};
 use rusqlite::Transaction;
 
 /// The schema version this build writes (`PRAGMA user_version`).
-pub const VERSION: u32 = 2;
+pub const VERSION: u32 = 3;
 
 /// `PRAGMA application_id` of a PLASYS database: ASCII "PLSY".
 pub const APPLICATION_ID: i32 = 0x504C_5359;
@@ -104,7 +104,9 @@ CREATE TABLE tracks (
     final_n_m     REAL NOT NULL,
     final_u_m     REAL NOT NULL,
     gap_s         REAL NOT NULL,
-    skipped_samples INTEGER NOT NULL DEFAULT 0
+    skipped_samples INTEGER NOT NULL DEFAULT 0,
+    -- learning_json: what the learning layer applied (profile priors, fusion counts); NULL: none
+    learning_json TEXT
 );
 CREATE INDEX tracks_trip ON tracks(trip_id, id);
 
@@ -133,6 +135,15 @@ CREATE TABLE calibration_walks (
 );
 CREATE INDEX calibration_walks_user ON calibration_walks(user_ref, walked_at);
 CREATE INDEX calibration_walks_trip ON calibration_walks(trip_ref);
+
+-- Corrupt users.model_json kept aside when the profile is reset.
+CREATE TABLE profile_quarantine (
+    id            INTEGER PRIMARY KEY,
+    user_ref      INTEGER REFERENCES users(id) ON DELETE CASCADE,
+    saved_at      REAL NOT NULL,
+    model_json    TEXT NOT NULL,
+    reason        TEXT NOT NULL
+);
 "#;
 
 /// Creates the newest schema in an empty database and stamps its version and application id.
@@ -165,6 +176,17 @@ fn migrate_step(tx: &Transaction<'_>, from: u32) -> Result<()> {
         1 => tx.execute_batch(
             "ALTER TABLE trips ADD COLUMN skipped_samples INTEGER;
              ALTER TABLE tracks ADD COLUMN skipped_samples INTEGER NOT NULL DEFAULT 0;",
+        )?,
+        // v3: the learning layer: what a track had applied, corrupt profiles kept aside.
+        2 => tx.execute_batch(
+            "ALTER TABLE tracks ADD COLUMN learning_json TEXT;
+CREATE TABLE profile_quarantine (
+    id            INTEGER PRIMARY KEY,
+    user_ref      INTEGER REFERENCES users(id) ON DELETE CASCADE,
+    saved_at      REAL NOT NULL,
+    model_json    TEXT NOT NULL,
+    reason        TEXT NOT NULL
+);",
         )?,
         other => {
             return Err(Error::InvalidInput(format!(
