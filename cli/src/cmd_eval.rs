@@ -36,6 +36,16 @@ pub struct Args {
     /// Only the EKF (no other methods, no smoother): quicker, for comparing configurations.
     #[arg(long)]
     pub ekf_only: bool,
+    /// The learning layer's protocol instead (docs/learning.md): calibration walk, test walks
+    /// with GPS outages, with and without the profile.
+    #[arg(long)]
+    pub learning: bool,
+    /// Test walks of `--learning`.
+    #[arg(long, default_value_t = 20)]
+    pub walks: u64,
+    /// Module seed of `--learning`.
+    #[arg(long, default_value_t = 7)]
+    pub module_seed: u64,
 }
 
 /// The datasets folder: the flag, else `../shared/datasets` from the current directory, else
@@ -67,6 +77,20 @@ fn bar(len: u64, quiet: bool) -> ProgressBar {
 
 /// Runs `plasys eval`.
 pub fn run(args: Args) -> anyhow::Result<()> {
+    if args.learning {
+        let quiet = args.json;
+        let r = crate::eval::learning::evaluate(args.walks, args.module_seed, &|m| {
+            if !quiet {
+                eprintln!("{m}");
+            }
+        })?;
+        if args.json {
+            println!("{}", serde_json::to_string_pretty(&r)?);
+        } else {
+            crate::eval::learning::print(&r);
+        }
+        return Ok(());
+    }
     let dir = datasets_dir(args.datasets.clone());
     let base = match &args.config {
         Some(p) => {

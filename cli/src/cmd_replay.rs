@@ -6,6 +6,8 @@ use plasys_core::nav::{navigate, Method, NavConfig, StanceKind};
 use serde_json::json;
 
 use crate::import_args::{load_recording, ImportArgs};
+use crate::learn_args::{fused_json, load_gps, ProfileArgs};
+use plasys_core::learn::{fuse_trip, FusionConfig, Priors};
 
 /// Arguments of `plasys replay`.
 #[derive(clap::Args, Debug)]
@@ -26,6 +28,16 @@ pub struct Args {
     /// Heuristic drift reduction (straight-corridor heading pull), see docs/navigation.md.
     #[arg(long)]
     pub hdr: bool,
+    /// GPS fixes of the walk (`t_s,lat_deg,lon_deg,alt_m,h_acc_m[,speed_mps,bearing_deg]`, on
+    /// the recording's clock): fuse them with the track (`fused` in the JSON).
+    #[arg(long)]
+    pub gps: Option<PathBuf>,
+    /// With `--gps`: the smoother over the whole trip instead of the live filter.
+    #[arg(long, requires = "gps")]
+    pub smooth: bool,
+    /// The stored profile to apply (with `--db`/`--user`; without, none).
+    #[command(flatten)]
+    pub profile: ProfileArgs,
     /// Print one JSON object instead of text.
     #[arg(long)]
     pub json: bool,
@@ -42,6 +54,33 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     };
     cfg.filter.hdr = args.hdr;
     let s = navigate(&cfg, &rec.samples)?;
+    let priors = if args.profile.given() {
+        let p = args.profile.open(false)?.profile();
+        if p.is_empty() {
+            Priors::default()
+        } else {
+            p.priors()
+        }
+    } else {
+        Priors::default()
+    };
+    let fused = match &args.gps {
+        Some(path) => {
+            let (t0, t1) = (
+                rec.samples.first().map_or(0.0, |x| x.t_s),
+                rec.samples.last().map_or(0.0, |x| x.t_s),
+            );
+            let fixes = load_gps(path, t0, t1)?;
+            Some(fuse_trip(
+                &FusionConfig::default(),
+                priors,
+                &s.track,
+                &fixes,
+                args.smooth,
+            )?)
+        }
+        None => None,
+    };
     let strides_enu: Vec<[f64; 4]> = s
         .track
         .iter()
@@ -66,6 +105,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             "strides_enu_m": strides_enu,
             "track": s.track,
         });
+        let mut v = v;
+        if let (Some(f), Some(obj)) = (&fused, v.as_object_mut()) {
+            obj.insert("fused".into(), fused_json(f));
+        }
         println!("{}", serde_json::to_string_pretty(&v)?);
         return Ok(());
     }
@@ -83,6 +126,33 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         "closure         {:.2} m horizontal from the start",
         f[0].hypot(f[1])
     );
+    if let Some(r) = &fused {
+        let c = &r.counts;
+        println!(
+            "GPS fusion      {} fixes used, {} rejected ({} speed, {} innovation, {} accuracy, {} invalid, {} out of order, {} alignment outliers), {} re-anchorings{}",
+            c.accepted, c.rejected(), c.speed, c.innovation, c.poor_accuracy, c.invalid,
+            c.out_of_order, c.alignment_outlier, c.reanchors,
+            if r.profile_applied { ", profile applied" } else { "" }
+        );
+        match r
+            .points
+            .iter()
+            .rev()
+            .find_map(|p| p.geo.map(|g| (g, p.sigma_m)))
+        {
+            Some((g, sig)) => println!(
+                "fused end       {:.7}, {:.7} (+- {:.1} m); scale {:+.2} %, drift {:+.1} deg/h",
+                g.lat_deg,
+                g.lon_deg,
+                sig,
+                100.0 * r.estimate.scale.value,
+                r.estimate.drift_rad_s.value.to_degrees() * 3600.0
+            ),
+            None => println!(
+                "fused           not anchored (not enough good GPS over a long enough track)"
+            ),
+        }
+    }
     if s.gap_s > 0.0 || s.skipped_samples > 0 {
         println!(
             "gaps            {:.2} s not integrated, {} samples skipped",

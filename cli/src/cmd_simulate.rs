@@ -46,6 +46,55 @@ pub struct WalkArgs {
     /// No force sensors under heel and toe.
     #[arg(long)]
     pub no_fsr: bool,
+    /// Seed of the shoe module's persistent errors (scale factors, misalignment, part of the
+    /// gyro bias, the way it sits on the shoe): the same module on walks of different seeds.
+    /// Default: everything from the walk seed.
+    #[arg(long)]
+    pub module_seed: Option<u64>,
+    /// GPS correlated error, 1 sigma per axis, m (default: drawn 1.2-3 m from the seed).
+    #[arg(long)]
+    pub gps_sigma_m: Option<f64>,
+    /// Time constant of the GPS correlated (multipath) error, s.
+    #[arg(long, default_value_t = 30.0)]
+    pub gps_tau_s: f64,
+    /// Fraction of GPS fixes that are outliers (0-0.5).
+    #[arg(long, default_value_t = 0.01)]
+    pub gps_outlier_rate: f64,
+    /// Random GPS outages (default: on for the outdoor scenario only).
+    #[arg(long)]
+    pub gps_outages: Option<bool>,
+    /// A GPS outage from S to E seconds (repeatable).
+    #[arg(long, value_name = "S-E", value_parser = parse_window)]
+    pub gps_outage: Vec<[f64; 2]>,
+    /// GPS duty cycle: on for ON seconds, then off for OFF seconds, repeating.
+    #[arg(long, value_name = "ON,OFF", value_parser = parse_pair)]
+    pub gps_duty_s: Option<[f64; 2]>,
+    /// Urban-canyon GPS bias, m (0: open sky).
+    #[arg(long, default_value_t = 0.0)]
+    pub gps_urban_canyon_m: f64,
+    /// GPS re-acquisition jump after an outage, 1 sigma, m.
+    #[arg(long, default_value_t = 3.0)]
+    pub gps_reacquire_jump_m: f64,
+    /// No wander of the GPS fixes while the walker stands.
+    #[arg(long)]
+    pub no_gps_wander: bool,
+}
+
+fn parse_window(s: &str) -> Result<[f64; 2], String> {
+    let (a, b) = s
+        .split_once('-')
+        .ok_or_else(|| format!("expected START-END seconds, got {s:?}"))?;
+    let a: f64 = a.trim().parse().map_err(|e| format!("{a:?}: {e}"))?;
+    let b: f64 = b.trim().parse().map_err(|e| format!("{b:?}: {e}"))?;
+    Ok([a, b])
+}
+
+fn parse_pair(s: &str) -> Result<[f64; 2], String> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|p| p.trim().parse::<f64>().map_err(|e| format!("{p:?}: {e}")))
+        .collect::<Result<_, _>>()?;
+    <[f64; 2]>::try_from(v).map_err(|v| format!("expected ON,OFF, got {} numbers", v.len()))
 }
 
 fn parse_rpy(s: &str) -> Result<[f64; 3], String> {
@@ -66,6 +115,20 @@ impl WalkArgs {
         spec.rate_hz = self.rate_hz;
         spec.sensor_errors = !self.ideal;
         spec.force_sensors = !self.no_fsr;
+        spec.module_seed = self.module_seed;
+        if let Some(o) = self.gps_outages {
+            spec.gps_outages = o;
+        }
+        spec.gps_quality = sim::gps::GpsQuality {
+            sigma_m: self.gps_sigma_m,
+            tau_s: self.gps_tau_s,
+            outlier_rate: self.gps_outlier_rate,
+            reacquire_jump_m: self.gps_reacquire_jump_m,
+            stationary_wander: !self.no_gps_wander,
+            urban_canyon_m: self.gps_urban_canyon_m,
+            outages_s: self.gps_outage.clone(),
+            duty_s: self.gps_duty_s,
+        };
         spec
     }
 }

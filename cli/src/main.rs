@@ -3,10 +3,12 @@
 use clap::{Parser, Subcommand};
 
 mod cmd_bench;
+mod cmd_calibrate;
 mod cmd_decode;
 mod cmd_demo;
 mod cmd_eval;
 mod cmd_inspect;
+mod cmd_profile;
 mod cmd_record;
 mod cmd_replay;
 mod cmd_scan;
@@ -14,6 +16,7 @@ mod cmd_simulate;
 mod cmd_trips;
 mod eval;
 mod import_args;
+mod learn_args;
 
 /// PLASYS: pedestrian inertial navigation from a foot-mounted shoe module.
 #[derive(Parser, Debug)]
@@ -39,6 +42,10 @@ enum Command {
     Inspect(cmd_inspect::Args),
     /// Navigate a recording and print the result.
     Replay(cmd_replay::Args),
+    /// Learn the module's and user's errors from a calibration walk (GPS, simulated or known distance).
+    Calibrate(cmd_calibrate::Args),
+    /// Show or reset the learned profile.
+    Profile(cmd_profile::Args),
     /// Measure accuracy on the simulator and the real datasets.
     Eval(cmd_eval::Args),
     /// Measure throughput.
@@ -81,6 +88,8 @@ fn main() -> std::process::ExitCode {
         Command::Inspect(a) => cmd_inspect::run(a),
         Command::Replay(a) => cmd_replay::run(a),
         Command::Eval(a) => cmd_eval::run(a),
+        Command::Calibrate(a) => cmd_calibrate::run(a),
+        Command::Profile(a) => cmd_profile::run(a),
         Command::Bench(a) => cmd_bench::run(a),
         Command::Trips(a) => cmd_trips::run(a),
         Command::Scan(a) => cmd_scan::run(a),

@@ -113,7 +113,11 @@ mod tests {
 
     #[test]
     fn enu_round_trip_is_millimetre_exact() {
-        for (lat, lon, alt) in [(41.178, -8.608, 120.0), (-33.9, 151.2, 5.0), (69.6, 18.9, 300.0)] {
+        for (lat, lon, alt) in [
+            (41.178, -8.608, 120.0),
+            (-33.9, 151.2, 5.0),
+            (69.6, 18.9, 300.0),
+        ] {
             let f = LocalFrame::new(GeoPoint::new(lat, lon, alt).unwrap());
             let enu = [1234.5, -678.9, 12.3];
             let back = f.to_enu(f.to_geo(enu));

@@ -19,6 +19,7 @@ pub mod error;
 pub mod export;
 pub mod model;
 pub mod plot;
+pub mod profile;
 pub mod reprocess;
 pub mod schema;
 pub mod writer;

@@ -11,7 +11,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::error::LearnError;
-use super::fusion::{Estimate, FusionConfig, FusionResult, Fusion, Priors, StepSample};
+use super::fusion::{Estimate, Fusion, FusionConfig, FusionResult, Priors, StepSample};
 use super::gate::GateDecision;
 use super::profile::CadenceBand;
 use crate::nav::StrideRecord;
@@ -489,12 +489,7 @@ pub fn known_distance_calibration(
         measured_distance_m > 0.5 * true_distance_m && measured_distance_m < 2.0 * true_distance_m,
         "within a factor of 2 of the known distance (wrong track or wrong recording?)",
     )?;
-    check(
-        "steps",
-        f64::from(steps),
-        steps >= 10,
-        ">= 10 body steps",
-    )?;
+    check("steps", f64::from(steps), steps >= 10, ">= 10 body steps")?;
     check("walking_s", walking_s, walking_s > 0.0, "> 0 s")?;
     let scale = true_distance_m / measured_distance_m - 1.0;
     // The track's own uncertainty plus the stride-to-stride noise of one walk (~1 % per

@@ -344,7 +344,11 @@ impl Fusion {
             if !(e.value.is_finite() && e.sigma.is_finite() && e.sigma >= 0.0) {
                 return Err(LearnError::InvalidConfig {
                     field,
-                    got: if e.value.is_finite() { e.sigma } else { e.value },
+                    got: if e.value.is_finite() {
+                        e.sigma
+                    } else {
+                        e.value
+                    },
                     expected: "finite value, sigma >= 0",
                 });
             }
@@ -423,6 +427,11 @@ impl Fusion {
     /// Longest straight stretch walked with good GPS so far, m.
     pub fn longest_straight_gps_m(&self) -> f64 {
         self.longest_straight_gps_m
+    }
+
+    /// The current position estimate (local frame once anchored, else INS frame), m.
+    pub fn position_m(&self) -> [f64; 2] {
+        [self.x[POS_E], self.x[POS_N]]
     }
 
     /// Points emitted so far (anchored where possible).
@@ -1095,11 +1104,7 @@ impl Rigid {
 
 /// Weighted least-squares rotation + translation of the track points onto the fixes (2-D
 /// Procrustes), over the inliers.
-fn fit_rigid(
-    pairs: &[(usize, [f64; 2])],
-    fixes: &[PendingFix],
-    inlier: &[bool],
-) -> Option<Rigid> {
+fn fit_rigid(pairs: &[(usize, [f64; 2])], fixes: &[PendingFix], inlier: &[bool]) -> Option<Rigid> {
     let mut wsum = 0.0;
     let mut cp = [0.0; 2];
     let mut cq = [0.0; 2];

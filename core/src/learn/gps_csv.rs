@@ -106,20 +106,29 @@ mod tests {
         let f = read_gps_csv(a.as_bytes()).unwrap();
         assert_eq!(f.len(), 1);
         assert_eq!(f[0].h_acc_m, 3.2);
-        let b = "t_s,lat_deg,lon_deg,alt_m,h_acc_m,speed_mps,bearing_deg\n1,41.1,-8.6,100,3,1.3,90\n";
+        let b =
+            "t_s,lat_deg,lon_deg,alt_m,h_acc_m,speed_mps,bearing_deg\n1,41.1,-8.6,100,3,1.3,90\n";
         assert_eq!(read_gps_csv(b.as_bytes()).unwrap().len(), 1);
     }
 
     #[test]
     fn foreign_header_and_bad_fields_name_the_line() {
         let e = read_gps_csv("time,lat,lon\n1,2,3\n".as_bytes()).unwrap_err();
-        assert!(e.to_string().contains("line 1") && e.to_string().contains("expected"), "{e}");
-        let e =
-            read_gps_csv("t_s,lat_deg,lon_deg,alt_m,h_acc_m\n1,41,8,0,3\n2,north,8,0,3\n".as_bytes())
-                .unwrap_err();
-        assert!(e.to_string().contains("line 3") && e.to_string().contains("lat_deg"), "{e}");
+        assert!(
+            e.to_string().contains("line 1") && e.to_string().contains("expected"),
+            "{e}"
+        );
+        let e = read_gps_csv(
+            "t_s,lat_deg,lon_deg,alt_m,h_acc_m\n1,41,8,0,3\n2,north,8,0,3\n".as_bytes(),
+        )
+        .unwrap_err();
+        assert!(
+            e.to_string().contains("line 3") && e.to_string().contains("lat_deg"),
+            "{e}"
+        );
         // NaN parses (the gate rejects and counts it).
-        let f = read_gps_csv("t_s,lat_deg,lon_deg,alt_m,h_acc_m\n1,NaN,8,0,3\n".as_bytes()).unwrap();
+        let f =
+            read_gps_csv("t_s,lat_deg,lon_deg,alt_m,h_acc_m\n1,NaN,8,0,3\n".as_bytes()).unwrap();
         assert!(f[0].lat_deg.is_nan());
     }
 

@@ -30,13 +30,17 @@ pub mod gps_csv;
 pub mod profile;
 
 pub use calibration::{
-    KnownDistanceResult,
     known_distance_calibration, CalibrationConfig, CalibrationMessage, CalibrationOutcome,
-    CalibrationPhase, CalibrationProgress, CalibrationResult, CalibrationWalk, RefusalReason,
+    CalibrationPhase, CalibrationProgress, CalibrationResult, CalibrationWalk, KnownDistanceResult,
+    RefusalReason,
 };
 pub use error::LearnError;
 pub use fusion::{
-    fuse_trip, Estimate, ErrorEstimate, FusedPoint, Fusion, FusionConfig, FusionResult, Priors, StepSample,
+    fuse_trip, ErrorEstimate, Estimate, FusedPoint, Fusion, FusionConfig, FusionResult, Priors,
+    StepSample,
 };
 pub use gate::{GateConfig, GateCounts, GateDecision, RejectReason};
-pub use profile::{CadenceBand, LearnedValue, Profile, ProfileError, StepModel, UserModel, LearnOutcome, PROFILE_VERSION};
+pub use profile::{
+    CadenceBand, LearnOutcome, LearnedValue, Profile, ProfileError, StepModel, UserModel,
+    PROFILE_VERSION,
+};

@@ -377,18 +377,16 @@ impl Profile {
             .entry(r.band)
             .or_insert_with(|| LearnedValue::unknown(0.0, 0.03))
             .update(r.scale, r.true_distance_m, lambda, 5e-4);
-        self.step_model
-            .update(&[r.step], r.true_distance_m, lambda);
+        self.step_model.update(&[r.step], r.true_distance_m, lambda);
         self.walks += 1;
         self.metres += r.true_distance_m;
     }
 
     /// Reads a profile; checks the version and the numbers.
     pub fn from_json(s: &str) -> Result<Self, ProfileError> {
-        let v: serde_json::Value =
-            serde_json::from_str(s).map_err(|e| ProfileError::Corrupt {
-                reason: e.to_string(),
-            })?;
+        let v: serde_json::Value = serde_json::from_str(s).map_err(|e| ProfileError::Corrupt {
+            reason: e.to_string(),
+        })?;
         let version = v.get("version").and_then(|x| x.as_u64()).unwrap_or(0) as u32;
         if version > PROFILE_VERSION {
             return Err(ProfileError::Version {
@@ -421,7 +419,11 @@ impl Profile {
         if !ok(&self.turn_gain) {
             return bad("turn_gain");
         }
-        if self.scale_by_band.values().any(|v| !ok(v) || v.value <= -0.5) {
+        if self
+            .scale_by_band
+            .values()
+            .any(|v| !ok(v) || v.value <= -0.5)
+        {
             return bad("scale_by_band");
         }
         let s = &self.step_model;
@@ -463,10 +465,9 @@ impl UserModel {
 
     /// Reads `users.model_json` (version and every profile checked).
     pub fn from_json(s: &str) -> Result<Self, ProfileError> {
-        let v: serde_json::Value =
-            serde_json::from_str(s).map_err(|e| ProfileError::Corrupt {
-                reason: e.to_string(),
-            })?;
+        let v: serde_json::Value = serde_json::from_str(s).map_err(|e| ProfileError::Corrupt {
+            reason: e.to_string(),
+        })?;
         let version = v.get("version").and_then(|x| x.as_u64()).unwrap_or(0) as u32;
         if version > PROFILE_VERSION {
             return Err(ProfileError::Version {
@@ -569,7 +570,9 @@ mod tests {
             UserModel::from_json(&newer),
             Err(ProfileError::Version { got: 99, .. })
         ));
-        let nan = p.to_json().replacen("\"forgetting\": 0.85", "\"forgetting\": -3", 1);
+        let nan = p
+            .to_json()
+            .replacen("\"forgetting\": 0.85", "\"forgetting\": -3", 1);
         assert!(Profile::from_json(&nan).is_err());
     }
 

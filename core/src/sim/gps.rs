@@ -358,7 +358,11 @@ mod tests {
         let frac = run.outlier_t_s.len() as f64 / run.fixes.len() as f64;
         assert!((frac - 0.3).abs() < 0.05, "outliers {frac}");
         // 4 cycles of 15 min, 5 min on each: about 1200 fixes.
-        assert!((1150..=1250).contains(&run.fixes.len()), "{}", run.fixes.len());
+        assert!(
+            (1150..=1250).contains(&run.fixes.len()),
+            "{}",
+            run.fixes.len()
+        );
         assert!(run.fixes.iter().all(|f| f.t_s % 900.0 < 300.0));
     }
 
@@ -374,6 +378,11 @@ mod tests {
         let rms = |e: &[[f64; 2]]| {
             (e.iter().map(|d| d[0] * d[0] + d[1] * d[1]).sum::<f64>() / e.len() as f64).sqrt()
         };
-        assert!(rms(&e_still) > 1.5 * rms(&e_walk), "{} vs {}", rms(&e_still), rms(&e_walk));
+        assert!(
+            rms(&e_still) > 1.5 * rms(&e_walk),
+            "{} vs {}",
+            rms(&e_still),
+            rms(&e_walk)
+        );
     }
 }

@@ -104,8 +104,9 @@ impl SensorErrors {
     ) -> Self {
         let module = Self::draw(module_rng, rate_hz);
         let walk = Self::draw(walk_rng, rate_hz);
-        let gyro_bias_rad_s =
-            std::array::from_fn(|i| 0.6 * module.gyro_bias_rad_s[i] + 0.4 * walk.gyro_bias_rad_s[i]);
+        let gyro_bias_rad_s = std::array::from_fn(|i| {
+            0.6 * module.gyro_bias_rad_s[i] + 0.4 * walk.gyro_bias_rad_s[i]
+        });
         Self {
             accel_bias_mps2: walk.accel_bias_mps2,
             accel_scale_error: module.accel_scale_error,

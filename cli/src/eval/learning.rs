@@ -1,0 +1,513 @@
+//! `plasys eval --learning`: the learning layer's protocol (docs/learning.md).
+//!
+//! One shoe module (a module seed) and user; a calibration walk teaches a profile; test walks
+//! on other walk seeds have GPS for their first 2 minutes, then none: the horizontal error at
+//! 2, 5, 10 and 30 minutes into the outage, as % of the distance walked during it, with and
+//! without the profile. Truth is the simulator's, never GPS. Also: the 5 km loop with GPS 5 of
+//! every 15 minutes, GPS throughout with 30 % and 50 % outliers, `steps-calibrated` at other
+//! paces, the calibration walk's convergence time and the cost of the fusion.
+
+use std::time::Instant;
+
+use plasys_core::learn::{
+    fuse_trip, CalibrationConfig, CalibrationOutcome, CalibrationWalk, Fusion, FusionConfig,
+    FusionResult, GateCounts, GateDecision, Priors, Profile,
+};
+use plasys_core::nav::{navigate, Method, NavConfig, NavSummary};
+use plasys_core::sim::{self, gps::geodetic_to_enu, Gait, Scenario, SimWalk, WalkSpec};
+use plasys_core::GpsFix;
+use serde::Serialize;
+
+/// Outage lengths scored, minutes.
+pub const OUTAGE_MIN: [f64; 4] = [2.0, 5.0, 10.0, 30.0];
+/// GPS before the outage, s.
+pub const GPS_BEFORE_S: f64 = 120.0;
+
+/// Median and 95th percentile of a set of errors, %.
+#[derive(Clone, Debug, Serialize)]
+pub struct Stat {
+    /// Median, %.
+    pub median_pct: f64,
+    /// 95th percentile, %.
+    pub p95_pct: f64,
+    /// Walks.
+    pub n: usize,
+}
+
+fn stat(mut v: Vec<f64>) -> Stat {
+    v.retain(|x| x.is_finite());
+    v.sort_by(f64::total_cmp);
+    let q = |p: f64| {
+        if v.is_empty() {
+            f64::NAN
+        } else {
+            let i = ((v.len() - 1) as f64 * p).round() as usize;
+            v[i]
+        }
+    };
+    Stat {
+        median_pct: q(0.5),
+        p95_pct: q(0.95),
+        n: v.len(),
+    }
+}
+
+/// One outage length's scores.
+#[derive(Clone, Debug, Serialize)]
+pub struct OutageRow {
+    /// Outage, min.
+    pub outage_min: f64,
+    /// With the profile.
+    pub with_profile: Stat,
+    /// Without (default priors).
+    pub without_profile: Stat,
+}
+
+/// Everything `eval --learning` measures.
+#[derive(Clone, Debug, Serialize)]
+pub struct LearningResults {
+    /// Module seed.
+    pub module_seed: u64,
+    /// The profile after the calibration walk.
+    pub profile: Profile,
+    /// Calibration walk: accepted, convergence time, good-GPS metres.
+    pub calibration_accepted: bool,
+    /// Why not, if refused.
+    pub calibration_reason: Option<String>,
+    /// Seconds from start to convergence.
+    pub calibration_converged_after_s: Option<f64>,
+    /// Outage table.
+    pub outages: Vec<OutageRow>,
+    /// 5 km loop, GPS 5 min of every 15: error at the end of each 10-minute outage / distance
+    /// since the last fix, %, the worst of the outages.
+    pub loop_duty_end_pct: f64,
+    /// ... and the distance since the last fix, m.
+    pub loop_duty_since_fix_m: f64,
+    /// 5 km loop, GPS in the first 5 minutes only, with the profile: end error / distance
+    /// since the last fix, %.
+    pub loop_first5_profile_pct: f64,
+    /// ... without the profile.
+    pub loop_first5_no_profile_pct: f64,
+    /// GPS throughout, 30 % outliers: fused RMS error, m.
+    pub outliers30_fused_rms_m: f64,
+    /// ... the GPS's own RMS error (outliers excluded), m.
+    pub outliers30_gps_rms_m: f64,
+    /// ... largest fused position change caused by a rejected fix, m.
+    pub outliers30_max_jump_m: f64,
+    /// ... gate counts.
+    pub outliers30_counts: GateCounts,
+    /// 50 % outliers: fused RMS, m.
+    pub outliers50_fused_rms_m: f64,
+    /// ... the GPS's own RMS (outliers excluded), m.
+    pub outliers50_gps_rms_m: f64,
+    /// ... gate counts.
+    pub outliers50_counts: GateCounts,
+    /// `steps-calibrated` distance error after the calibration walk, % per gait (slow, fast).
+    pub steps_calibrated_pct: Vec<(String, f64)>,
+    /// Fusion time / navigation time over the test walks, %.
+    pub fusion_cost_pct: f64,
+    /// Heading random walk of the INS measured on the test walks (after removing each walk's
+    /// linear drift), rad/sqrt(s).
+    pub ins_heading_walk_rad_per_sqrt_s: f64,
+}
+
+fn walk(scenario: Scenario, distance_m: f64, gait: Gait, seed: u64, module: u64) -> WalkSpec {
+    let mut s = WalkSpec::new(scenario, distance_m, gait, seed);
+    s.module_seed = Some(module);
+    s.gps_outages = false;
+    s
+}
+
+fn simulate_and_navigate(spec: &WalkSpec) -> anyhow::Result<(SimWalk, NavSummary, f64)> {
+    let w = sim::simulate(spec)?;
+    let t = Instant::now();
+    let s = navigate(&NavConfig::default(), &w.samples)?;
+    Ok((w, s, t.elapsed().as_secs_f64()))
+}
+
+/// Truth module position (east, north) at `t_s`, interpolated.
+fn truth_at(w: &SimWalk, t_s: f64) -> [f64; 2] {
+    let p = &w.truth.path_m;
+    let x = (t_s * sim::TRUTH_PATH_RATE_HZ).clamp(0.0, (p.len() - 1) as f64);
+    let i = (x.floor() as usize).min(p.len().saturating_sub(2));
+    let a = x - i as f64;
+    [
+        p[i][1] + a * (p[i + 1][1] - p[i][1]),
+        p[i][2] + a * (p[i + 1][2] - p[i][2]),
+    ]
+}
+
+/// Truth path length between two times, m.
+fn truth_distance(w: &SimWalk, t0: f64, t1: f64) -> f64 {
+    let p = &w.truth.path_m;
+    p.windows(2)
+        .filter(|s| s[0][0] >= t0 && s[1][0] <= t1)
+        .map(|s| (s[1][1] - s[0][1]).hypot(s[1][2] - s[0][2]))
+        .sum()
+}
+
+/// Horizontal error of a fused point against the truth, m.
+fn fused_error(w: &SimWalk, r: &FusionResult, i: usize) -> f64 {
+    let p = &r.points[i];
+    let Some(g) = p.geo else {
+        return f64::NAN;
+    };
+    let e = geodetic_to_enu(w.gps_origin, [g.lat_deg, g.lon_deg, g.alt_m]);
+    let t = truth_at(w, p.t_s);
+    (e[0] - t[0]).hypot(e[1] - t[1])
+}
+
+/// Horizontal RMS error of the (non-outlier) fixes against the truth, m.
+fn gps_rms(w: &SimWalk) -> f64 {
+    let out: std::collections::HashSet<u64> = w
+        .truth
+        .gps_outlier_t_s
+        .iter()
+        .map(|t| t.to_bits())
+        .collect();
+    let e: Vec<f64> = w
+        .gps
+        .iter()
+        .filter(|f| !out.contains(&f.t_s.to_bits()))
+        .map(|f| {
+            let e = geodetic_to_enu(w.gps_origin, [f.lat_deg, f.lon_deg, f.alt_m]);
+            let t = truth_at(w, f.t_s);
+            (e[0] - t[0]).powi(2) + (e[1] - t[1]).powi(2)
+        })
+        .collect();
+    (e.iter().sum::<f64>() / e.len().max(1) as f64).sqrt()
+}
+
+/// End error as % of the distance since the last accepted fix.
+fn end_since_fix_pct(w: &SimWalk, r: &FusionResult, last_fix_t: f64) -> (f64, f64) {
+    let i = r.points.len() - 1;
+    let e = fused_error(w, r, i);
+    let d = truth_distance(w, last_fix_t, r.points[i].t_s);
+    (100.0 * e / d.max(1.0), d)
+}
+
+fn calibrate(module: u64) -> anyhow::Result<(Profile, CalibrationOutcome)> {
+    let spec = walk(
+        Scenario::Outdoor,
+        800.0,
+        Gait::Normal,
+        9_000 + module,
+        module,
+    );
+    let (w, s, _) = simulate_and_navigate(&spec)?;
+    let mut cal = CalibrationWalk::new(CalibrationConfig::default())?;
+    let mut j = 0;
+    for st in &s.track {
+        while j < w.gps.len() && w.gps[j].t_s <= st.t_s {
+            cal.push_fix(&w.gps[j]);
+            j += 1;
+        }
+        cal.push_stride(st);
+    }
+    let outcome = cal.finish();
+    let mut profile = Profile::new();
+    match &outcome {
+        CalibrationOutcome::Accepted(r) => {
+            profile.learn(&r.fusion);
+        }
+        CalibrationOutcome::Refused { fusion, .. } => {
+            // Still report what the walk would have taught (the numbers show why).
+            profile.learn(fusion);
+        }
+    }
+    Ok((profile, outcome))
+}
+
+/// Runs the protocol over `walks` test walks.
+pub fn evaluate(
+    walks: u64,
+    module: u64,
+    progress: &dyn Fn(&str),
+) -> anyhow::Result<LearningResults> {
+    let fcfg = FusionConfig::default();
+    progress("calibration walk");
+    let (profile, outcome) = calibrate(module)?;
+    let (calibration_accepted, calibration_reason, calibration_converged_after_s) = match &outcome {
+        CalibrationOutcome::Accepted(r) => (true, None, r.converged_after_s),
+        CalibrationOutcome::Refused { reason, .. } => (false, Some(reason.describe()), None),
+    };
+    let priors = profile.priors();
+
+    // Test walks: 2 min GPS then 30 min outage.
+    let mut with: Vec<Vec<f64>> = vec![Vec::new(); OUTAGE_MIN.len()];
+    let mut without: Vec<Vec<f64>> = vec![Vec::new(); OUTAGE_MIN.len()];
+    let (mut nav_s, mut fus_s) = (0.0, 0.0);
+    let mut walk_rw = Vec::new();
+    for seed in 1..=walks {
+        progress(&format!("test walk {seed}/{walks}"));
+        let dist = 1.35 * (GPS_BEFORE_S + 31.0 * 60.0);
+        let spec = walk(Scenario::Outdoor, dist, Gait::Normal, seed, module);
+        let (w, s, t_nav) = simulate_and_navigate(&spec)?;
+        nav_s += t_nav;
+        let fixes: Vec<GpsFix> = w
+            .gps
+            .iter()
+            .copied()
+            .filter(|f| f.t_s <= GPS_BEFORE_S)
+            .collect();
+        let t_last = fixes.last().map_or(0.0, |f| f.t_s);
+        let t0 = Instant::now();
+        let rp = fuse_trip(&fcfg, priors.clone(), &s.track, &fixes, false)?;
+        fus_s += t0.elapsed().as_secs_f64();
+        let rn = fuse_trip(&fcfg, Priors::default(), &s.track, &fixes, false)?;
+        for (k, m) in OUTAGE_MIN.iter().enumerate() {
+            let t_end = t_last + m * 60.0;
+            let i = rp.points.partition_point(|p| p.t_s <= t_end);
+            if i == 0 || i > rp.points.len() || rp.points[i - 1].t_s < t_end - 5.0 {
+                continue;
+            }
+            let d = truth_distance(&w, t_last, rp.points[i - 1].t_s);
+            with[k].push(100.0 * fused_error(&w, &rp, i - 1) / d);
+            without[k].push(100.0 * fused_error(&w, &rn, i - 1) / d);
+        }
+        walk_rw.push(heading_walk(&w, &s));
+    }
+    let outages = OUTAGE_MIN
+        .iter()
+        .enumerate()
+        .map(|(k, m)| OutageRow {
+            outage_min: *m,
+            with_profile: stat(with[k].clone()),
+            without_profile: stat(without[k].clone()),
+        })
+        .collect();
+
+    // The 5 km loop (seed 5), GPS 5 of every 15 minutes, and GPS in the first 5 minutes only.
+    progress("5 km loop");
+    let mut spec = walk(Scenario::Loop, 5000.0, Gait::Normal, 5, module);
+    spec.gps_quality.duty_s = Some([300.0, 600.0]);
+    let (w, s, _) = simulate_and_navigate(&spec)?;
+    let r = fuse_trip(&fcfg, priors.clone(), &s.track, &w.gps, false)?;
+    // Score the end of every outage (the last stride before GPS returns, or the walk's end).
+    let mut worst = (0.0f64, 0.0f64);
+    for pair in w.gps.windows(2) {
+        let (a, b) = (pair[0].t_s, pair[1].t_s);
+        if b - a < 60.0 {
+            continue;
+        }
+        let i = r.points.partition_point(|p| p.t_s < b);
+        if i == 0 {
+            continue;
+        }
+        let e = fused_error(&w, &r, i - 1);
+        let d = truth_distance(&w, a, r.points[i - 1].t_s);
+        let pct = 100.0 * e / d.max(1.0);
+        if pct > worst.0 {
+            worst = (pct, d);
+        }
+    }
+    let (loop_duty_end_pct, loop_duty_since_fix_m) = worst;
+    let first5: Vec<GpsFix> = w.gps.iter().copied().filter(|f| f.t_s <= 300.0).collect();
+    let last5 = first5.last().map_or(0.0, |f| f.t_s);
+    let r = fuse_trip(&fcfg, priors.clone(), &s.track, &first5, false)?;
+    let loop_first5_profile_pct = end_since_fix_pct(&w, &r, last5).0;
+    let r = fuse_trip(&fcfg, Priors::default(), &s.track, &first5, false)?;
+    let loop_first5_no_profile_pct = end_since_fix_pct(&w, &r, last5).0;
+
+    // Outliers.
+    progress("outliers");
+    let outliers = |rate: f64| -> anyhow::Result<(f64, f64, f64, GateCounts)> {
+        let mut spec = walk(Scenario::Outdoor, 1500.0, Gait::Normal, 77, module);
+        spec.gps_quality.outlier_rate = rate;
+        let (w, s, _) = simulate_and_navigate(&spec)?;
+        let mut f = Fusion::new(fcfg.clone(), priors.clone())?;
+        let mut j = 0;
+        let mut max_jump: f64 = 0.0;
+        for st in &s.track {
+            while j < w.gps.len() && w.gps[j].t_s <= st.t_s {
+                let before = f.position_m();
+                let d = f.push_fix(&w.gps[j]);
+                let after = f.position_m();
+                if matches!(d, GateDecision::Rejected { .. }) {
+                    max_jump = max_jump.max((after[0] - before[0]).hypot(after[1] - before[1]));
+                }
+                j += 1;
+            }
+            f.push_stride(st);
+        }
+        let r = f.finish();
+        let e: Vec<f64> = (0..r.points.len())
+            .map(|i| fused_error(&w, &r, i))
+            .filter(|e| e.is_finite())
+            .collect();
+        let rms = (e.iter().map(|x| x * x).sum::<f64>() / e.len().max(1) as f64).sqrt();
+        Ok((rms, gps_rms(&w), max_jump, r.counts))
+    };
+    let (outliers30_fused_rms_m, outliers30_gps_rms_m, outliers30_max_jump_m, outliers30_counts) =
+        outliers(0.3)?;
+    let (outliers50_fused_rms_m, outliers50_gps_rms_m, _, outliers50_counts) = outliers(0.5)?;
+
+    // steps-calibrated at other paces.
+    progress("steps-calibrated");
+    let mut steps_calibrated_pct = Vec::new();
+    for gait in [Gait::Slow, Gait::Fast] {
+        let spec = walk(Scenario::Outdoor, 600.0, gait, 300, module);
+        let w = sim::simulate(&spec)?;
+        let mut c = NavConfig {
+            method: Method::StepsCalibrated,
+            ..NavConfig::default()
+        };
+        c.step.calibrated_a_m = profile.step_model.a_m;
+        c.step.calibrated_b_m_s = profile.step_model.b_m_s;
+        let s = navigate(&c, &w.samples)?;
+        steps_calibrated_pct.push((
+            gait.to_string(),
+            100.0 * (s.distance_m - w.truth.distance_m) / w.truth.distance_m,
+        ));
+    }
+    walk_rw.retain(|x| x.is_finite());
+    let ins_heading_walk_rad_per_sqrt_s =
+        (walk_rw.iter().map(|x| x * x).sum::<f64>() / walk_rw.len().max(1) as f64).sqrt();
+    Ok(LearningResults {
+        module_seed: module,
+        profile,
+        calibration_accepted,
+        calibration_reason,
+        calibration_converged_after_s,
+        outages,
+        loop_duty_end_pct,
+        loop_duty_since_fix_m,
+        loop_first5_profile_pct,
+        loop_first5_no_profile_pct,
+        outliers30_fused_rms_m,
+        outliers30_gps_rms_m,
+        outliers30_max_jump_m,
+        outliers30_counts,
+        outliers50_fused_rms_m,
+        outliers50_gps_rms_m,
+        outliers50_counts,
+        steps_calibrated_pct,
+        fusion_cost_pct: 100.0 * fus_s / nav_s.max(1e-9),
+        ins_heading_walk_rad_per_sqrt_s,
+    })
+}
+
+/// The INS's heading error random walk on one walk: the true heading error per minute (INS
+/// stride directions vs true ones), a straight line fitted (the learnable drift), the
+/// residual increments' RMS per sqrt(60 s).
+fn heading_walk(w: &SimWalk, s: &NavSummary) -> f64 {
+    let mut per_min: Vec<(f64, f64)> = Vec::new();
+    let (mut acc, mut len, mut t0) = (0.0, 0.0, 0.0);
+    let mut offset = None;
+    for k in 1..s.track.len() {
+        let (a, b) = (&s.track[k - 1], &s.track[k]);
+        let d = [
+            b.position_m[0] - a.position_m[0],
+            b.position_m[1] - a.position_m[1],
+        ];
+        let (pa, pb) = (truth_at(w, a.t_s), truth_at(w, b.t_s));
+        let g = [pb[0] - pa[0], pb[1] - pa[1]];
+        let li = d[0].hypot(d[1]);
+        if li < 0.3 {
+            continue;
+        }
+        let ang = (d[0] * g[1] - d[1] * g[0]).atan2(d[0] * g[0] + d[1] * g[1]);
+        let o = *offset.get_or_insert(ang);
+        let mut x = ang - o;
+        x = (x + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
+        acc += x * li;
+        len += li;
+        if b.t_s - t0 >= 60.0 {
+            per_min.push((b.t_s, acc / len));
+            acc = 0.0;
+            len = 0.0;
+            t0 = b.t_s;
+        }
+    }
+    if per_min.len() < 4 {
+        return f64::NAN;
+    }
+    // Least-squares line, then the residuals' first differences.
+    let n = per_min.len() as f64;
+    let mt = per_min.iter().map(|p| p.0).sum::<f64>() / n;
+    let my = per_min.iter().map(|p| p.1).sum::<f64>() / n;
+    let sxy: f64 = per_min.iter().map(|p| (p.0 - mt) * (p.1 - my)).sum();
+    let sxx: f64 = per_min.iter().map(|p| (p.0 - mt).powi(2)).sum();
+    let slope = sxy / sxx.max(1e-9);
+    let res: Vec<f64> = per_min
+        .iter()
+        .map(|p| p.1 - my - slope * (p.0 - mt))
+        .collect();
+    let inc: Vec<f64> = res.windows(2).map(|r| r[1] - r[0]).collect();
+    let rms = (inc.iter().map(|x| x * x).sum::<f64>() / inc.len() as f64).sqrt();
+    rms / 60f64.sqrt()
+}
+
+/// Prints the tables.
+pub fn print(r: &LearningResults) {
+    println!("learning layer (module seed {}):", r.module_seed);
+    println!(
+        "  calibration walk: {} {}",
+        if r.calibration_accepted {
+            "accepted"
+        } else {
+            "refused"
+        },
+        r.calibration_reason.clone().unwrap_or_default()
+    );
+    if let Some(t) = r.calibration_converged_after_s {
+        println!("  converged after {t:.0} s");
+    }
+    let p = &r.profile;
+    for (b, v) in &p.scale_by_band {
+        println!(
+            "  profile scale[{}] = {:+.3} % +- {:.3} %",
+            b.as_str(),
+            100.0 * v.value,
+            100.0 * v.sigma
+        );
+    }
+    println!(
+        "  profile drift = {:+.2} +- {:.2} deg/h, turn gain = {:+.4} +- {:.4}, step = {:.3} + {:.3} x cadence",
+        p.drift_rad_s.value.to_degrees() * 3600.0,
+        p.drift_rad_s.sigma.to_degrees() * 3600.0,
+        p.turn_gain.value,
+        p.turn_gain.sigma,
+        p.step_model.a_m,
+        p.step_model.b_m_s
+    );
+    println!("  outage after 2 min GPS | with profile median / p95 | without median / p95 | walks");
+    for o in &r.outages {
+        println!(
+            "  {:>4.0} min              | {:>6.2} % / {:>6.2} %      | {:>6.2} % / {:>6.2} %  | {}",
+            o.outage_min,
+            o.with_profile.median_pct,
+            o.with_profile.p95_pct,
+            o.without_profile.median_pct,
+            o.without_profile.p95_pct,
+            o.with_profile.n
+        );
+    }
+    println!(
+        "  5 km loop, GPS 5 of 15 min: worst outage-end error {:.2} % of the {:.0} m since the last fix",
+        r.loop_duty_end_pct, r.loop_duty_since_fix_m
+    );
+    println!(
+        "  5 km loop, GPS first 5 min only: {:.2} % with profile, {:.2} % without",
+        r.loop_first5_profile_pct, r.loop_first5_no_profile_pct
+    );
+    println!(
+        "  30 % outliers: fused RMS {:.2} m vs GPS {:.2} m, largest move on a rejected fix {:.3} m, gate {:?}",
+        r.outliers30_fused_rms_m, r.outliers30_gps_rms_m, r.outliers30_max_jump_m, r.outliers30_counts
+    );
+    println!(
+        "  50 % outliers: fused RMS {:.2} m vs GPS {:.2} m, gate {:?}",
+        r.outliers50_fused_rms_m, r.outliers50_gps_rms_m, r.outliers50_counts
+    );
+    for (g, e) in &r.steps_calibrated_pct {
+        println!("  steps-calibrated at {g} pace: {e:+.2} %");
+    }
+    println!(
+        "  fusion cost: {:.2} % of navigation time",
+        r.fusion_cost_pct
+    );
+    println!(
+        "  INS heading random walk (unlearnable): {:.2e} rad/sqrt(s)",
+        r.ins_heading_walk_rad_per_sqrt_s
+    );
+}
