@@ -189,7 +189,7 @@ fn end_since_fix_pct(w: &SimWalk, r: &FusionResult, last_fix_t: f64) -> (f64, f6
 fn calibrate(module: u64) -> anyhow::Result<(Profile, CalibrationOutcome)> {
     let spec = walk(
         Scenario::Outdoor,
-        800.0,
+        1500.0,
         Gait::Normal,
         9_000 + module,
         module,

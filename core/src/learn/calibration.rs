@@ -23,8 +23,12 @@ use crate::types::GpsFix;
 pub struct CalibrationConfig {
     /// The filter's tuning.
     pub fusion: FusionConfig,
-    /// Target 1-sigma of the distance scale (0.003 = 0.3 %).
+    /// Target 1-sigma of the distance scale (0.003 = 0.3 %): reaching it (with the other
+    /// targets) is `Converged`, the walker may stop.
     pub target_scale_sigma: f64,
+    /// A walk that ends without reaching the target is still accepted up to this scale sigma
+    /// (the profile combines walks; each teaches with its own sigma).
+    pub max_accept_scale_sigma: f64,
     /// Target 1-sigma of the heading drift rate, rad/s.
     pub target_drift_sigma_rad_s: f64,
     /// Good-GPS metres needed.
@@ -44,7 +48,8 @@ impl Default for CalibrationConfig {
         Self {
             fusion: FusionConfig::default(),
             target_scale_sigma: 0.003,
-            target_drift_sigma_rad_s: 2e-5,
+            max_accept_scale_sigma: 0.01,
+            target_drift_sigma_rad_s: 1e-4,
             min_gps_distance_m: 200.0,
             min_straight_m: 40.0,
             max_rejected_fraction: 0.4,
@@ -380,8 +385,10 @@ impl CalibrationWalk {
         self.step()
     }
 
-    /// Ends the walk: accepted when converged (or, at the end, when every condition holds),
-    /// else refused with the first reason that applies.
+    /// Ends the walk: accepted when converged, or at the end when the GPS, distance and
+    /// straight-stretch conditions hold and the scale sigma is within
+    /// [`CalibrationConfig::max_accept_scale_sigma`]; else refused with the first reason that
+    /// applies.
     pub fn finish(self) -> CalibrationOutcome {
         let converged = self.converged() || self.phase == CalibrationPhase::Converged;
         let cfg = self.cfg.clone();
@@ -419,10 +426,12 @@ impl CalibrationWalk {
                 needed_m: cfg.min_straight_m,
             });
         }
-        if !converged {
+        let acceptable = fusion.estimate.scale.sigma <= cfg.max_accept_scale_sigma
+            && fusion.estimate.drift_rad_s.sigma <= cfg.target_drift_sigma_rad_s;
+        if !converged && !acceptable {
             return refuse(RefusalReason::NotConverged {
                 scale_sigma: fusion.estimate.scale.sigma,
-                target: cfg.target_scale_sigma,
+                target: cfg.max_accept_scale_sigma,
                 drift_sigma_rad_s: fusion.estimate.drift_rad_s.sigma,
                 target_rad_s: cfg.target_drift_sigma_rad_s,
             });

@@ -302,7 +302,6 @@ pub struct Fusion {
     last_fix_t_s: Option<f64>,
     last_accepted: Option<(f64, [f64; 2], f64)>,
     last_accepted_t_s: f64,
-    bias_t_s: f64,
     /// Points so far (re-emitted in the anchored frame at alignment).
     points: Vec<FusedPoint>,
     /// Before anchoring: fixes held for the alignment.
@@ -381,7 +380,6 @@ impl Fusion {
             last_fix_t_s: None,
             last_accepted: None,
             last_accepted_t_s: f64::NEG_INFINITY,
-            bias_t_s: 0.0,
             points: Vec::new(),
             held: Vec::new(),
             rejected_run: Vec::new(),
@@ -578,7 +576,16 @@ impl Fusion {
         self.x[POS_E] += de;
         self.x[POS_N] += dn;
 
+        // GPS bias: Gauss-Markov over the stride (fixes between strides see it constant).
+        let a = (-dt / self.cfg.gps_bias_tau_s).exp();
+        let var_b = self.cfg.gps_bias_share * self.sigma_gps_ema.powi(2);
+        f[(BIAS_E, BIAS_E)] = a;
+        f[(BIAS_N, BIAS_N)] = a;
+        self.x[BIAS_E] *= a;
+        self.x[BIAS_N] *= a;
         let mut q = Mat8::zeros();
+        q[(BIAS_E, BIAS_E)] = var_b * (1.0 - a * a);
+        q[(BIAS_N, BIAS_N)] = var_b * (1.0 - a * a);
         let sp = self.cfg.stride_noise_frac * len * k_band;
         q[(POS_E, POS_E)] = sp * sp;
         q[(POS_N, POS_N)] = sp * sp;
@@ -615,25 +622,6 @@ impl Fusion {
 
     fn symmetrize(&mut self) {
         self.p = 0.5 * (self.p + self.p.transpose());
-    }
-
-    /// Propagates the GPS bias states to `t_s`.
-    fn propagate_bias(&mut self, t_s: f64) {
-        let dt = (t_s - self.bias_t_s).max(0.0);
-        self.bias_t_s = t_s.max(self.bias_t_s);
-        if dt == 0.0 {
-            return;
-        }
-        let a = (-dt / self.cfg.gps_bias_tau_s).exp();
-        let var_b = self.cfg.gps_bias_share * self.sigma_gps_ema.powi(2);
-        for i in [BIAS_E, BIAS_N] {
-            self.x[i] *= a;
-            for j in 0..N {
-                self.p[(i, j)] *= a;
-                self.p[(j, i)] *= a;
-            }
-            self.p[(i, i)] += var_b * (1.0 - a * a);
-        }
     }
 
     /// INS position (current frame) at `t_s`: the last stride's, moved on at its speed.
@@ -712,7 +700,6 @@ impl Fusion {
     }
 
     fn update(&mut self, f: PendingFix) -> GateDecision {
-        self.propagate_bias(f.t_s);
         let (off, off_len) = self.predicted_offset(f.t_s);
         let mut h = SMatrix::<f64, 2, N>::zeros();
         h[(0, POS_E)] = 1.0;
@@ -833,7 +820,7 @@ impl Fusion {
         self.rejected_run.clear();
         // Re-run the run's newest fix through the update (now well inside the gate).
         let _ = self.update(last);
-        if self.last_accepted_t_s < self.bias_t_s {
+        if self.last_accepted_t_s < last.t_s {
             // The update still rejected it (should not happen with the widened covariance):
             // take the fix's position directly.
             self.x[POS_E] = last.enu[0] - off[0];
@@ -975,7 +962,6 @@ impl Fusion {
         self.p[(BIAS_N, BIAS_N)] = vb;
         self.sigma_gps_ema = mean_sigma;
         self.anchored = true;
-        self.bias_t_s = last_t;
         // Re-express the points so far on Earth.
         let frame = self.frame;
         for p in &mut self.points {

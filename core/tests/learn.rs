@@ -1,0 +1,232 @@
+//! The learning layer end to end on the simulator: fusion accuracy against the truth (never
+//! against GPS), the gate under outliers and bad input, re-anchoring after an outage, the
+//! profile applied to a trip without GPS, the calibration walk's refusals.
+
+use plasys_core::learn::{
+    fuse_trip, CalibrationConfig, CalibrationMessage, CalibrationOutcome, CalibrationWalk,
+    Fusion, FusionConfig, FusionResult, GateDecision, Priors, Profile, RefusalReason,
+};
+use plasys_core::nav::{navigate, NavConfig, NavSummary};
+use plasys_core::sim::{self, gps::geodetic_to_enu, Gait, Scenario, SimWalk, WalkSpec};
+use plasys_core::GpsFix;
+
+fn walk(distance_m: f64, seed: u64, outliers: f64) -> (SimWalk, NavSummary) {
+    let mut spec = WalkSpec::new(Scenario::Outdoor, distance_m, Gait::Normal, seed);
+    spec.module_seed = Some(7);
+    spec.gps_outages = false;
+    spec.gps_quality.outlier_rate = outliers;
+    spec.gps_quality.sigma_m = Some(2.0);
+    let w = sim::simulate(&spec).expect("sim");
+    let s = navigate(&NavConfig::default(), &w.samples).expect("nav");
+    (w, s)
+}
+
+fn truth_at(w: &SimWalk, t: f64) -> [f64; 2] {
+    let p = &w.truth.path_m;
+    let i = ((t * sim::TRUTH_PATH_RATE_HZ).round() as usize).min(p.len() - 1);
+    [p[i][1], p[i][2]]
+}
+
+fn errors(w: &SimWalk, r: &FusionResult) -> Vec<f64> {
+    r.points
+        .iter()
+        .filter_map(|p| {
+            let g = p.geo?;
+            let e = geodetic_to_enu(w.gps_origin, [g.lat_deg, g.lon_deg, g.alt_m]);
+            let t = truth_at(w, p.t_s);
+            Some((e[0] - t[0]).hypot(e[1] - t[1]))
+        })
+        .collect()
+}
+
+fn rms(v: &[f64]) -> f64 {
+    (v.iter().map(|x| x * x).sum::<f64>() / v.len().max(1) as f64).sqrt()
+}
+
+#[test]
+fn fused_track_beats_the_gps_and_the_smoother_beats_the_live_filter() {
+    let (w, s) = walk(400.0, 11, 0.01);
+    let live = fuse_trip(&FusionConfig::default(), Priors::default(), &s.track, &w.gps, false)
+        .expect("fuse");
+    let smooth = fuse_trip(&FusionConfig::default(), Priors::default(), &s.track, &w.gps, true)
+        .expect("fuse");
+    assert!(live.frame.is_some(), "not anchored");
+    // Every stride on Earth, from the first.
+    assert_eq!(errors(&w, &live).len(), s.track.len());
+    let gps: Vec<f64> = w
+        .gps
+        .iter()
+        .filter(|f| !w.truth.gps_outlier_t_s.contains(&f.t_s))
+        .map(|f| {
+            let e = geodetic_to_enu(w.gps_origin, [f.lat_deg, f.lon_deg, f.alt_m]);
+            let t = truth_at(&w, f.t_s);
+            (e[0] - t[0]).hypot(e[1] - t[1])
+        })
+        .collect();
+    let (l, sm, g) = (rms(&errors(&w, &live)), rms(&errors(&w, &smooth)), rms(&gps));
+    assert!(l < g, "live fused RMS {l:.2} m vs GPS {g:.2} m");
+    assert!(sm <= l * 1.02, "smoothed {sm:.2} m vs live {l:.2} m");
+    // The reported sigma is honest: most errors within 3 sigma.
+    let within = live
+        .points
+        .iter()
+        .zip(errors(&w, &live))
+        .filter(|(p, e)| *e <= 3.0 * p.sigma_m.max(0.5))
+        .count();
+    assert!(within as f64 >= 0.9 * live.points.len() as f64, "{within}/{}", live.points.len());
+}
+
+#[test]
+fn rejected_fixes_never_move_the_track_and_half_outliers_do_not_break_it() {
+    for rate in [0.3, 0.5] {
+        let (w, s) = walk(400.0, 12, rate);
+        let mut f = Fusion::new(FusionConfig::default(), Priors::default()).expect("new");
+        let mut j = 0;
+        for st in &s.track {
+            while j < w.gps.len() && w.gps[j].t_s <= st.t_s {
+                let before = f.position_m();
+                let d = f.push_fix(&w.gps[j]);
+                if matches!(d, GateDecision::Rejected { .. }) {
+                    assert_eq!(before, f.position_m(), "a rejected fix moved the state");
+                }
+                j += 1;
+            }
+            f.push_stride(st);
+        }
+        let r = f.finish();
+        let c = r.counts;
+        assert_eq!(c.seen as usize, w.gps.len());
+        assert_eq!(c.accepted + c.rejected() + c.pending, c.seen, "{c:?}");
+        // Most outliers are caught.
+        let outliers = w.truth.gps_outlier_t_s.len() as u32;
+        assert!(c.rejected() >= outliers * 8 / 10, "{c:?} vs {outliers} outliers");
+        let e = rms(&errors(&w, &r));
+        assert!(e < 5.0, "rate {rate}: fused RMS {e:.2} m");
+    }
+}
+
+#[test]
+fn gps_is_never_locked_out_after_a_long_outage() {
+    let (w, s) = walk(700.0, 13, 0.0);
+    // GPS for 2 minutes, none for 5 minutes, then back.
+    let fixes: Vec<GpsFix> = w
+        .gps
+        .iter()
+        .copied()
+        .filter(|f| f.t_s < 120.0 || f.t_s > 420.0)
+        .collect();
+    let r = fuse_trip(&FusionConfig::default(), Priors::default(), &s.track, &fixes, false)
+        .expect("fuse");
+    let end = errors(&w, &r);
+    let tail = &end[end.len() - 20..];
+    assert!(rms(tail) < 5.0, "after GPS came back: {:.2} m", rms(tail));
+    assert!(r.counts.accepted as usize > fixes.len() * 8 / 10, "{:?}", r.counts);
+}
+
+#[test]
+fn bad_fixes_are_counted_not_fatal() {
+    let (w, s) = walk(150.0, 14, 0.0);
+    let mut fixes = w.gps.clone();
+    let good = fixes[10];
+    let bad = [
+        GpsFix {
+            lat_deg: f64::NAN,
+            ..good
+        },
+        GpsFix {
+            lon_deg: 400.0,
+            ..good
+        },
+        GpsFix {
+            h_acc_m: 0.0,
+            ..good
+        },
+        GpsFix {
+            h_acc_m: -3.0,
+            ..good
+        },
+        GpsFix {
+            h_acc_m: f64::INFINITY,
+            ..good
+        },
+        GpsFix {
+            t_s: f64::NAN,
+            ..good
+        },
+    ];
+    for (k, b) in bad.iter().enumerate() {
+        fixes.insert(20 + 2 * k, *b);
+    }
+    // A fix back in time (out of order).
+    fixes.insert(40, GpsFix { t_s: 1.0, ..good });
+    let r = fuse_trip(&FusionConfig::default(), Priors::default(), &s.track, &fixes, false)
+        .expect("fuse");
+    assert!(r.counts.invalid >= 6, "{:?}", r.counts);
+    assert!(r.counts.out_of_order >= 1, "{:?}", r.counts);
+    assert!(r.frame.is_some());
+}
+
+#[test]
+fn a_profile_corrects_a_trip_without_gps_and_its_sigma_stays_honest() {
+    let (w, s) = walk(500.0, 15, 0.0);
+    let calib = fuse_trip(&FusionConfig::default(), Priors::default(), &s.track, &w.gps, false)
+        .expect("fuse");
+    let mut profile = Profile::new();
+    profile.learn(&calib);
+    assert_eq!(profile.walks, 1);
+    let priors = profile.priors();
+    assert!(priors.from_profile);
+    // Another walk, no GPS at all: a local track, corrected, no position on Earth.
+    let (_, s2) = walk(200.0, 16, 0.0);
+    let r = fuse_trip(&FusionConfig::default(), priors, &s2.track, &[], false).expect("fuse");
+    assert!(r.frame.is_none() && r.points.iter().all(|p| p.geo.is_none()));
+    assert!(r.profile_applied);
+    // Uncertainty grows along the walk (no GPS to hold it).
+    let first = r.points[10].sigma_m;
+    let last = r.points[r.points.len() - 1].sigma_m;
+    assert!(last > first, "{first} -> {last}");
+    // The corrected distance is the INS distance times the learned scale.
+    let k = 1.0 + profile.scale_by_band.values().next().expect("band").value;
+    assert!((r.distance_m / (k * s2.distance_m) - 1.0).abs() < 0.01);
+}
+
+#[test]
+fn calibration_walk_refuses_with_reasons_and_says_what_is_wrong() {
+    // Poor GPS: 50 m accuracy.
+    let (w, s) = walk(300.0, 17, 0.0);
+    let poor: Vec<GpsFix> = w
+        .gps
+        .iter()
+        .map(|f| GpsFix { h_acc_m: 50.0, ..*f })
+        .collect();
+    let mut cal = CalibrationWalk::new(CalibrationConfig::default()).expect("cal");
+    let mut said_poor = false;
+    for f in poor.iter().take(20) {
+        let p = cal.push_fix(f);
+        said_poor |= p
+            .messages
+            .iter()
+            .any(|m| matches!(m, CalibrationMessage::GpsPoor { .. }));
+    }
+    assert!(said_poor);
+    match cal.finish() {
+        CalibrationOutcome::Refused { reason, .. } => assert_eq!(reason, RefusalReason::NoGps),
+        other => panic!("{other:?}"),
+    }
+    // Good GPS but too short.
+    let mut cal = CalibrationWalk::new(CalibrationConfig::default()).expect("cal");
+    let mut j = 0;
+    for st in s.track.iter().take(60) {
+        while j < w.gps.len() && w.gps[j].t_s <= st.t_s {
+            cal.push_fix(&w.gps[j]);
+            j += 1;
+        }
+        cal.push_stride(st);
+    }
+    match cal.finish() {
+        CalibrationOutcome::Refused { reason, .. } => {
+            assert!(matches!(reason, RefusalReason::TooShort { .. }), "{reason:?}")
+        }
+        other => panic!("{other:?}"),
+    }
+}
