@@ -36,6 +36,16 @@ pub struct Args {
     /// Only the EKF (no other methods, no smoother): quicker, for comparing configurations.
     #[arg(long)]
     pub ekf_only: bool,
+    /// The learning layer's protocol instead (docs/learning.md): calibration walk, test walks
+    /// with GPS outages, with and without the profile.
+    #[arg(long)]
+    pub learning: bool,
+    /// Test walks of `--learning`.
+    #[arg(long, default_value_t = 20)]
+    pub walks: u64,
+    /// Module seed of `--learning`.
+    #[arg(long, default_value_t = 7)]
+    pub module_seed: u64,
 }
 
 fn parse_parts(s: &str) -> Result<Parts, String> {
@@ -55,6 +65,20 @@ pub fn datasets_dir(flag: Option<PathBuf>) -> PathBuf {
 
 /// Runs `plasys eval`.
 pub fn run(args: Args) -> anyhow::Result<()> {
+    if args.learning {
+        let quiet = args.json;
+        let r = plasys_eval::learning::evaluate(args.walks, args.module_seed, &|m| {
+            if !quiet {
+                eprintln!("{m}");
+            }
+        })?;
+        if args.json {
+            println!("{}", serde_json::to_string_pretty(&r)?);
+        } else {
+            plasys_eval::learning::print(&r);
+        }
+        return Ok(());
+    }
     let dir = datasets_dir(args.datasets.clone());
     let base = match &args.config {
         Some(p) => {

@@ -26,6 +26,7 @@ pub mod files;
 mod lock;
 pub mod model;
 pub mod plot;
+pub mod profile;
 pub mod reprocess;
 pub mod schema;
 mod sql;
