@@ -314,6 +314,57 @@ mod unix {
         );
     }
 
+    /// A database on a read-only file system (a read-only bind mount; needs root): reading
+    /// commands work, changes are refused naming the file and saying why.
+    #[test]
+    fn a_database_on_a_read_only_file_system_reads_and_refuses_changes_by_name() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let src = dir.path().join("src");
+        let ro = dir.path().join("ro");
+        std::fs::create_dir_all(&ro).expect("mkdir");
+        record_short_trip(&src.join("f.db"));
+        let mounted = Command::new("mount")
+            .args(["--bind", p(&src), p(&ro)])
+            .stderr(Stdio::null())
+            .status()
+            .is_ok_and(|s| s.success());
+        if !mounted {
+            eprintln!("SKIPPED: cannot bind-mount here (needs root); read-only opens are covered by plasys-storage's files tests");
+            return;
+        }
+        struct Unmount(PathBuf);
+        impl Drop for Unmount {
+            fn drop(&mut self) {
+                let _ = Command::new("umount").arg(&self.0).status();
+            }
+        }
+        let _guard = Unmount(ro.clone());
+        assert!(Command::new("mount")
+            .args(["-o", "remount,ro,bind", p(&ro)])
+            .status()
+            .expect("remount")
+            .success());
+        let db = ro.join("f.db");
+        let list = run(&["trips", "list", "--db", p(&db)]);
+        assert!(list.status.success(), "{}", text(&list.stderr));
+        assert!(text(&list.stdout).contains("finished"));
+        for args in [
+            vec!["delete", "1"],
+            vec!["reprocess", "1", "--method", "ekf"],
+        ] {
+            let mut argv = vec!["trips"];
+            argv.extend(args.iter());
+            argv.extend(["--db", p(&db)]);
+            let out = run(&argv);
+            assert_eq!(out.status.code(), Some(1), "{args:?}");
+            let err = text(&out.stderr);
+            assert!(
+                err.contains(p(&db)) && err.contains("read-only") && !err.contains("i/o error"),
+                "{args:?}: {err}"
+            );
+        }
+    }
+
     /// Ctrl-C on a recording whose disk is full ends it at once: the stop itself does not wait
     /// on the storage (release build: about 0.2 s), and if finishing still runs after a second
     /// (a debug build's navigation finish), a second Ctrl-C ends the process within a second.

@@ -90,6 +90,33 @@ fn inspect_file(path: &Path) -> Result<FileKind> {
     Ok(FileKind::Sqlite { application_id })
 }
 
+/// True when the database has no write-ahead log with content (no `-wal`, or an empty one).
+fn wal_is_empty(path: &Path) -> bool {
+    let [wal, _, _] = files::companions(path);
+    std::fs::metadata(wal).map_or(true, |m| m.len() == 0)
+}
+
+/// Opens `path` read-only as an immutable file (no locking, no `-shm`): for a database on a
+/// read-only file system, which nobody can change meanwhile.
+fn open_immutable(path: &Path) -> rusqlite::Result<Connection> {
+    let mut uri = String::from("file:");
+    for b in path.to_string_lossy().bytes() {
+        match b {
+            b'A'..=b'Z' | b'a'..=b'z' | b'0'..=b'9' | b'/' | b'-' | b'_' | b'.' | b'~' => {
+                uri.push(char::from(b))
+            }
+            _ => uri.push_str(&format!("%{b:02X}")),
+        }
+    }
+    uri.push_str("?immutable=1");
+    Connection::open_with_flags(
+        uri,
+        OpenFlags::SQLITE_OPEN_READ_ONLY
+            | OpenFlags::SQLITE_OPEN_URI
+            | OpenFlags::SQLITE_OPEN_NO_MUTEX,
+    )
+}
+
 fn sql_to_open_error(path: &Path, e: rusqlite::Error) -> Error {
     match e.sqlite_error_code() {
         Some(rusqlite::ErrorCode::NotADatabase) | Some(rusqlite::ErrorCode::DatabaseCorrupt) => {
@@ -184,9 +211,6 @@ impl Database {
         let mut conn =
             Connection::open_with_flags(path, flags).map_err(|e| sql_to_open_error(path, e))?;
         conn.busy_timeout(BUSY_TIMEOUT)?;
-        // SQLite falls back to read-only when the file is not writable.
-        let read_only = conn.is_readonly(rusqlite::MAIN_DB)?;
-
         // Authoritative values (the WAL, if any, is read now).
         let read_ids = |c: &Connection| -> rusqlite::Result<(i32, u32, i64)> {
             let app: i32 = c.pragma_query_value(None, "application_id", |r| r.get(0))?;
@@ -195,7 +219,22 @@ impl Database {
                 c.query_row("SELECT count(*) FROM sqlite_master", [], |r| r.get(0))?;
             Ok((app, ver, objects))
         };
-        let (app, version, objects) = read_ids(&conn).map_err(|e| sql_to_open_error(path, e))?;
+        let (app, version, objects) = match read_ids(&conn) {
+            Ok(ids) => ids,
+            // A WAL database on a read-only file system: SQLite cannot create its -shm. With no
+            // WAL content to miss, it can be read as an immutable file.
+            Err(e)
+                if e.sqlite_error_code() == Some(rusqlite::ErrorCode::CannotOpen)
+                    && wal_is_empty(path) =>
+            {
+                conn = open_immutable(path).map_err(|e| sql_to_open_error(path, e))?;
+                tracing::info!(file = %path.display(), "read-only file system: opened immutable");
+                read_ids(&conn).map_err(|e| sql_to_open_error(path, e))?
+            }
+            Err(e) => return Err(sql_to_open_error(path, e)),
+        };
+        // SQLite falls back to read-only when the file is not writable.
+        let read_only = conn.is_readonly(rusqlite::MAIN_DB)?;
         let fresh = app == 0 && version == 0 && objects == 0;
         if !fresh && app != schema::APPLICATION_ID {
             return Err(Error::ForeignDatabase {
