@@ -145,8 +145,9 @@ pub struct LiveSession {
     start: Instant,
     time_scale: f64,
     received: Arc<AtomicU64>,
-    /// Set by the writer thread when the recording had to stop (the reason).
-    storage_failure: tokio::sync::watch::Receiver<Option<String>>,
+    /// Set by the writer thread when the recording had to stop (the reason). (An `Arc` keeps
+    /// the session small.)
+    storage_failure: Arc<tokio::sync::watch::Receiver<Option<String>>>,
     /// Dropped with the session: tells the pipeline that nobody will call `stop`.
     _alive: tokio::sync::oneshot::Sender<()>,
 }
@@ -280,7 +281,7 @@ impl LiveSession {
             start,
             time_scale,
             received,
-            storage_failure: failure_rx,
+            storage_failure: Arc::new(failure_rx),
             _alive: alive_tx,
         })
     }
@@ -291,7 +292,7 @@ impl LiveSession {
     /// Never resolves while the storage works (or recovers in time).
     /// The future does not borrow the session.
     pub fn storage_failed(&self) -> impl std::future::Future<Output = String> + Send + 'static {
-        let mut rx = self.storage_failure.clone();
+        let mut rx = (*self.storage_failure).clone();
         async move {
             loop {
                 if let Some(reason) = rx.borrow_and_update().clone() {

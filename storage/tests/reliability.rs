@@ -308,7 +308,7 @@ fn foreign_file_is_refused_and_untouched() {
     )
     .expect("write");
     let before = file_bytes(&text);
-    let err = Database::open(&text).err().expect("refused");
+    let err = Database::open(&text).expect_err("refused");
     assert!(
         matches!(err, StorageError::NotAPlasysDatabase(_)),
         "{err:?}"
@@ -337,7 +337,7 @@ fn foreign_file_is_refused_and_untouched() {
             c.pragma_update(None, "application_id", app_id).expect("id");
         }
         let before = file_bytes(&other);
-        let err = Database::open(&other).err().expect("refused");
+        let err = Database::open(&other).expect_err("refused");
         assert!(
             matches!(err, StorageError::NotAPlasysDatabase(_)),
             "{err:?}"
@@ -365,7 +365,7 @@ fn foreign_file_is_refused_and_untouched() {
     }
     std::fs::write(&damaged, &bytes).expect("write");
     let result = Database::open(&damaged).and_then(|db| db.integrity_check().map(|_| db));
-    let err = result.err().expect("damage detected");
+    let err = result.expect_err("damage detected");
     assert!(
         matches!(
             err,
@@ -388,7 +388,7 @@ fn newer_schema_is_refused_and_untouched() {
             .expect("checkpoint");
     }
     let before = file_bytes(&path);
-    let err = Database::open(&path).err().expect("refused");
+    let err = Database::open(&path).expect_err("refused");
     assert_eq!(
         err,
         StorageError::NewerSchema {
