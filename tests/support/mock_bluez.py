@@ -9,7 +9,11 @@ one command per line from stdin and answers `ok [...]` or `err <reason>` per com
   power NAME on|off                 switch the adapter's Powered property
   device ADDR NAME KIND [INFO_HEX]  add a device; KIND is `plasys` (our GATT service: device info
                                     characteristic holding INFO_HEX, data characteristic with
-                                    notify) or `other` (advertises nothing of ours)
+                                    notify), `plasys-backfill` (the same plus the control
+                                    characteristic, write, of modules that backfill) or `other`
+                                    (advertises nothing of ours)
+  writes ADDR                       the values written to the control characteristic so far,
+                                    oldest first: `ok HEX HEX ...`
   wait-notifying ADDR SECONDS       wait until the data characteristic's Notifying is true
   notify ADDR HEX [HEX ...]         one notification of the data characteristic per HEX
   drop ADDR                         the module goes away: Connected=false, ServicesResolved=false
@@ -33,6 +37,7 @@ import dbus
 SERVICE_UUID = os.environ.get("PLASYS_SERVICE_UUID", "")
 DATA_UUID = os.environ.get("PLASYS_DATA_UUID", "")
 INFO_UUID = os.environ.get("PLASYS_INFO_UUID", "")
+CONTROL_UUID = os.environ.get("PLASYS_CONTROL_UUID", "")
 
 MOCK = "org.freedesktop.DBus.Mock"
 DEVICE = "org.bluez.Device1"
@@ -78,6 +83,15 @@ ret = dbus.Array([dbus.Byte(b) for b in self.props['org.bluez.GattCharacteristic
 
 START_NOTIFY_CODE = """
 self.UpdateProperties('org.bluez.GattCharacteristic1', {'Notifying': dbus.Boolean(True, variant_level=1)})
+"""
+
+WRITE_CODE = """
+self.writes = getattr(self, 'writes', []) + [bytes(bytearray(args[0])).hex()]
+self.UpdateProperties('org.bluez.GattCharacteristic1', {'Value': dbus.Array(args[0], signature='y', variant_level=1)})
+"""
+
+WRITES_CODE = """
+ret = dbus.Array(getattr(self, 'writes', []), signature='s')
 """
 
 STOP_NOTIFY_CODE = """
@@ -133,7 +147,7 @@ class Harness:
         dev.AddMethod(DEVICE, "Disconnect", "", "", DISCONNECT_CODE)
         dev.AddMethod("org.plasys.Test", "SetRefuse", "b", "", "self.refuse = bool(args[0])")
         uuids = []
-        if kind == "plasys":
+        if kind in ("plasys", "plasys-backfill"):
             uuids = [SERVICE_UUID]
             spath = path + "/service0010"
             dev.AddObject(
@@ -172,9 +186,28 @@ class Harness:
                     ("StopNotify", "", "", STOP_NOTIFY_CODE),
                 ],
             )
-            self.devices[addr] = {"path": path, "data": dpath}
+            cpath = None
+            if kind == "plasys-backfill":
+                cpath = spath + "/char0015"
+                dev.AddObject(
+                    cpath,
+                    CHAR,
+                    {
+                        "UUID": v(CONTROL_UUID),
+                        "Service": dbus.ObjectPath(spath, variant_level=1),
+                        "Flags": dbus.Array(["write"], signature="s", variant_level=1),
+                        "Value": bytes_array(b""),
+                        "Notifying": v(False),
+                    },
+                    [
+                        ("ReadValue", "a{sv}", "ay", READ_CODE),
+                        ("WriteValue", "aya{sv}", "", WRITE_CODE),
+                    ],
+                )
+                self.mock(cpath).AddMethod("org.plasys.Test", "Writes", "", "as", WRITES_CODE)
+            self.devices[addr] = {"path": path, "data": dpath, "control": cpath}
         else:
-            self.devices[addr] = {"path": path, "data": None}
+            self.devices[addr] = {"path": path, "data": None, "control": None}
         dev.UpdateProperties(
             DEVICE,
             {"UUIDs": dbus.Array(uuids, signature="s", variant_level=1), "RSSI": dbus.Int16(-55 if kind == "plasys" else -40, variant_level=1)},
@@ -196,6 +229,12 @@ class Harness:
         for h in hexes:
             m.UpdateProperties(CHAR, {"Value": bytes_array(bytes.fromhex(h))})
         return str(len(hexes))
+
+    def cmd_writes(self, addr):
+        cpath = self.devices[addr]["control"]
+        if cpath is None:
+            raise RuntimeError("the device has no control characteristic")
+        return " ".join(str(w) for w in dbus.Interface(self.obj(cpath), "org.plasys.Test").Writes())
 
     def cmd_drop(self, addr):
         self.mock(self.devices[addr]["path"]).UpdateProperties(

@@ -126,6 +126,10 @@ impl MockBluez {
             .env("PLASYS_SERVICE_UUID", uuids.0)
             .env("PLASYS_DATA_UUID", uuids.1)
             .env("PLASYS_INFO_UUID", uuids.2)
+            .env(
+                "PLASYS_CONTROL_UUID",
+                plasys_core::link::ids::control_char_uuid().to_string(),
+            )
             .stdin(Stdio::piped())
             .stdout(Stdio::piped())
             .stderr(Stdio::inherit())

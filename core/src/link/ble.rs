@@ -2,14 +2,20 @@
 //!
 //! Only the BlueZ path is exercised on this project's machines (against python3-dbusmock's
 //! bluez5 template; see `docs/link.md`).
+//!
+//! Backfill (`docs/protocol.md`, section 12): when the module has the control characteristic,
+//! every connection ends, after subscribing, with a write of the control request: "live" on
+//! the first connection, "resume after seq" (set by [`Transport::resume_after`]) on
+//! reconnections. Modules without it are used as before (what a disconnect costs is lost).
 
 use super::{
     check_device_info, ids, Chunk, Connection, ConnectionEvent, FoundModule, LinkError, ModuleInfo,
     NotPlasysReason, Transport,
 };
+use crate::protocol::backfill::ControlRequest;
 use btleplug::api::{
     BDAddr, Central, CentralEvent, CentralState, Characteristic, Manager as _, Peripheral as _,
-    ScanFilter,
+    ScanFilter, WriteType,
 };
 use btleplug::platform::{Adapter, Manager, Peripheral};
 use futures::future::BoxFuture;
@@ -224,6 +230,7 @@ pub struct BleTransport {
     timeouts: BleTimeouts,
     adapter: Option<Adapter>,
     active: Option<Active>,
+    resume: Option<u16>,
 }
 
 impl std::fmt::Debug for BleTransport {
@@ -242,6 +249,7 @@ impl BleTransport {
             timeouts,
             adapter: None,
             active: None,
+            resume: None,
         }
     }
 
@@ -316,7 +324,7 @@ impl BleTransport {
             with_timeout("connect", &id, t.connect_s, p.connect()).await?;
         }
         match self.set_up(&p, &id, &t).await {
-            Ok((device_info, data_char, name)) => {
+            Ok((device_info, data_char, control_char, name)) => {
                 let notifications =
                     match with_timeout("subscribe", &id, t.gatt_s, p.notifications()).await {
                         Ok(n) => n,
@@ -330,6 +338,22 @@ impl BleTransport {
                 {
                     disconnect_peripheral(&p, t.gatt_s).await;
                     return Err(e);
+                }
+                if let Some(control) = &control_char {
+                    let req = match self.resume {
+                        Some(seq) => ControlRequest::ResumeAfter { seq },
+                        None => ControlRequest::Live,
+                    };
+                    let bytes = req.encode();
+                    let write = p.write(control, &bytes, WriteType::WithResponse);
+                    match with_timeout("ask for backfill", &id, t.gatt_s, write).await {
+                        Ok(()) => tracing::debug!(module = %id, ?req, "control request written"),
+                        // Without the request the module streams live after its wait: the
+                        // trip goes on, only the backfill is missed.
+                        Err(e) => {
+                            tracing::warn!(module = %id, error = %e, "backfill request failed")
+                        }
+                    }
                 }
                 let (tx, rx) = futures::channel::mpsc::unbounded();
                 let pump = tokio::spawn(pump(
@@ -362,7 +386,15 @@ impl BleTransport {
         p: &Peripheral,
         id: &str,
         t: &BleTimeouts,
-    ) -> Result<(crate::protocol::DeviceInfo, Characteristic, Option<String>), LinkError> {
+    ) -> Result<
+        (
+            crate::protocol::DeviceInfo,
+            Characteristic,
+            Option<Characteristic>,
+            Option<String>,
+        ),
+        LinkError,
+    > {
         with_timeout("discover services", id, t.discover_s, p.discover_services()).await?;
         let not_plasys = |reason| LinkError::NotAPlasysModule {
             id: id.to_owned(),
@@ -391,6 +423,7 @@ impl BleTransport {
         };
         let info_char = find_char(ids::device_info_char_uuid())?;
         let data_char = find_char(ids::data_char_uuid())?;
+        let control_char = find_char(ids::control_char_uuid()).ok();
         let raw = with_timeout("read device info", id, t.gatt_s, p.read(&info_char)).await?;
         let info = ids::decode_device_info(&raw).map_err(not_plasys)?;
         check_device_info(&info).map_err(not_plasys)?;
@@ -398,7 +431,7 @@ impl BleTransport {
             Ok(Some(props)) => props.local_name.or(props.advertisement_name),
             _ => None,
         };
-        Ok((info, data_char, name))
+        Ok((info, data_char, control_char, name))
     }
 
     async fn disconnect_now(&mut self) {
@@ -506,6 +539,10 @@ async fn drain(
 impl Transport for BleTransport {
     fn connect(&mut self) -> BoxFuture<'_, Result<Connection, LinkError>> {
         self.connect_once().boxed()
+    }
+
+    fn resume_after(&mut self, seq: Option<u16>) {
+        self.resume = seq;
     }
 
     fn disconnect(&mut self) -> BoxFuture<'_, ()> {

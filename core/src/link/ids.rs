@@ -5,7 +5,7 @@ use super::NotPlasysReason;
 use crate::protocol::{self, DeviceInfo, DeviceInfoError};
 use uuid::Uuid;
 
-pub use crate::protocol::{DATA_CHAR_UUID, DEVICE_INFO_CHAR_UUID, SERVICE_UUID};
+pub use crate::protocol::{CONTROL_CHAR_UUID, DATA_CHAR_UUID, DEVICE_INFO_CHAR_UUID, SERVICE_UUID};
 
 /// Protocol versions this build decodes.
 pub const SUPPORTED_PROTOCOL_VERSIONS: &[u8] = &[protocol::PROTOCOL_VERSION];
@@ -21,6 +21,11 @@ pub fn data_char_uuid() -> Uuid {
 /// The device info characteristic UUID as a [`Uuid`].
 pub fn device_info_char_uuid() -> Uuid {
     Uuid::from_u128(DEVICE_INFO_CHAR_UUID)
+}
+
+/// The control characteristic UUID (backfill requests) as a [`Uuid`].
+pub fn control_char_uuid() -> Uuid {
+    Uuid::from_u128(CONTROL_CHAR_UUID)
 }
 
 /// Decodes and checks the device info characteristic's value ([`DeviceInfo::decode`]).
