@@ -1,8 +1,10 @@
-//! End to end on the simulated shoe module, through the facade's live session: a 10 m walk
-//! with 2 % of the notifications lost and a 1 s disconnect mid-walk. The trip is stored and
-//! finished, the gap and the lost samples are recorded, the listener hears positions, steps
-//! and the link going down and up, and the distance is what the samples that arrived support
-//! (the gap's distance is not invented).
+//! End to end on the simulated shoe module, through the facade's live session. A 1 s
+//! disconnect mid-walk is backfilled from the module's 8 s ring buffer: no sample lost, the
+//! distance that of the clean walk (within 0.5 %). A 30 m walk with 2 % of the notifications
+//! lost and a 10 s disconnect (longer than the buffer): the trip is stored and finished, the
+//! gap (what the buffer could not hold) and the lost samples are recorded, the listener hears
+//! positions, steps and the link going down and up, and the distance is what the samples that
+//! arrived support (the gap's distance is not invented).
 //!
 //! Runs on tokio's paused clock: the module plays at real pace in virtual time, instantly.
 
@@ -42,28 +44,79 @@ impl TripListener for Recorder {
 }
 
 const OUTAGE_AT_S: f64 = 7.0;
-const OUTAGE_FOR_S: f64 = 1.0;
+/// Longer than the simulated module's 8 s buffer.
+const OUTAGE_FOR_S: f64 = 10.0;
+/// What the module's ring buffer holds, s (`SimOptions::default().backfill_s`).
+const BUFFER_S: f64 = 8.0;
 
 fn options(faults: Faults) -> SimulatedTripOptions {
-    let mut o = SimulatedTripOptions::new(10.0, 11);
+    options_m(10.0, faults)
+}
+
+fn options_m(distance_m: f64, faults: Faults) -> SimulatedTripOptions {
+    let mut o = SimulatedTripOptions::new(distance_m, 11);
     o.faults = faults;
     o
 }
 
 async fn run(db: &std::path::Path, faults: Faults) -> (TripResult, Arc<Recorder>) {
+    run_m(db, 10.0, faults).await
+}
+
+async fn run_m(
+    db: &std::path::Path,
+    distance_m: f64,
+    faults: Faults,
+) -> (TripResult, Arc<Recorder>) {
     let rec = Arc::new(Recorder::default());
-    let r = run_simulated_trip_async(db, &options(faults), rec.clone())
+    let r = run_simulated_trip_async(db, &options_m(distance_m, faults), rec.clone())
         .await
         .expect("simulated trip");
     (r, rec)
 }
 
 #[tokio::test(start_paused = true)]
-async fn ten_metre_walk_with_loss_and_a_disconnect_is_recorded_with_its_gap() {
+async fn a_disconnect_shorter_than_the_buffer_is_backfilled_and_loses_nothing() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let db_path = dir.path().join("trips.db");
+    let (clean, _) = run(&db_path, Faults::default()).await;
+    let faults = Faults {
+        outages: vec![Outage {
+            at_s: OUTAGE_AT_S,
+            for_s: 1.0,
+        }],
+        seed: 5,
+        ..Faults::default()
+    };
+    let (r, rec) = run(&db_path, faults).await;
+    assert_eq!(r.link.disconnects, 1, "{:?}", r.link);
+    assert_eq!(r.link.reconnects, 1, "{:?}", r.link);
+    assert!(r.link.downtime_s >= 1.0, "{:?}", r.link);
+    assert_eq!(r.link.lost_samples, 0, "{:?}", r.link);
+    assert_eq!(r.link.gaps, 0, "{:?}", r.link);
+    assert_eq!(r.link.samples, clean.link.samples, "{:?}", r.link);
+    assert!(r.summary.gap_s < 0.05, "gap {}", r.summary.gap_s);
+    let (d, d0) = (r.summary.distance_m, clean.summary.distance_m);
+    assert!(
+        (d - d0).abs() <= 0.005 * d0,
+        "distance {d:.3} m vs clean {d0:.3} m"
+    );
+    let db = Database::open(&db_path).expect("open");
+    let events = db.decoder_events(r.trip_id).expect("events");
+    let count = |k: DecoderEventKind| events.iter().filter(|e| e.kind == k).count();
+    assert_eq!(count(DecoderEventKind::Disconnect), 1, "{events:?}");
+    assert_eq!(count(DecoderEventKind::Reconnect), 1, "{events:?}");
+    assert_eq!(count(DecoderEventKind::Gap), 0, "{events:?}");
+    let positions = lock(&rec.positions).clone();
+    assert!(positions.windows(2).all(|w| w[0].t_s <= w[1].t_s));
+}
+
+#[tokio::test(start_paused = true)]
+async fn a_disconnect_longer_than_the_buffer_is_recorded_with_its_gap() {
     let dir = tempfile::tempdir().expect("tempdir");
     let db_path = dir.path().join("trips.db");
 
-    let (clean, _) = run(&db_path, Faults::default()).await;
+    let (clean, _) = run_m(&db_path, 30.0, Faults::default()).await;
     let faults = Faults {
         loss_pct: 2.0,
         outages: vec![Outage {
@@ -73,7 +126,7 @@ async fn ten_metre_walk_with_loss_and_a_disconnect_is_recorded_with_its_gap() {
         seed: 5,
         ..Faults::default()
     };
-    let (r, rec) = run(&db_path, faults).await;
+    let (r, rec) = run_m(&db_path, 30.0, faults).await;
     eprintln!("clean: {:?}\n{:?}", clean.link, clean.summary.distance_m);
     eprintln!(
         "faulty: {:?}\nsummary distance {:.2} m gap {:.2} s steps {} strides {} duration {:.1}",
@@ -94,7 +147,7 @@ async fn ten_metre_walk_with_loss_and_a_disconnect_is_recorded_with_its_gap() {
         clean.summary.gap_s
     );
     assert!(
-        (clean.summary.distance_m - 10.0).abs() < 1.5,
+        (clean.summary.distance_m - 30.0).abs() < 2.0,
         "clean distance {:.2} m",
         clean.summary.distance_m
     );
@@ -108,12 +161,17 @@ async fn ten_metre_walk_with_loss_and_a_disconnect_is_recorded_with_its_gap() {
         "downtime {:.2} s",
         r.link.downtime_s
     );
-    // At 100 Hz the outage alone costs about 100 samples; 2 % loss some more.
-    assert!(r.link.lost_samples >= 100, "{:?}", r.link);
+    // At 100 Hz the outage costs what the 8 s buffer could not hold, about 200 samples; 2 %
+    // loss some more.
+    assert!(r.link.lost_samples >= 180, "{:?}", r.link);
 
-    // The gap is in the summary: at least the outage, not the whole trip.
+    // The gap is in the summary: at least the outage beyond the buffer, not the whole trip.
     let gap = r.summary.gap_s;
-    assert!((OUTAGE_FOR_S * 0.9..3.0).contains(&gap), "gap_s {gap:.2}");
+    let beyond = OUTAGE_FOR_S - BUFFER_S;
+    assert!(
+        (beyond * 0.9..beyond + 1.5).contains(&gap),
+        "gap_s {gap:.2}"
+    );
     // Distance: about the clean run's minus what was walked in the gap (~1.3 m/s), never more
     // than the clean run plus noise: nothing is invented across the gap.
     let d = r.summary.distance_m;
@@ -123,7 +181,7 @@ async fn ten_metre_walk_with_loss_and_a_disconnect_is_recorded_with_its_gap() {
         clean.summary.distance_m
     );
     assert!(
-        d >= 10.0 - 1.3 * gap - 2.0,
+        d >= 30.0 - 1.3 * gap - 3.0,
         "distance {d:.2} m, gap {gap:.2} s"
     );
 
