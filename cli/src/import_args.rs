@@ -63,7 +63,7 @@ pub enum SampleStream {
         /// The reader.
         rows: Box<CsvSamples<std::io::BufReader<std::fs::File>>>,
         /// The options it was read with.
-        opts: ImportOptions,
+        opts: Box<ImportOptions>,
     },
     /// A raw frame log.
     Log(Box<FrameLogSamples<std::io::BufReader<std::fs::File>>>),
@@ -100,7 +100,7 @@ impl SampleStream {
         let rows = CsvSamples::new(open()?, &name, &opts)?;
         Ok(SampleStream::Csv {
             rows: Box::new(rows),
-            opts,
+            opts: Box::new(opts),
         })
     }
 

@@ -274,7 +274,7 @@ mod tests {
         let mut ring = FrameRing::new(FrameRing::capacity_for(8.0, 100.0, 10));
         let mut dec = Decoder::with_sample_rate(100.0);
         let mut seen = Vec::new();
-        let mut drain = |dec: &mut Decoder, seen: &mut Vec<u16>| {
+        let drain = |dec: &mut Decoder, seen: &mut Vec<u16>| {
             while let Some(r) = dec.poll() {
                 seen.push(r.expect("no error").seq);
             }
