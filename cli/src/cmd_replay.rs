@@ -76,10 +76,17 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         events.clear();
     }
     let s = nav.finish()?;
-    let strides_enu: Vec<[f64; 4]> = s
+    let strides_enu: Vec<serde_json::Value> = s
         .track
         .iter()
-        .map(|r| [r.t_s, r.position_m[0], r.position_m[1], r.position_m[2]])
+        .map(|r| {
+            json!({
+                "t_s": r.t_s,
+                "enu_m": r.position_m,
+                "activity": r.activity.name(),
+                "floor": r.floor,
+            })
+        })
         .collect();
     if args.json {
         let v = json!({
@@ -100,6 +107,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             "import_dropped_impossible": import.dropped_impossible,
             "unit_problems": checked.problems.iter().map(|(p, a)| format!("{p}; {a}")).collect::<Vec<_>>(),
             "strides_enu_m": strides_enu,
+            "activity": s.activity,
+            "stairs_height_m": s.stairs_height_m,
+            "floor": s.floor,
             "track": s.track,
         });
         println!("{}", serde_json::to_string_pretty(&v)?);
@@ -111,6 +121,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     println!("duration        {} s", fixed(s.duration_s, 2));
     println!("distance        {} m", fixed(s.distance_m, 2));
     println!("strides         {} ({} steps)", s.strides, s.steps);
+    if !s.track.is_empty() {
+        println!("activity        {}", activity_line(&s.activity));
+        println!(
+            "floors          {:+} ({:+.2} m on stairs)",
+            s.floor, s.stairs_height_m
+        );
+    }
     println!(
         "final position  [{}, {}, {}] m (E, N, U; first stride along +E)",
         fixed(f[0], 2),
@@ -136,4 +153,18 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         );
     }
     Ok(())
+}
+
+/// `walk 40, run 3, stairs-up 10` (activities with no stride left out).
+pub fn activity_line(c: &plasys_core::nav::ActivityCounts) -> String {
+    let parts: Vec<String> = plasys_core::nav::Activity::ALL
+        .into_iter()
+        .filter(|a| c.get(*a) > 0)
+        .map(|a| format!("{a} {}", c.get(a)))
+        .collect();
+    if parts.is_empty() {
+        "none".to_owned()
+    } else {
+        parts.join(", ")
+    }
 }

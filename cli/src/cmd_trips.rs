@@ -139,12 +139,26 @@ pub fn default_db_path() -> anyhow::Result<PathBuf> {
     Ok(dirs.data_dir().join("plasys.db"))
 }
 
+/// The default database for a command that records into it: its data directory is made
+/// private (created `0700`, or tightened with a warning if it exists with wider modes; it is
+/// PLASYS's own directory). A `--db` elsewhere keeps its existing folders as they are.
+pub fn default_db_path_for_writing() -> anyhow::Result<PathBuf> {
+    let path = default_db_path()?;
+    if let Some(dir) = path.parent() {
+        plasys_storage::files::ensure_private_dir(dir)
+            .with_context(|| format!("preparing the data directory {}", dir.display()))?;
+    }
+    Ok(path)
+}
+
+/// Opens the trip database for `trips` commands: it must exist (nothing is created for a
+/// mistyped path). The storage error names the file.
 fn open(db: Option<PathBuf>) -> anyhow::Result<Database> {
     let path = match db {
         Some(p) => p,
         None => default_db_path()?,
     };
-    Database::open(&path).with_context(|| format!("opening trip database {}", path.display()))
+    Ok(Database::open_existing(&path)?)
 }
 
 fn opt_num(v: Option<f64>, decimals: usize) -> String {
@@ -251,7 +265,16 @@ fn run_to(args: Args, out: &mut dyn Write) -> anyhow::Result<()> {
             let mut db = open(args.db)?;
             let d = db.trip(id)?;
             if json {
-                serde_json::to_writer_pretty(&mut *out, &detail_json(&d))?;
+                let mut v = detail_json(&d);
+                if let (Some(obj), Some(sm)) = (
+                    v.as_object_mut(),
+                    db.latest_track(id)?.and_then(|t| t.to_summary()),
+                ) {
+                    obj.insert("activity".into(), serde_json::json!(sm.activity));
+                    obj.insert("floor".into(), sm.floor.into());
+                    obj.insert("stairs_height_m".into(), sm.stairs_height_m.into());
+                }
+                serde_json::to_writer_pretty(&mut *out, &v)?;
                 writeln!(out)?;
             } else {
                 let t = &d.trip;
@@ -277,6 +300,20 @@ fn run_to(args: Args, out: &mut dyn Write) -> anyhow::Result<()> {
                     )?;
                 }
                 writeln!(out, "  gaps        {} s", opt_num(t.gap_s, 2))?;
+                if let Some(track) = db.latest_track(id)? {
+                    if let Some(sm) = track.to_summary() {
+                        writeln!(
+                            out,
+                            "  activity    {}",
+                            crate::cmd_replay::activity_line(&sm.activity)
+                        )?;
+                        writeln!(
+                            out,
+                            "  floors      {:+} ({:+.2} m on stairs)",
+                            sm.floor, sm.stairs_height_m
+                        )?;
+                    }
+                }
                 if let Some(dev) = &t.device_id {
                     writeln!(out, "  device      {dev}")?;
                 }
@@ -404,7 +441,7 @@ fn now_unix_s() -> f64 {
 mod tests {
     use super::*;
     use clap::Parser;
-    use plasys_core::nav::{Method, NavSummary, StrideRecord};
+    use plasys_core::nav::{Activity, Method, NavSummary, StrideRecord};
     use plasys_storage::NewTrip;
 
     #[derive(Parser)]
@@ -429,6 +466,8 @@ mod tests {
                 position_m: [1.3 * (i + 1) as f64, 0.1 * i as f64, 0.0],
                 heading_rad: 0.05,
                 sigma_m: [0.1, 0.1, 0.05],
+                activity: Activity::default(),
+                floor: 0,
             })
             .collect();
         NavSummary {
@@ -441,6 +480,9 @@ mod tests {
             gap_s: 0.0,
             skipped_samples: 0,
             track,
+            activity: Default::default(),
+            stairs_height_m: 0.0,
+            floor: 0,
         }
     }
 

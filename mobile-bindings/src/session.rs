@@ -3,7 +3,9 @@
 //! ```text
 //!  Link (tokio task: connect, reconnect)            writer thread (TripWriter, SQLite)
 //!     | LinkEvent::Chunk                                 ^ every notification, every event,
-//!     v                                                  | every GPS fix (unbounded: never lost)
+//!     v                                                  | every GPS fix (never lost; held in
+//!                                                        | memory, bounded, while the disk
+//!                                                        | refuses writes)
 //!  pipeline task: Decoder -> SampleConverter -> Navigator
 //!     | positions (coalesced), steps, link status
 //!     v
@@ -15,8 +17,13 @@
 //! distance is invented) and adds it to [`NavSummary::gap_s`]; navigation resumes at the next
 //! stance phase. [`LiveSession::stop`] finalises the trip atomically. If the process dies, the
 //! storage layer shows the trip as `interrupted` at the next open.
+//!
+//! When the database refuses writes (disk full, a lock held by another process), the trip
+//! writer holds the data and retries (see `plasys_storage::writer`); the recording goes on. Only
+//! when what it holds reaches its bound does the recording stop: the session ends itself and
+//! [`LiveSession::storage_failed`] resolves with the reason.
 
-use crate::error::ApiError;
+use crate::error::PlasysError as ApiError;
 use crate::listener::{
     LinkState, LinkStatus, ListenerStats, Outbox, PositionUpdate, Rare, StepUpdate, TripListener,
 };
@@ -138,6 +145,8 @@ pub struct LiveSession {
     start: Instant,
     time_scale: f64,
     received: Arc<AtomicU64>,
+    /// Set by the writer thread when the recording had to stop (the reason).
+    storage_failure: tokio::sync::watch::Receiver<Option<String>>,
     /// Dropped with the session: tells the pipeline that nobody will call `stop`.
     _alive: tokio::sync::oneshot::Sender<()>,
 }
@@ -162,7 +171,7 @@ impl LiveSession {
     /// trip in the database and starts recording on the current tokio runtime.
     ///
     /// # Errors
-    /// [`ApiError::Link`] when the first connection fails; storage, navigation and device info
+    /// link errors ([`ApiError::BluetoothOff`], ...) when the first connection fails; storage, navigation and device info
     /// errors when the trip cannot be set up.
     pub async fn start(
         transport: Box<dyn Transport>,
@@ -177,8 +186,8 @@ impl LiveSession {
             Ok(c) => c,
             Err(e) => {
                 link.stop().await;
-                return Err(ApiError::DeviceInfo {
-                    reason: e.to_string(),
+                return Err(ApiError::WrongDevice {
+                    reason: format!("its device info is unusable: {e}"),
                 });
             }
         };
@@ -209,9 +218,10 @@ impl LiveSession {
         drop(db);
         let trip_id = writer.trip_id();
         let (writer_tx, writer_rx) = std::sync::mpsc::channel();
+        let (failure_tx, failure_rx) = tokio::sync::watch::channel(None);
         let writer_thread = std::thread::Builder::new()
             .name("plasys-trip-writer".to_owned())
-            .spawn(move || run_writer(writer, writer_rx))
+            .spawn(move || run_writer(writer, writer_rx, failure_tx))
             .map_err(|e| ApiError::Internal {
                 reason: format!("could not start the writer thread: {e}"),
             })?;
@@ -238,8 +248,6 @@ impl LiveSession {
             start,
             last_stats: DecoderStats::default(),
             report: LinkReport::default(),
-            distance_m: 0.0,
-            last_stride_xy: [0.0, 0.0],
             down_since: None,
             state: LinkState::Connected {
                 module_id: module.id.clone(),
@@ -254,6 +262,7 @@ impl LiveSession {
             link,
             cmd_rx,
             alive_rx,
+            failure_rx.clone(),
             writer_thread,
             outbox,
             dispatcher,
@@ -269,8 +278,42 @@ impl LiveSession {
             start,
             time_scale,
             received,
+            storage_failure: failure_rx,
             _alive: alive_tx,
         })
+    }
+
+    /// Resolves when the recording had to stop because the database refused writes for too
+    /// long (disk full: the data held in memory reached its bound), with the reason. The
+    /// session has then ended itself; call [`Self::stop`] to get the error and release it.
+    /// Never resolves while the storage works (or recovers in time).
+    /// The future does not borrow the session.
+    pub fn storage_failed(&self) -> impl std::future::Future<Output = String> + Send + 'static {
+        let mut rx = self.storage_failure.clone();
+        async move {
+            loop {
+                if let Some(reason) = rx.borrow_and_update().clone() {
+                    return reason;
+                }
+                if rx.changed().await.is_err() {
+                    // The writer is gone without a failure: nothing will come.
+                    std::future::pending::<()>().await;
+                }
+            }
+        }
+    }
+
+    /// The session's clock (trip seconds since the start), to carry to another thread.
+    pub fn clock(&self) -> SessionClock {
+        SessionClock {
+            start: self.start,
+            time_scale: self.time_scale,
+        }
+    }
+
+    /// The counter behind [`Self::notifications_received`].
+    pub(crate) fn received_counter(&self) -> Arc<AtomicU64> {
+        Arc::clone(&self.received)
     }
 
     /// Notifications received and processed so far.
@@ -346,6 +389,20 @@ impl LiveSession {
     }
 }
 
+/// A live session's clock: trip seconds since it started (see [`LiveSession::elapsed_s`]).
+#[derive(Clone, Copy, Debug)]
+pub struct SessionClock {
+    start: Instant,
+    time_scale: f64,
+}
+
+impl SessionClock {
+    /// Trip seconds since the session started.
+    pub fn elapsed_s(&self) -> f64 {
+        self.start.elapsed().as_secs_f64() * self.time_scale
+    }
+}
+
 /// Pushes GPS fixes into a live session (see [`LiveSession::gps_feeder`]).
 #[derive(Clone, Debug)]
 pub struct GpsFeeder {
@@ -365,23 +422,16 @@ impl GpsFeeder {
 fn run_writer(
     mut writer: TripWriter,
     rx: std::sync::mpsc::Receiver<WriterMsg>,
+    failure: tokio::sync::watch::Sender<Option<String>>,
 ) -> Result<Option<NavSummary>, ApiError> {
-    let mut first_error: Option<ApiError> = None;
-    let mut note = |r: Result<(), plasys_storage::StorageError>| {
-        if let Err(e) = r {
-            if first_error.is_none() {
-                tracing::error!(error = %e, "trip writer failed; recording continues in memory");
-                first_error = Some(ApiError::storage(e));
-            }
-        }
-    };
+    // The writer holds data through storage failures and reports them itself (once); an error
+    // from a push means the recording has to stop (bound reached). Refused single items
+    // (invalid input) are dropped with a warning.
+    let mut stopped: Option<ApiError> = None;
     while let Ok(msg) = rx.recv() {
-        match msg {
-            WriterMsg::Frame(t, bytes) => note(writer.push_frame(t, &bytes)),
-            WriterMsg::Event(e) => note(writer.push_event(e)),
-            WriterMsg::Gps(f) => note(writer.push_gps(f)),
+        let r = match msg {
             WriterMsg::Finish(summary, ended) => {
-                if let Some(e) = first_error {
+                if let Some(e) = stopped {
                     let _ = writer.interrupt();
                     return Err(e);
                 }
@@ -389,6 +439,20 @@ fn run_writer(
                     .finish(&summary, ended)
                     .map(|_| Some(*summary))
                     .map_err(ApiError::storage);
+            }
+            _ if stopped.is_some() => continue,
+            WriterMsg::Frame(t, bytes) => writer.push_frame(t, &bytes),
+            WriterMsg::Event(e) => writer.push_event(e),
+            WriterMsg::Gps(f) => writer.push_gps(f),
+        };
+        match r {
+            Ok(()) => {}
+            Err(e @ plasys_storage::StorageError::InvalidRequest(_)) => {
+                tracing::warn!(error = %e, "trip writer refused an item");
+            }
+            Err(e) => {
+                let _ = failure.send(Some(e.to_string()));
+                stopped = Some(ApiError::storage(e));
             }
         }
     }
@@ -411,8 +475,6 @@ struct Pipeline {
     start: Instant,
     last_stats: DecoderStats,
     report: LinkReport,
-    distance_m: f64,
-    last_stride_xy: [f64; 2],
     down_since: Option<Instant>,
     state: LinkState,
     last_t_s: f64,
@@ -459,6 +521,7 @@ impl Pipeline {
         mut link: Link,
         mut cmd_rx: mpsc::UnboundedReceiver<Cmd>,
         mut alive: tokio::sync::oneshot::Receiver<()>,
+        mut storage_failure: tokio::sync::watch::Receiver<Option<String>>,
         writer_thread: std::thread::JoinHandle<Result<Option<NavSummary>, ApiError>>,
         outbox: Outbox,
         dispatcher: crate::listener::Dispatcher,
@@ -481,6 +544,12 @@ impl Pipeline {
                         self.outbox.rare(Rare::Gps(fix));
                     }
                     Some(Cmd::Stop) | None => break,
+                },
+                Ok(()) = storage_failure.changed() => {
+                    // The writer had to stop (its bound reached): end the trip now; `stop`
+                    // returns the reason.
+                    tracing::debug!("the trip writer stopped: ending the trip");
+                    break;
                 },
                 _ = &mut alive => {
                     // The session handle was dropped without `stop`: keep the data, mark the
@@ -714,34 +783,33 @@ impl Pipeline {
                     t_s,
                     position_m,
                     sigma_m,
+                    distance_m,
                 } => self.outbox.position(
                     PositionUpdate {
                         t_s: *t_s,
                         position_m: *position_m,
                         sigma_m: *sigma_m,
-                        distance_m: self.distance_m,
+                        distance_m: *distance_m,
                     },
                     arrived.into_std(),
                 ),
-                NavEvent::Stride(r) => {
-                    let [x, y, _] = r.position_m;
-                    let [px, py] = self.last_stride_xy;
-                    self.distance_m += (x - px).hypot(y - py);
-                    self.last_stride_xy = [x, y];
-                    self.outbox.position(
-                        PositionUpdate {
-                            t_s: r.t_s,
-                            position_m: r.position_m,
-                            sigma_m: r.sigma_m,
-                            distance_m: self.distance_m,
-                        },
-                        arrived.into_std(),
-                    );
+                NavEvent::Stride(st) => {
+                    if let Some(r) = st.record {
+                        self.outbox.position(
+                            PositionUpdate {
+                                t_s: r.t_s,
+                                position_m: r.position_m,
+                                sigma_m: r.sigma_m,
+                                distance_m: st.distance_m,
+                            },
+                            arrived.into_std(),
+                        );
+                    }
+                    self.outbox.rare(Rare::Step(StepUpdate {
+                        t_s: st.t_s,
+                        steps: st.steps,
+                    }));
                 }
-                NavEvent::Step { t_s, steps } => self.outbox.rare(Rare::Step(StepUpdate {
-                    t_s: *t_s,
-                    steps: *steps,
-                })),
                 _ => {}
             }
         }

@@ -1,6 +1,8 @@
 //! What navigation hands out: events while walking, a summary at the end.
 
 use serde::{Deserialize, Serialize};
+
+pub use super::activity::{Activity, ActivityCounts};
 use std::fmt;
 use std::str::FromStr;
 
@@ -107,6 +109,30 @@ pub struct StrideRecord {
     pub heading_rad: f64,
     /// 1-sigma uncertainty of the position [east, north, up], m.
     pub sigma_m: [f64; 3],
+    /// What the stride that ended here was (the trip's first record, its start: `still`).
+    #[serde(default)]
+    pub activity: Activity,
+    /// Floor after this stride: storeys from the start from the stair strides' height change.
+    #[serde(default)]
+    pub floor: i32,
+}
+
+/// One stride of the instrumented foot, as every method publishes it (one event per stride,
+/// whatever the method: the EKF, the thesis's INS methods and the step counters alike).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StrideEvent {
+    /// When the stride was counted (the end of its stance phase for the EKF, the stance
+    /// onset for the thesis methods, the detected stride for the step counters), s.
+    pub t_s: f64,
+    /// Strides of the instrumented foot so far, this one included.
+    pub strides: u32,
+    /// Body steps so far (two per stride of the instrumented foot).
+    pub steps: u32,
+    /// The trip's running distance so far, m: the same number that [`NavSummary::distance_m`]
+    /// reports when the trip ends here (the step counters count complete 2 s windows).
+    pub distance_m: f64,
+    /// Where the stride ended, for methods that track a position (`None` for `steps-*`).
+    pub record: Option<StrideRecord>,
 }
 
 /// Something navigation noticed while samples went in.
@@ -124,15 +150,9 @@ pub enum NavEvent {
         /// Time, s.
         t_s: f64,
     },
-    /// A body step (two per stride of the instrumented foot).
-    Step {
-        /// Time, s.
-        t_s: f64,
-        /// Body steps so far.
-        steps: u32,
-    },
-    /// A stride ended: position fixed during the stance phase.
-    Stride(StrideRecord),
+    /// A stride of the instrumented foot was counted (exactly one event per stride for every
+    /// method), with the running step count and distance.
+    Stride(StrideEvent),
     /// A position update with its uncertainty (not every sample; implementations choose).
     Position {
         /// Time, s.
@@ -141,6 +161,8 @@ pub enum NavEvent {
         position_m: [f64; 3],
         /// 1-sigma uncertainty [east, north, up], m.
         sigma_m: [f64; 3],
+        /// The trip's running distance at this time, m (as in [`StrideEvent::distance_m`]).
+        distance_m: f64,
     },
 }
 
@@ -167,4 +189,22 @@ pub struct NavSummary {
     pub skipped_samples: u32,
     /// One record per stance phase.
     pub track: Vec<StrideRecord>,
+    /// Strides per activity (empty for the step counters, which have no track).
+    #[serde(default)]
+    pub activity: ActivityCounts,
+    /// Net height climbed on stairs, m (down negative).
+    #[serde(default)]
+    pub stairs_height_m: f64,
+    /// Floor at the end (storeys from the start).
+    #[serde(default)]
+    pub floor: i32,
+}
+
+impl NavSummary {
+    /// Classifies every stride of the track and fills the activity counts and the floors.
+    pub fn annotate_activity(&mut self) {
+        self.stairs_height_m = super::activity::annotate(&mut self.track);
+        self.activity = ActivityCounts::of_track(&self.track);
+        self.floor = self.track.last().map_or(0, |r| r.floor);
+    }
 }

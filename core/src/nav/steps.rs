@@ -395,7 +395,7 @@ impl StepDetector {
             if self.armed && refractory_ok {
                 if let Some(last) = self.last_stride_s {
                     let dt = s.t_s - last;
-                    if dt <= 2.5 {
+                    if dt <= MAX_STRIDE_INTERVAL_S {
                         self.stride_interval_s = Some(match self.stride_interval_s {
                             Some(i) => i + 0.3 * (dt - i),
                             None => dt,
@@ -706,6 +706,13 @@ impl StepNav {
         }
     }
 
+    /// The same, with distance in windows of `window_s` (the thesis's tables are for 2 s
+    /// windows; a non-positive or non-finite value keeps 2 s).
+    pub fn with_window_s(mut self, window_s: f64) -> Self {
+        self.distance = StepDistance::new(self.model, window_s);
+        self
+    }
+
     /// The navigation [`Method`](crate::nav::output::Method) this model implements.
     pub fn method(&self) -> crate::nav::output::Method {
         use crate::nav::output::Method;
@@ -716,26 +723,25 @@ impl StepNav {
         }
     }
 
-    /// Feed one sample; returns a [`NavEvent::Step`](crate::nav::output::NavEvent::Step) for
-    /// each body step when a stride is detected (two per stride).
-    pub fn push(&mut self, s: &ImuSample) -> Vec<crate::nav::output::NavEvent> {
+    /// Feed one sample; returns one [`NavEvent::Stride`](crate::nav::output::NavEvent::Stride)
+    /// when a stride is detected (with the body steps so far and the running distance).
+    pub fn push(&mut self, s: &ImuSample) -> Option<crate::nav::output::NavEvent> {
         if s.t_s.is_finite() {
             self.first_t_s.get_or_insert(s.t_s);
             self.last_t_s = self.last_t_s.max(s.t_s);
         }
-        let Some(t) = self.detector.push(s) else {
-            return Vec::new();
-        };
+        let t = self.detector.push(s)?;
         self.distance.push_stride(t);
         self.stride_times_s.push(t);
-        let steps = self.detector.body_steps();
-        vec![
-            crate::nav::output::NavEvent::Step {
+        Some(crate::nav::output::NavEvent::Stride(
+            crate::nav::output::StrideEvent {
                 t_s: t,
-                steps: steps.saturating_sub(1),
+                strides: self.detector.strides(),
+                steps: self.detector.body_steps(),
+                distance_m: self.distance.distance_m(),
+                record: None,
             },
-            crate::nav::output::NavEvent::Step { t_s: t, steps },
-        ]
+        ))
     }
 
     /// Distance so far (complete windows), m.
@@ -762,6 +768,9 @@ impl StepNav {
             gap_s: 0.0,
             skipped_samples: 0,
             track: Vec::new(),
+            activity: Default::default(),
+            stairs_height_m: 0.0,
+            floor: 0,
         }
     }
 }

@@ -12,6 +12,7 @@
 //! mounting rotation `Rz(yaw) Ry(pitch) Rx(roll)` (a vector in the sensor frame is
 //! `R^T` times the same vector in the foot frame). The model is described in `docs/sim.md`.
 
+pub mod force;
 mod gait;
 pub mod gps;
 mod jet;
@@ -30,6 +31,7 @@ use serde::{Deserialize, Serialize};
 use crate::protocol::{DeviceInfo, Encoder, RawSample, SampleConverter, MAX_SAMPLES_PER_FRAME};
 use crate::types::{GpsFix, ImuSample};
 
+pub use force::{ForceBehaviour, ForceModel, LoadProfile};
 pub use gait::{STAIR_RISER_M, STAIR_TREAD_M};
 use motion::{rot_zyx_t, FootGeometry, Motion, StrideMotion};
 pub use sensors::{ForceSensor, SensorErrors};
@@ -236,9 +238,23 @@ pub struct WalkSpec {
     pub gps_outages: bool,
     /// Force sensors fitted (`false`: `fsr_*` are `None` in the samples and 0 in the counts).
     pub force_sensors: bool,
+    /// How the foot loads the force sensors and how they behave (default: the classic profile,
+    /// nominal sensors).
+    #[serde(default)]
+    pub force_model: ForceModel,
     /// Multiplier of the heel-strike impact transients (1 = typical for the gait: ~2-4 g
     /// walking, ~8 g running; 0 = none). Only with `sensor_errors`.
     pub impact_scale: f64,
+    /// Seed of the shoe module's persistent errors (scale factors, misalignment, 60 % of the
+    /// gyroscope bias) and of the way it sits on this user's shoe (mounting, with +-2 degrees
+    /// of walk-to-walk jitter): the same module seed on several walk seeds is the same module
+    /// and user on several walks, which is what a learned profile can learn. `None`: every
+    /// error comes from the walk seed (a new module each walk).
+    #[serde(default)]
+    pub module_seed: Option<u64>,
+    /// The GPS's quality (sigma, correlation, outliers, outages, urban canyon).
+    #[serde(default)]
+    pub gps_quality: gps::GpsQuality,
 }
 
 impl WalkSpec {
@@ -259,7 +275,10 @@ impl WalkSpec {
             gps: true,
             gps_outages: scenario == Scenario::Outdoor,
             force_sensors: true,
+            force_model: ForceModel::default(),
             impact_scale: 1.0,
+            module_seed: None,
+            gps_quality: gps::GpsQuality::default(),
         }
     }
 
@@ -297,6 +316,13 @@ impl WalkSpec {
         )?;
         check("still_s", self.still_s, 0.0, 600.0, "0 <= still_s <= 600")?;
         check(
+            "force_model.weight",
+            self.force_model.weight,
+            0.05,
+            3.0,
+            "0.05 <= force_model.weight <= 3",
+        )?;
+        check(
             "end_still_s",
             self.end_still_s,
             0.0,
@@ -311,6 +337,13 @@ impl WalkSpec {
             10.0,
             "0 <= impact_scale <= 10",
         )?;
+        if let Err((field, got, expected)) = self.gps_quality.check() {
+            return Err(SimError::InvalidSpec {
+                field,
+                got,
+                expected,
+            });
+        }
         if let Some([r, p, y]) = self.mounting_rpy_deg {
             check("mounting roll_deg", r, -180.0, 180.0, "-180 <= roll <= 180")?;
             check("mounting pitch_deg", p, -90.0, 90.0, "-90 <= pitch <= 90")?;
@@ -369,6 +402,10 @@ pub struct Truth {
     pub gps_outages_s: Vec<[f64; 2]>,
     /// Times of GPS fixes that are outliers, s.
     pub gps_outlier_t_s: Vec<f64>,
+    /// 1-sigma per axis of the GPS's correlated error, m (0 without GPS).
+    pub gps_sigma_m: f64,
+    /// The module seed (`None`: errors from the walk seed).
+    pub module_seed: Option<u64>,
 }
 
 impl Truth {
@@ -458,6 +495,10 @@ mod stream {
     pub const DEVICE: u64 = 10;
     pub const DEVICE_CLOCK: u64 = 11;
     pub const GPS_ORIGIN: u64 = 12;
+    /// Drawn from the module seed.
+    pub const MODULE: u64 = 13;
+    pub const MODULE_MOUNTING: u64 = 14;
+    pub const MOUNTING_JITTER: u64 = 15;
 }
 
 fn normal(rng: &mut ChaCha20Rng) -> f64 {
@@ -490,12 +531,21 @@ pub fn simulate(spec: &WalkSpec) -> Result<SimWalk, SimError> {
     }
 
     let mounting_rpy_deg = spec.mounting_rpy_deg.unwrap_or_else(|| {
-        let mut r = rng_stream(spec.seed, stream::MOUNTING);
-        [
-            r.random_range(-10.0..10.0),
-            r.random_range(-20.0..20.0),
-            r.random_range(-30.0..30.0),
-        ]
+        let draw = |mut r: ChaCha20Rng| -> [f64; 3] {
+            [
+                r.random_range(-10.0..10.0),
+                r.random_range(-20.0..20.0),
+                r.random_range(-30.0..30.0),
+            ]
+        };
+        match spec.module_seed {
+            None => draw(rng_stream(spec.seed, stream::MOUNTING)),
+            Some(m) => {
+                let base = draw(rng_stream(m, stream::MODULE_MOUNTING));
+                let mut j = rng_stream(spec.seed, stream::MOUNTING_JITTER);
+                base.map(|b| b + 2.0 * j.random_range(-1.0..1.0))
+            }
+        }
     });
     let mount = mounting_rpy_deg.map(f64::to_radians);
 
@@ -524,7 +574,14 @@ pub fn simulate(spec: &WalkSpec) -> Result<SimWalk, SimError> {
     };
 
     let mut sensor_params_rng = rng_stream(spec.seed, stream::SENSOR_PARAMS);
-    let errors = SensorErrors::draw(&mut sensor_params_rng, spec.rate_hz);
+    let errors = match spec.module_seed {
+        None => SensorErrors::draw(&mut sensor_params_rng, spec.rate_hz),
+        Some(m) => SensorErrors::draw_for_module(
+            &mut rng_stream(m, stream::MODULE),
+            &mut sensor_params_rng,
+            spec.rate_hz,
+        ),
+    };
     let fsr = [
         ForceSensor::draw(&mut sensor_params_rng, adc_bits, spec.sensor_errors),
         ForceSensor::draw(&mut sensor_params_rng, adc_bits, spec.sensor_errors),
@@ -537,6 +594,8 @@ pub fn simulate(spec: &WalkSpec) -> Result<SimWalk, SimError> {
         spec.rate_hz,
     );
     let mut fsr_rng = rng_stream(spec.seed, stream::FSR);
+    let fm = spec.force_model;
+    let fsr_behaviour = [fm.behaviour.channel(0), fm.behaviour.channel(1)];
     let accel_max =
         sensors::max_counts(device_info.accel_range_g, device_info.accel_scale_g_per_lsb);
     let gyro_max = sensors::max_counts(
@@ -552,12 +611,13 @@ pub fn simulate(spec: &WalkSpec) -> Result<SimWalk, SimError> {
     for i in 0..n_samples {
         let t = i as f64 / spec.rate_hz;
         let k = motion.eval(t);
+        let (heel_load, toe_load) = (fm.weighted(k.heel_load), fm.weighted(k.toe_load));
         let f_s = rot_zyx_t(mount, k.specific_force_f);
         let w_s = rot_zyx_t(mount, k.omega_f);
         let (fsr_heel, fsr_toe) = if spec.force_sensors {
             (
-                Some(fsr[0].ideal(k.heel_load)),
-                Some(fsr[1].ideal(k.toe_load)),
+                Some(fsr[0].ideal(heel_load, t, &fsr_behaviour[0])),
+                Some(fsr[1].ideal(toe_load, t, &fsr_behaviour[1])),
             )
         } else {
             (None, None)
@@ -601,13 +661,13 @@ pub fn simulate(spec: &WalkSpec) -> Result<SimWalk, SimError> {
         let (heel_counts, toe_counts) = if spec.force_sensors {
             if spec.sensor_errors {
                 (
-                    fsr[0].measure(k.heel_load, &mut fsr_rng),
-                    fsr[1].measure(k.toe_load, &mut fsr_rng),
+                    fsr[0].measure(heel_load, t, &fsr_behaviour[0], &mut fsr_rng),
+                    fsr[1].measure(toe_load, t, &fsr_behaviour[1], &mut fsr_rng),
                 )
             } else {
                 (
-                    fsr[0].ideal(k.heel_load).round() as u16,
-                    fsr[1].ideal(k.toe_load).round() as u16,
+                    fsr[0].ideal(heel_load, t, &fsr_behaviour[0]).round() as u16,
+                    fsr[1].ideal(toe_load, t, &fsr_behaviour[1]).round() as u16,
                 )
             }
         } else {
@@ -642,6 +702,7 @@ pub fn simulate(spec: &WalkSpec) -> Result<SimWalk, SimError> {
             gps_origin,
             motion.end_s,
             spec.gps_outages,
+            &spec.gps_quality,
             |t| motion.eval(t).pos,
         )
     } else {
@@ -727,6 +788,7 @@ fn build_motion(spec: &WalkSpec, gp: &gait::GaitParams, poses: &[motion::Pose]) 
         }),
         strides,
         end_s,
+        load: spec.force_model.profile.shape(),
     }
 }
 
@@ -814,5 +876,7 @@ fn build_truth(
         force_sensors: spec.force_sensors.then_some(fsr),
         gps_outages_s: gps_run.outages_s.clone(),
         gps_outlier_t_s: gps_run.outlier_t_s.clone(),
+        gps_sigma_m: gps_run.sigma_m,
+        module_seed: spec.module_seed,
     }
 }

@@ -6,6 +6,7 @@ use rand_chacha::ChaCha20Rng;
 use rand_distr::{Distribution, StandardNormal};
 use serde::Serialize;
 
+use super::force::ChannelBehaviour;
 use crate::types::STANDARD_GRAVITY_MPS2;
 
 fn normal(rng: &mut ChaCha20Rng) -> f64 {
@@ -87,6 +88,34 @@ impl SensorErrors {
             gyro_scale_error,
             gyro_misalignment,
             gyro_noise_rad_s,
+        }
+    }
+}
+
+impl SensorErrors {
+    /// Draws the errors of a walk on a module whose persistent errors come from `module_rng`
+    /// (the same module seed gives the same module on every walk): accelerometer and gyroscope
+    /// scale factors, gyroscope misalignment and 60 % of the gyroscope bias (the part that
+    /// repeats from one power-up to the next). `walk_rng` draws the rest: accelerometer bias
+    /// (temperature), the turn-on part of the gyroscope bias, the bias walk.
+    pub(crate) fn draw_for_module(
+        module_rng: &mut ChaCha20Rng,
+        walk_rng: &mut ChaCha20Rng,
+        rate_hz: f64,
+    ) -> Self {
+        let module = Self::draw(module_rng, rate_hz);
+        let walk = Self::draw(walk_rng, rate_hz);
+        let gyro_bias_rad_s =
+            std::array::from_fn(|i| 0.6 * module.gyro_bias_rad_s[i] + 0.4 * walk.gyro_bias_rad_s[i]);
+        Self {
+            accel_bias_mps2: walk.accel_bias_mps2,
+            accel_scale_error: module.accel_scale_error,
+            accel_noise_mps2: walk.accel_noise_mps2,
+            gyro_bias_rad_s,
+            gyro_bias_walk_rad_s_per_sqrt_s: walk.gyro_bias_walk_rad_s_per_sqrt_s,
+            gyro_scale_error: module.gyro_scale_error,
+            gyro_misalignment: module.gyro_misalignment,
+            gyro_noise_rad_s: walk.gyro_noise_rad_s,
         }
     }
 }
@@ -177,15 +206,27 @@ impl ForceSensor {
         }
     }
 
-    /// Noise-free reading for a load in 0..1 (the A201's conductance rises sub-linearly).
-    pub(crate) fn ideal(&self, load: f64) -> f64 {
-        (self.offset_counts + self.span_counts * load.clamp(0.0, 1.0).powf(0.8))
-            .min(self.full_scale_counts)
+    /// Noise-free reading for a load in 0..1 at time `t_s` with the channel's behaviour (the
+    /// A201's conductance rises sub-linearly).
+    pub(crate) fn ideal(&self, load: f64, t_s: f64, b: &ChannelBehaviour) -> f64 {
+        b.counts(
+            self.offset_counts,
+            self.span_counts,
+            self.full_scale_counts,
+            load,
+            t_s,
+        )
     }
 
     /// ADC counts with noise, rounded and clipped to the ADC range.
-    pub(crate) fn measure(&self, load: f64, rng: &mut ChaCha20Rng) -> u16 {
-        let v = self.ideal(load) + self.noise_counts * normal(rng);
+    pub(crate) fn measure(
+        &self,
+        load: f64,
+        t_s: f64,
+        b: &ChannelBehaviour,
+        rng: &mut ChaCha20Rng,
+    ) -> u16 {
+        let v = self.ideal(load, t_s, b) + self.noise_counts * normal(rng);
         v.round().clamp(0.0, self.full_scale_counts) as u16
     }
 }
