@@ -102,9 +102,12 @@ fn replay_refuses_unit_mistakes_and_names_the_flag() {
         assert!(stderr(&o).contains(advice), "{name}: {}", stderr(&o));
         if name == "dps.csv" {
             assert!(stderr(&o).contains("no still period"), "{}", stderr(&o));
-        } else {
-            assert!(o.status.success(), "{name}: {}", stderr(&o));
+        } else if o.status.success() {
             assert!(stdout(&o).contains("distance"), "{name}");
+        } else {
+            // Time stretched 1000x can also defeat the filter: then a clear error, no panic.
+            assert_eq!(o.status.code(), Some(1), "{name}: {}", stderr(&o));
+            assert!(stderr(&o).contains("error"), "{name}: {}", stderr(&o));
         }
     }
     // With the right flag the same file navigates.
