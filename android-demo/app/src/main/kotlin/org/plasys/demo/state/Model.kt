@@ -1,0 +1,236 @@
+package org.plasys.demo.state
+
+/*
+ * The values the screens show, in the app's own terms. They are plain Kotlin (no android.*),
+ * SI units inside with the unit in the name, and they are filled from the library's records by
+ * the gateway (LibraryGateway.kt): the presenters never see a generated binding type, so a
+ * change in the bindings is absorbed in one file.
+ */
+
+/** A PLASYS shoe module seen by a scan. */
+data class FoundModule(
+    /** The module's device id (16 hex digits), what pairing remembers. */
+    val id: String,
+    /** The name it advertises, if any. */
+    val name: String?,
+    /** Received signal strength, dBm (null when the platform did not report it). */
+    val rssiDbm: Int?,
+)
+
+/** The module the app is paired with. */
+data class PairedModule(
+    /** Device id (16 hex digits). */
+    val id: String,
+    /** Its name when it was paired, if it advertised one. */
+    val name: String?,
+)
+
+/** Where a live trip's samples come from. */
+sealed interface TripSource {
+    /** The paired shoe module over Bluetooth LE. */
+    data object PairedModule : TripSource
+
+    /** The simulated module (demo mode: the whole app works without hardware). */
+    data class Simulated(
+        /** Length of the simulated walk, m. */
+        val distanceM: Double = DEFAULT_DEMO_DISTANCE_M,
+        /** Seed of the simulation (the same seed gives the same walk). */
+        val seed: Long = 1,
+    ) : TripSource
+
+    companion object {
+        /** The demo walk's length when nothing else is chosen, m (a loop around a block). */
+        const val DEFAULT_DEMO_DISTANCE_M = 120.0
+    }
+}
+
+/** A GPS fix from the phone, stamped with the phone's monotonic clock. */
+data class PhoneFix(
+    /** `Location.getElapsedRealtimeNanos()` of the fix, ns since boot. */
+    val elapsedRealtimeNanos: Long,
+    /** Latitude, degrees (WGS84). */
+    val latDeg: Double,
+    /** Longitude, degrees (WGS84). */
+    val lonDeg: Double,
+    /** Altitude above the WGS84 ellipsoid, m (0 when the fix has none). */
+    val altM: Double,
+    /** Horizontal accuracy, 1 sigma, m. */
+    val hAccM: Double,
+)
+
+/** The state of the link to the module, as the library reports it. */
+sealed interface LinkPhase {
+    /** Looking for the module or connecting to it. */
+    data object Connecting : LinkPhase
+
+    /** Connected and receiving samples. */
+    data class Streaming(val moduleName: String?) : LinkPhase
+
+    /** The link dropped; the trip goes on and the library is reconnecting. */
+    data class Reconnecting(val attempt: Int, val reason: String) : LinkPhase
+
+    /** The library gave up reconnecting; the trip is kept up to here (stop to finish it). */
+    data class Lost(val reason: String) : LinkPhase
+}
+
+/** How good the phone's GPS is for the fusion. */
+enum class GpsQuality {
+    /** No fix has arrived (or the last one is too old). */
+    NONE,
+
+    /** Fixes arrive but too coarse for the fusion to use. */
+    POOR,
+
+    /** Usable fixes. */
+    GOOD,
+}
+
+/** What one live update says (one event from the library's trip listener). */
+sealed interface LiveEvent {
+    /** A new position of the walker. */
+    data class Position(
+        /** Trip time, s (from the first sample; time comes with the data). */
+        val tS: Double,
+        /** East of the start, m. */
+        val eastM: Double,
+        /** North of the start, m. */
+        val northM: Double,
+        /** Horizontal 1-sigma uncertainty, m. */
+        val sigmaM: Double,
+        /** Distance walked so far, m: the same number that is stored when the trip stops. */
+        val distanceM: Double,
+    ) : LiveEvent
+
+    /** A body step. */
+    data class Step(val tS: Double, val steps: Int) : LiveEvent
+
+    /** The link changed state or its counters moved. */
+    data class Link(
+        val phase: LinkPhase,
+        /** Samples known lost so far. */
+        val lostSamples: Long,
+        /** Frames rejected as corrupt so far. */
+        val corruptFrames: Long,
+        /** Time without samples so far, s. */
+        val gapS: Double,
+    ) : LiveEvent
+
+    /** GPS quality and whether the fusion is using it. */
+    data class Gps(
+        val quality: GpsQuality,
+        /** Horizontal accuracy of the last fix, m (null when none). */
+        val hAccM: Double?,
+        /** Whether the navigation fusion is using GPS now. */
+        val usedByFusion: Boolean,
+    ) : LiveEvent
+}
+
+/** What a finished live trip stored. */
+data class TripSummary(
+    val tripId: Long,
+    /** Stored distance, m. */
+    val distanceM: Double,
+    val steps: Int,
+    val strides: Int,
+    /** Duration, s. */
+    val durationS: Double,
+    /** Link counters of the whole trip. */
+    val lostSamples: Long,
+    val disconnects: Int,
+    /** Time not navigated (link gaps), s. */
+    val gapS: Double,
+)
+
+/** The life of a stored trip. */
+enum class TripState {
+    RECORDING,
+    FINISHED,
+
+    /** The recording stopped without finishing (crash, app killed): frames up to then are kept. */
+    INTERRUPTED,
+}
+
+/** One row of the history list. */
+data class TripRow(
+    val id: Long,
+    val state: TripState,
+    /** Wall-clock start, Unix time, s. */
+    val startedAtUnixS: Double,
+    /** Distance, m (null until finished or reprocessed). */
+    val distanceM: Double?,
+    /** Duration, s (null until finished). */
+    val durationS: Double?,
+    val steps: Int?,
+    /** Navigation method of the newest track. */
+    val method: String,
+)
+
+/** A point of a stored track (one stride end), local metres from the start. */
+data class TrackPoint(
+    val tS: Double,
+    val eastM: Double,
+    val northM: Double,
+    /** Horizontal 1-sigma uncertainty, m. */
+    val sigmaM: Double,
+)
+
+/** A trip with its track and link summary. */
+data class TripDetail(
+    val row: TripRow,
+    val strides: Int?,
+    /** Time not navigated (link gaps), s. */
+    val gapS: Double?,
+    val lostSamples: Long,
+    val corruptFrames: Long,
+    val disconnects: Int,
+    val gpsFixes: Long,
+    /** The newest track's points (empty for an interrupted trip never reprocessed). */
+    val track: List<TrackPoint>,
+    /** Methods the trip can be reprocessed with. */
+    val methods: List<String>,
+)
+
+/** Export formats offered in the history. */
+enum class ExportFormat(val extension: String, val mimeType: String) {
+    GPX("gpx", "application/gpx+xml"),
+    GEOJSON("geojson", "application/geo+json"),
+}
+
+/** An exported trip, ready to be written and shared. */
+data class ExportedTrip(val fileName: String, val mimeType: String, val text: String)
+
+/** The walker's learned profile (from calibration walks). */
+data class Profile(
+    /** Scale applied to the inertial distance (1.0 = uncalibrated). */
+    val distanceScale: Double,
+    /** Calibration walks that went into it. */
+    val walks: Int,
+    /** Human-readable lines describing the profile (what was learned, in the library's words). */
+    val details: List<String>,
+) {
+    /** Whether nothing has been learned yet. */
+    val isDefault: Boolean get() = walks == 0
+}
+
+/** Live progress of a calibration walk. */
+data class CalibrationProgress(
+    /** Walk time, s. */
+    val tS: Double,
+    /** Inertial distance so far, m. */
+    val distanceM: Double,
+    /** GPS fixes usable for calibration so far (guided walk; 0 for the known-distance walk). */
+    val usableFixes: Int,
+    /** Fraction of the walk the library needs that is done, 0..1. */
+    val fractionDone: Double,
+    /** What the walker should do now, in the library's words. */
+    val instruction: String,
+)
+
+/** How a calibration walk ended. */
+sealed interface CalibrationOutcome {
+    /** The walk was used: the new profile. */
+    data class Accepted(val profile: Profile, val summary: String) : CalibrationOutcome
+
+    /** The walk was not used: the reasons, for the walker. */
+    data class Refused(val reasons: List<String>) : CalibrationOutcome
+}

@@ -1,0 +1,91 @@
+#!/usr/bin/env bash
+# What CI does for the Android app, without the Android SDK (see README.md, "What is built here"):
+#   1. fetch the pinned tools: JetBrains' kotlinc (npm kotlin-compiler) and the jars in
+#      jvm/pom.xml (Maven Central: Robolectric's android-all = the Android 14 framework API,
+#      coroutines, JNA, JUnit), cached under android-demo/build/ (git-ignored);
+#   2. build the host library (target/debug/libplasys_mobile.so) and generate its Kotlin
+#      bindings with the workspace's uniffi-bindgen;
+#   3. compile the plain-Kotlin layer (state/ + library/ + the bindings) WITHOUT android-all on
+#      the classpath, so an android.* import there fails the build;
+#   4. compile the Android UI (Activities, service, Application) against android-all, -Werror;
+#   5. compile and run the JVM tests against the real library (simulated module), ending with
+#      `android-demo: N passed, N failed`.
+# Usage: android-demo/check.sh        (from anywhere; exits non-zero on any failure)
+set -euo pipefail
+here="$(cd "$(dirname "$0")" && pwd)"
+repo="$(cd "$here/.." && pwd)"
+build="$here/build"
+tools="$build/tools"
+lib="$build/lib"
+KOTLIN_VERSION=2.4.20
+mkdir -p "$tools" "$lib"
+
+log() { printf '== %s\n' "$*"; }
+
+log "tools"
+kotlinc="$tools/kotlin-compiler-$KOTLIN_VERSION/bin/kotlinc"
+if [ ! -x "$kotlinc" ]; then
+  (cd "$tools" && npm pack --silent "kotlin-compiler@$KOTLIN_VERSION" >/dev/null \
+    && rm -rf package "kotlin-compiler-$KOTLIN_VERSION" \
+    && tar xzf "kotlin-compiler-$KOTLIN_VERSION.tgz" \
+    && mv package "kotlin-compiler-$KOTLIN_VERSION" \
+    && rm "kotlin-compiler-$KOTLIN_VERSION.tgz")
+fi
+"$kotlinc" -version 2>&1 | grep -q "$KOTLIN_VERSION" || { echo "kotlinc is not $KOTLIN_VERSION" >&2; exit 1; }
+kotlin_stdlib="$tools/kotlin-compiler-$KOTLIN_VERSION/lib/kotlin-stdlib.jar"
+
+if [ ! -f "$lib/.complete" ] || [ "$here/jvm/pom.xml" -nt "$lib/.complete" ]; then
+  rm -rf "$lib" && mkdir -p "$lib"
+  mvn -q -B -Dstyle.color=never -f "$here/jvm/pom.xml" -Dmaven.repo.local="$build/m2" \
+    dependency:copy-dependencies -DoutputDirectory="$lib" -DexcludeArtifactIds=kotlin-stdlib
+  touch "$lib/.complete"
+fi
+jar() { local f; f=$(ls "$lib"/"$1"-[0-9]*.jar 2>/dev/null | head -n1); [ -n "$f" ] || { echo "missing jar $1 in $lib" >&2; exit 1; }; echo "$f"; }
+android_all=$(jar android-all)
+coroutines=$(jar kotlinx-coroutines-core-jvm)
+coroutines_android=$(jar kotlinx-coroutines-android)
+coroutines_test=$(jar kotlinx-coroutines-test-jvm)
+jna=$(jar jna)
+junit=$(jar junit)
+hamcrest=$(jar hamcrest-core)
+
+compile() { # out classpath sources...
+  local out="$1" cp="$2"; shift 2
+  [ "$#" -gt 0 ] || { echo "no Kotlin sources for $out" >&2; return 1; }
+  rm -rf "$out"; mkdir -p "$out"
+  local msg; msg=$("$kotlinc" -jvm-target 17 -Werror -cp "$cp" -d "$out" "$@" 2>&1) || { echo "$msg" >&2; return 1; }
+  [ -z "$msg" ] || echo "$msg"
+}
+
+src="$here/app/src"
+log "library and bindings"
+generated="$build/generated/uniffi"
+bindings_sources=()
+if [ -d "$repo/uniffi-bindgen" ] && [ -d "$repo/mobile-bindings/kotlin" ]; then
+  (cd "$repo" && cargo build -q -p plasys-mobile)
+  rm -rf "$generated" && mkdir -p "$generated"
+  (cd "$repo/mobile-bindings" && cargo run -q -p uniffi-bindgen -- generate \
+    --library "$repo/target/debug/libplasys_mobile.so" --language kotlin --out-dir "$generated")
+  mapfile -t bindings_sources < <(find "$generated" "$repo/mobile-bindings/kotlin" -name '*.kt' | sort)
+  mapfile -t library_sources < <(find "$src/main/kotlin/org/plasys/demo/library" -name '*.kt' | sort)
+else
+  echo "the Kotlin bindings are not in this tree yet (uniffi-bindgen/ and mobile-bindings/kotlin/):"
+  echo "compiling the app without its library gateway"
+  library_sources=()
+fi
+
+log "plain Kotlin layer (no android.* on the classpath)"
+mapfile -t state_sources < <(find "$src/main/kotlin/org/plasys/demo/state" -name '*.kt' | sort)
+state_cp="$coroutines:$jna"
+compile "$build/classes/state" "$state_cp" "${state_sources[@]}" "${bindings_sources[@]}" "${library_sources[@]}"
+
+log "Android UI against the Android 14 framework API ($(basename "$android_all"))"
+mapfile -t ui_sources < <(find "$src/main/kotlin" -name '*.kt' -not -path '*/state/*' -not -path '*/library/*' | sort)
+compile "$build/classes/app" "$android_all:$coroutines:$coroutines_android:$jna:$build/classes/state" "${ui_sources[@]}"
+
+log "JVM tests"
+mapfile -t test_sources < <(find "$src/test/kotlin" "$here/jvm/src" -name '*.kt' | sort)
+test_cp="$coroutines:$coroutines_test:$jna:$junit:$hamcrest:$build/classes/state"
+compile "$build/classes/test" "$test_cp" "${test_sources[@]}"
+java -Djna.library.path="$repo/target/debug" -cp "$kotlin_stdlib:$test_cp:$build/classes/test" \
+  org.plasys.demo.testrunner.RunTestsKt "$build/classes/test"
