@@ -83,6 +83,22 @@ log "Android UI against the Android 14 framework API ($(basename "$android_all")
 mapfile -t ui_sources < <(find "$src/main/kotlin" -name '*.kt' -not -path '*/state/*' -not -path '*/library/*' | sort)
 compile "$build/classes/app" "$android_all:$coroutines:$coroutines_android:$jna:$build/classes/state" "${ui_sources[@]}"
 
+log "btleplug's Android Java classes (droidplug) against the same API"
+btleplug_dir=$(cd "$repo" && cargo metadata --format-version 1 --locked 2>/dev/null | python3 -c '
+import json, os, sys
+pk = [p for p in json.load(sys.stdin)["packages"] if p["name"] == "btleplug"]
+print(os.path.dirname(pk[0]["manifest_path"]) if pk else "")')
+droidplug="$btleplug_dir/src/droidplug/java/src/main/java"
+[ -d "$droidplug" ] || { echo "btleplug's droidplug Java sources not found (at '$droidplug')" >&2; exit 1; }
+mapfile -t java_sources < <(find "$droidplug" -name '*.java' | sort)
+rm -rf "$build/classes/droidplug" && mkdir -p "$build/classes/droidplug"
+javac -nowarn -Xlint:none --release 17 -cp "$android_all" -d "$build/classes/droidplug" "${java_sources[@]}"
+echo "${#java_sources[@]} Java files of btleplug $(basename "$btleplug_dir") compiled"
+
+log "AndroidManifest.xml against the compiled classes"
+python3 "$here/jvm/check_manifest.py" "$src/main/AndroidManifest.xml" \
+  "$src/main/kotlin/org/plasys/demo/state/Permissions.kt" "$build/classes/app" "$build/classes/state"
+
 log "JVM tests"
 mapfile -t test_sources < <(find "$src/test/kotlin" "$here/jvm/src" -name '*.kt' | sort)
 test_cp="$coroutines:$coroutines_test:$jna:$junit:$hamcrest:$build/classes/state"

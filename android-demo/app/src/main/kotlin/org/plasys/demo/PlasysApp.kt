@@ -49,6 +49,10 @@ class PlasysApp : Application() {
         } catch (e: RuntimeException) {
             Log.w(TAG, "Bluetooth backend not initialised: ${e.message}")
             e.message ?: e.toString()
+        } catch (e: UnsatisfiedLinkError) {
+            // The library was built without its Android init function (or not for this ABI).
+            Log.w(TAG, "Bluetooth backend not available: ${e.message}")
+            e.message ?: e.toString()
         }
         settings = PrefsSettings(this)
         gateway = LibraryGateway.open(filesDir.absolutePath)
