@@ -81,6 +81,20 @@ compile "$build/classes/state" "$state_cp" "${state_sources[@]}" "${bindings_sou
 
 log "Android UI against the Android 14 framework API ($(basename "$android_all"))"
 mapfile -t ui_sources < <(find "$src/main/kotlin" -name '*.kt' -not -path '*/state/*' -not -path '*/library/*' | sort)
+if [ "${#library_sources[@]}" -eq 0 ]; then
+  # Until the bindings exist, PlasysApp's LibraryGateway is a compile-only stand-in written
+  # here (never committed, never run), so that every other line of the UI is still compiled.
+  mkdir -p "$build/standin"
+  cat >"$build/standin/LibraryGateway.kt" <<'KT'
+package org.plasys.demo.library
+object LibraryGateway {
+    fun initAndroid(): Unit = throw UnsupportedOperationException("compile-only stand-in")
+    fun open(dataDir: String): org.plasys.demo.state.PlasysGateway = throw UnsupportedOperationException(dataDir)
+}
+KT
+  ui_sources+=("$build/standin/LibraryGateway.kt")
+  echo "the library gateway is a compile-only stand-in until the bindings exist"
+fi
 compile "$build/classes/app" "$android_all:$coroutines:$coroutines_android:$jna:$build/classes/state" "${ui_sources[@]}"
 
 log "btleplug's Android Java classes (droidplug) against the same API"
