@@ -114,7 +114,12 @@ python3 "$here/jvm/check_manifest.py" "$src/main/AndroidManifest.xml" \
   "$src/main/kotlin/org/plasys/demo/state/Permissions.kt" "$build/classes/app" "$build/classes/state"
 
 log "JVM tests"
-mapfile -t test_sources < <(find "$src/test/kotlin" "$here/jvm/src" -name '*.kt' | sort)
+if [ "${#library_sources[@]}" -gt 0 ]; then
+  mapfile -t test_sources < <(find "$src/test/kotlin" "$here/jvm/src" -name '*.kt' | sort)
+else
+  mapfile -t test_sources < <(find "$src/test/kotlin" "$here/jvm/src" -name '*.kt' -not -path '*/library/*' | sort)
+  echo "NOT RUN (need the bindings): the presenter tests on the real library (app/src/test/kotlin/org/plasys/demo/library)"
+fi
 test_cp="$coroutines:$coroutines_test:$jna:$junit:$hamcrest:$build/classes/state"
 compile "$build/classes/test" "$test_cp" "${test_sources[@]}"
 java -Djna.library.path="$repo/target/debug" -cp "$kotlin_stdlib:$test_cp:$build/classes/test" \

@@ -56,7 +56,7 @@ android {
     }
 
     sourceSets["main"].apply {
-        java.srcDirs("src/main/kotlin", workspace.resolve("mobile-bindings/kotlin/src/main/kotlin"), generatedBindings, droidplugJava)
+        java.srcDirs("src/main/kotlin", workspace.resolve("mobile-bindings/kotlin"), generatedBindings, droidplugJava)
     }
     sourceSets["test"].java.srcDirs("src/test/kotlin")
 

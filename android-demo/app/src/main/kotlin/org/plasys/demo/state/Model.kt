@@ -30,12 +30,22 @@ sealed interface TripSource {
     /** The paired shoe module over Bluetooth LE. */
     data object PairedModule : TripSource
 
-    /** The simulated module (demo mode: the whole app works without hardware). */
+    /**
+     * The simulated module (demo mode: the whole app works without hardware), with the link
+     * faults a real walk has: a few percent of notifications lost and short disconnects.
+     */
     data class Simulated(
         /** Length of the simulated walk, m. */
         val distanceM: Double = DEFAULT_DEMO_DISTANCE_M,
         /** Seed of the simulation (the same seed gives the same walk). */
         val seed: Long = 1,
+        /** Module seconds per real second (1 = real time, as a walk is). */
+        val pace: Double = 1.0,
+        /** Notifications lost on the simulated link, %. */
+        val lossPct: Double = 2.0,
+        /** Disconnects: when (module time, s) and for how long (s), pairwise. */
+        val disconnectAtS: List<Double> = listOf(20.0),
+        val disconnectForS: List<Double> = listOf(1.0),
     ) : TripSource
 
     companion object {
