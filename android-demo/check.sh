@@ -38,6 +38,11 @@ if [ ! -f "$lib/.complete" ] || [ "$here/jvm/pom.xml" -nt "$lib/.complete" ]; th
   rm -rf "$lib" && mkdir -p "$lib"
   mvn -q -B -Dstyle.color=never -f "$here/jvm/pom.xml" -Dmaven.repo.local="$build/m2" \
     dependency:copy-dependencies -DoutputDirectory="$lib" -DexcludeArtifactIds=kotlin-stdlib
+  # Robolectric loads its Android framework itself (offline, from this directory), and two of
+  # its dependencies are AARs: their classes.jar goes on the classpath.
+  mkdir -p "$lib/robolectric-sdk"
+  mv "$lib"/android-all-instrumented-*.jar "$lib/robolectric-sdk/"
+  for aar in "$lib"/*.aar; do unzip -q -o -p "$aar" classes.jar >"${aar%.aar}.jar" && rm "$aar"; done
   touch "$lib/.complete"
 fi
 jar() { local f; f=$(ls "$lib"/"$1"-[0-9]*.jar 2>/dev/null | head -n1); [ -n "$f" ] || { echo "missing jar $1 in $lib" >&2; exit 1; }; echo "$f"; }
@@ -114,13 +119,21 @@ python3 "$here/jvm/check_manifest.py" "$src/main/AndroidManifest.xml" \
   "$src/main/kotlin/org/plasys/demo/state/Permissions.kt" "$build/classes/app" "$build/classes/state"
 
 log "JVM tests"
+# The plain tests (state/, library/ on the real library) and the Robolectric smoke tests (ui/)
+# run in one JVM, one summary line. android-all is on the classpath only as Robolectric's
+# annotation/compile view; the sandbox runs the instrumented SDK from $lib/robolectric-sdk.
+all_jars=$(find "$lib" -maxdepth 1 -name '*.jar' | sort | tr '\n' ':')
+test_cp="${all_jars}$build/classes/state:$build/classes/app"
 if [ "${#library_sources[@]}" -gt 0 ]; then
   mapfile -t test_sources < <(find "$src/test/kotlin" "$here/jvm/src" -name '*.kt' | sort)
 else
-  mapfile -t test_sources < <(find "$src/test/kotlin" "$here/jvm/src" -name '*.kt' -not -path '*/library/*' | sort)
-  echo "NOT RUN (need the bindings): the presenter tests on the real library (app/src/test/kotlin/org/plasys/demo/library)"
+  mapfile -t test_sources < <(find "$src/test/kotlin" "$here/jvm/src" -name '*.kt' -not -path '*/library/*' -not -path '*/ui/*' | sort)
+  echo "NOT RUN (need the bindings): the presenter tests on the real library and the Activity smoke tests"
 fi
-test_cp="$coroutines:$coroutines_test:$jna:$junit:$hamcrest:$build/classes/state"
 compile "$build/classes/test" "$test_cp" "${test_sources[@]}"
-java -Djna.library.path="$repo/target/debug" -cp "$kotlin_stdlib:$test_cp:$build/classes/test" \
+rm -rf "$build/screenshots"
+java -Djna.library.path="$repo/target/debug" \
+  -Drobolectric.offline=true -Drobolectric.dependency.dir="$lib/robolectric-sdk" \
+  -Dplasys.screenshots="$build/screenshots" \
+  -cp "$kotlin_stdlib:$test_cp:$build/classes/test" \
   org.plasys.demo.testrunner.RunTestsKt "$build/classes/test"

@@ -21,6 +21,10 @@
     <jna.version>5.19.1</jna.version>
     <junit.version>4.13.2</junit.version>
     <robolectric.version>4.18.1</robolectric.version>
+    <!-- The framework Robolectric runs the Activities on (its SDK 35 sandbox: 4.18.1's SDK 34
+         sandbox fails on ShadowVirtualDeviceManager, a class of API 35). check.sh moves it
+         out of the classpath into Robolectric's offline dependency directory. -->
+    <robolectric.sdk.version>15-robolectric-14663667-2-i7</robolectric.sdk.version>
   </properties>
 
   <dependencies>
@@ -57,6 +61,18 @@
       <groupId>org.jetbrains.kotlinx</groupId>
       <artifactId>kotlinx-coroutines-test-jvm</artifactId>
       <version>${coroutines.version}</version>
+      <scope>test</scope>
+    </dependency>
+    <dependency>
+      <groupId>org.robolectric</groupId>
+      <artifactId>robolectric</artifactId>
+      <version>${robolectric.version}</version>
+      <scope>test</scope>
+    </dependency>
+    <dependency>
+      <groupId>org.robolectric</groupId>
+      <artifactId>android-all-instrumented</artifactId>
+      <version>${robolectric.sdk.version}</version>
       <scope>test</scope>
     </dependency>
   </dependencies>

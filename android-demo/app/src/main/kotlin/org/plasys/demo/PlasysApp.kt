@@ -20,7 +20,7 @@ import org.plasys.demo.state.Settings
  * Android Bluetooth backend once (the JNI init function; JNA never calls `JNI_OnLoad`), and
  * holds the presenters for the app's lifetime, so that a live trip outlives its Activity.
  */
-class PlasysApp : Application() {
+open class PlasysApp : Application() {
     /** Presenter work runs here (the main thread; the gateway moves blocking calls off it). */
     val appScope: CoroutineScope = CoroutineScope(SupervisorJob() + Dispatchers.Main.immediate)
 
@@ -44,7 +44,7 @@ class PlasysApp : Application() {
     override fun onCreate() {
         super.onCreate()
         bluetoothInitError = try {
-            LibraryGateway.initAndroid()
+            initBluetooth()
             null
         } catch (e: RuntimeException) {
             Log.w(TAG, "Bluetooth backend not initialised: ${e.message}")
@@ -55,12 +55,18 @@ class PlasysApp : Application() {
             e.message ?: e.toString()
         }
         settings = PrefsSettings(this)
-        gateway = LibraryGateway.open(filesDir.absolutePath)
+        gateway = openGateway(filesDir.absolutePath)
         pair = PairPresenter(gateway, settings, appScope)
         live = LivePresenter(gateway, settings, AndroidClock, appScope)
         history = HistoryPresenter(gateway, appScope)
         calibrate = CalibratePresenter(gateway, settings, AndroidClock, appScope)
     }
+
+    /** Initialises the library's Android Bluetooth backend (once, on the main thread). */
+    protected open fun initBluetooth() = LibraryGateway.initAndroid()
+
+    /** Opens the library on [dataDir] (the seam a test application can replace). */
+    protected open fun openGateway(dataDir: String): PlasysGateway = LibraryGateway.open(dataDir)
 
     private companion object {
         const val TAG = "PLASYS"

@@ -70,7 +70,11 @@ class PathView(context: Context) : View(context) {
         fun x(e: Double) = (margin + (e - fit.minEastM) * fit.pxPerM).toFloat()
         fun y(n: Double) = (margin + text.textSize + (fit.maxNorthM - n) * fit.pxPerM).toFloat()
 
-        for (p in points) canvas.drawCircle(x(p.eastM), y(p.northM), maxOf(1f, (p.sigmaM * fit.pxPerM).toFloat()), sigma)
+        // The union of the 1-sigma discs, filled once: overlapping discs do not darken each other.
+        val band = Path()
+        for (p in points) band.addCircle(x(p.eastM), y(p.northM), maxOf(1f, (p.sigmaM * fit.pxPerM).toFloat()), Path.Direction.CW)
+        band.fillType = Path.FillType.WINDING
+        canvas.drawPath(band, sigma)
         val path = Path()
         points.forEachIndexed { i, p -> if (i == 0) path.moveTo(x(p.eastM), y(p.northM)) else path.lineTo(x(p.eastM), y(p.northM)) }
         canvas.drawPath(path, line)

@@ -31,6 +31,9 @@ import org.plasys.demo.state.AppError
 fun Context.dp(v: Float): Int =
     TypedValue.applyDimension(TypedValue.COMPLEX_UNIT_DIP, v, resources.displayMetrics).toInt()
 
+/** Body text: 87 % black, contrast 15:1 on the light background. */
+const val TEXT_COLOR: Int = 0xDE000000.toInt()
+
 /** Text sizes, sp. */
 object TextSize {
     const val TITLE = 24f
@@ -45,6 +48,7 @@ fun Context.label(text: CharSequence = "", sizeSp: Float = TextSize.BODY, bold: 
         this.text = text
         setTextSize(TypedValue.COMPLEX_UNIT_SP, sizeSp)
         if (bold) setTypeface(typeface, Typeface.BOLD)
+        setTextColor(TEXT_COLOR) // the theme's default grey is too faint on its background
         setPadding(0, dp(4f), 0, dp(4f))
     }
 
