@@ -58,7 +58,7 @@ enum TripsCommand {
         origin: Option<GeoOrigin>,
         /// Compass bearing of the initial walking direction, degrees clockwise from north
         /// (default: aligned to the GPS fixes if any, else east).
-        #[arg(long)]
+        #[arg(long, value_parser = parse_bearing, allow_hyphen_values = true)]
         bearing: Option<f64>,
     },
     /// Draw a trip's track (path, strides, 1-sigma ellipses, start/end, scale bar).
@@ -86,6 +86,22 @@ enum TripsCommand {
         #[arg(long)]
         method: plasys_core::nav::Method,
     },
+}
+
+/// A compass bearing in degrees: a finite number (NaN and infinities refused; any finite
+/// angle is taken modulo 360).
+fn parse_bearing(s: &str) -> Result<f64, String> {
+    let v: f64 = s
+        .trim()
+        .parse()
+        .map_err(|_| format!("{s:?} is not a number of degrees"))?;
+    if v.is_finite() {
+        Ok(v)
+    } else {
+        Err(format!(
+            "{s:?} is not a bearing: give degrees clockwise from north, e.g. 90"
+        ))
+    }
 }
 
 fn parse_origin(s: &str) -> Result<GeoOrigin, String> {
@@ -123,12 +139,26 @@ pub fn default_db_path() -> anyhow::Result<PathBuf> {
     Ok(dirs.data_dir().join("plasys.db"))
 }
 
+/// The default database for a command that records into it: its data directory is made
+/// private (created `0700`, or tightened with a warning if it exists with wider modes; it is
+/// PLASYS's own directory). A `--db` elsewhere keeps its existing folders as they are.
+pub fn default_db_path_for_writing() -> anyhow::Result<PathBuf> {
+    let path = default_db_path()?;
+    if let Some(dir) = path.parent() {
+        plasys_storage::files::ensure_private_dir(dir)
+            .with_context(|| format!("preparing the data directory {}", dir.display()))?;
+    }
+    Ok(path)
+}
+
+/// Opens the trip database for `trips` commands: it must exist (nothing is created for a
+/// mistyped path). The storage error names the file.
 fn open(db: Option<PathBuf>) -> anyhow::Result<Database> {
     let path = match db {
         Some(p) => p,
         None => default_db_path()?,
     };
-    Database::open(&path).with_context(|| format!("opening trip database {}", path.display()))
+    Ok(Database::open_existing(&path)?)
 }
 
 fn opt_num(v: Option<f64>, decimals: usize) -> String {
