@@ -66,11 +66,13 @@ src="$here/app/src"
 log "library and bindings"
 generated="$build/generated/uniffi"
 bindings_sources=()
+target_dir="${CARGO_TARGET_DIR:-$repo/target}"
 if [ -d "$repo/uniffi-bindgen" ] && [ -d "$repo/mobile-bindings/kotlin" ]; then
-  (cd "$repo" && cargo build -q -p plasys-mobile)
+  (cd "$repo" && cargo build -q -p plasys-mobile && cargo build -q -p uniffi-bindgen)
   rm -rf "$generated" && mkdir -p "$generated"
-  (cd "$repo/mobile-bindings" && cargo run -q -p uniffi-bindgen -- generate \
-    --library "$repo/target/debug/libplasys_mobile.so" --language kotlin --out-dir "$generated")
+  # bindgen reads mobile-bindings/uniffi.toml through `cargo metadata`: run it from the crate.
+  (cd "$repo/mobile-bindings" && "$target_dir/debug/uniffi-bindgen" generate --no-format \
+    --library "$target_dir/debug/libplasys_mobile.so" --language kotlin --out-dir "$generated")
   mapfile -t bindings_sources < <(find "$generated" "$repo/mobile-bindings/kotlin" -name '*.kt' | sort)
   mapfile -t library_sources < <(find "$src/main/kotlin/org/plasys/demo/library" -name '*.kt' | sort)
 else
@@ -93,7 +95,6 @@ if [ "${#library_sources[@]}" -eq 0 ]; then
   cat >"$build/standin/LibraryGateway.kt" <<'KT'
 package org.plasys.demo.library
 object LibraryGateway {
-    fun initAndroid(): Unit = throw UnsupportedOperationException("compile-only stand-in")
     fun open(dataDir: String): org.plasys.demo.state.PlasysGateway = throw UnsupportedOperationException(dataDir)
 }
 KT
@@ -132,7 +133,7 @@ else
 fi
 compile "$build/classes/test" "$test_cp" "${test_sources[@]}"
 rm -rf "$build/screenshots"
-java -Djna.library.path="$repo/target/debug" \
+java -Djna.library.path="$target_dir/debug" \
   -Drobolectric.offline=true -Drobolectric.dependency.dir="$lib/robolectric-sdk" \
   -Dplasys.screenshots="$build/screenshots" \
   -cp "$kotlin_stdlib:$test_cp:$build/classes/test" \

@@ -14,6 +14,7 @@ import org.plasys.demo.state.LivePresenter
 import org.plasys.demo.state.PairPresenter
 import org.plasys.demo.state.PlasysGateway
 import org.plasys.demo.state.Settings
+import org.plasys.mobile.PlasysAndroid
 
 /**
  * The app: opens the PLASYS library once on the app's files directory, initialises its
@@ -63,7 +64,7 @@ open class PlasysApp : Application() {
     }
 
     /** Initialises the library's Android Bluetooth backend (once, on the main thread). */
-    protected open fun initBluetooth() = LibraryGateway.initAndroid()
+    protected open fun initBluetooth() = PlasysAndroid.init()
 
     /** Opens the library on [dataDir] (the seam a test application can replace). */
     protected open fun openGateway(dataDir: String): PlasysGateway = LibraryGateway.open(dataDir)

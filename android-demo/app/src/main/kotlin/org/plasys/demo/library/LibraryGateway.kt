@@ -235,9 +235,6 @@ class LibraryGateway private constructor(private val client: PlasysClient) : Pla
             throw appError(e)
         }
 
-        /** Android only: initialises the library's Bluetooth backend (its JNI init function), once. */
-        fun initAndroid() = org.plasys.mobile.PlasysAndroid.init()
-
         /** The CLI's name of a method ("ekf-smoothed"), which the history shows and offers. */
         fun methodName(m: NavMethod): String = m.name.lowercase().replace('_', '-')
 
