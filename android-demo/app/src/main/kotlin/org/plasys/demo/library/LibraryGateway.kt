@@ -35,6 +35,7 @@ import org.plasys.demo.state.TripSummary
 import org.plasys.mobile.LiveTripControl
 import org.plasys.mobile.PlasysClient
 import org.plasys.mobile.ffi.GpsFixRecord
+import org.plasys.mobile.ffi.LinkEventKind
 import org.plasys.mobile.ffi.ModuleSource
 import org.plasys.mobile.ffi.NavMethod
 import org.plasys.mobile.ffi.PlasysException
@@ -173,9 +174,9 @@ class LibraryGateway private constructor(private val client: PlasysClient) : Pla
             row = row(d.trip),
             strides = d.tracks.lastOrNull()?.strides?.toInt(),
             gapS = d.trip.gapS,
-            lostSamples = events.sumOf { it.lostSamples.toLong() },
-            corruptFrames = events.count { it.kind.name.contains("CORRUPT") || it.kind.name.contains("CRC") }.toLong(),
-            disconnects = events.count { it.kind.name.contains("DISCONNECT") },
+            lostSamples = events.filter { it.kind == LinkEventKind.GAP }.sumOf { (it.value ?: 0.0).toLong() },
+            corruptFrames = events.count { it.kind == LinkEventKind.CRC_ERROR }.toLong(),
+            disconnects = events.count { it.kind == LinkEventKind.DISCONNECT },
             gpsFixes = d.gpsFixes.toLong(),
             track = track,
             methods = NavMethod.entries.map { methodName(it) },
