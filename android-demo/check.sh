@@ -42,7 +42,10 @@ if [ ! -f "$lib/.complete" ] || [ "$here/jvm/pom.xml" -nt "$lib/.complete" ]; th
   # its dependencies are AARs: their classes.jar goes on the classpath.
   mkdir -p "$lib/robolectric-sdk"
   mv "$lib"/android-all-instrumented-*.jar "$lib/robolectric-sdk/"
-  for aar in "$lib"/*.aar; do unzip -q -o -p "$aar" classes.jar >"${aar%.aar}.jar" && rm "$aar"; done
+  for aar in "$lib"/*.aar; do
+    python3 -c 'import sys, zipfile; open(sys.argv[2], "wb").write(zipfile.ZipFile(sys.argv[1]).read("classes.jar"))' \
+      "$aar" "${aar%.aar}.jar" && rm "$aar"
+  done
   touch "$lib/.complete"
 fi
 jar() { local f; f=$(ls "$lib"/"$1"-[0-9]*.jar 2>/dev/null | head -n1); [ -n "$f" ] || { echo "missing jar $1 in $lib" >&2; exit 1; }; echo "$f"; }
