@@ -170,8 +170,16 @@ class LibraryGateway private constructor(private val client: PlasysClient) : Pla
             emptyList() // an interrupted trip never reprocessed has no track
         }
         val events = client.linkEvents(id)
+        // The detail shows the newest track (the live one, or the last reprocessing).
+        val newest = d.tracks.lastOrNull()
+        val base = row(d.trip)
         return TripDetail(
-            row = row(d.trip),
+            row = if (newest == null) base else base.copy(
+                distanceM = newest.distanceM,
+                durationS = newest.durationS,
+                steps = newest.steps.toInt(),
+                method = newest.method?.let { methodName(it) } ?: base.method,
+            ),
             strides = d.tracks.lastOrNull()?.strides?.toInt(),
             gapS = d.trip.gapS,
             lostSamples = events.filter { it.kind == LinkEventKind.GAP }.sumOf { (it.value ?: 0.0).toLong() },

@@ -171,7 +171,7 @@ data class TripRow(
     /** Duration, s (null until finished). */
     val durationS: Double?,
     val steps: Int?,
-    /** Navigation method of the newest track. */
+    /** Navigation method: the live one in the list; the newest track's in a [TripDetail]. */
     val method: String,
 )
 

@@ -6,7 +6,9 @@ import org.junit.Assert.assertEquals
 import org.junit.Assert.assertFalse
 import org.junit.Assert.assertNull
 import org.junit.Assert.assertTrue
+import org.junit.Rule
 import org.junit.Test
+import org.junit.rules.Timeout
 import org.plasys.demo.state.AppError
 import org.plasys.demo.state.ExportFormat
 import org.plasys.demo.state.HistoryPresenter
@@ -22,6 +24,10 @@ import javax.xml.parsers.DocumentBuilderFactory
 /** History after real trips: list, detail, export, reprocess, delete with confirmation. */
 class HistoryPresenterTest {
     private val lib = LibraryFixture()
+
+    /** A hang (a trip that never stops) fails the test instead of the whole CI run. */
+    @get:Rule
+    val timeout: Timeout = Timeout.seconds(120)
 
     @After
     fun tearDown() = lib.close()
@@ -90,8 +96,9 @@ class HistoryPresenterTest {
         }
         val shown = history.detail.value as TripDetailState.Shown
         assertNull(shown.error)
-        assertEquals("ekf-smoothed", shown.detail.row.method)
-        assertEquals("the list shows the new track", "ekf-smoothed", history.list.value.rows.single().method)
+        assertEquals("the detail shows the new track", "ekf-smoothed", shown.detail.row.method)
+        assertEquals("the list row is replaced by it", "ekf-smoothed", history.list.value.rows.single().method)
+        assertTrue(shown.detail.track.size >= 5)
         runBlocking { history.reprocess("no-such-method")!!.join() }
         val refused = (history.detail.value as TripDetailState.Shown).error
         assertTrue(refused.toString(), refused is AppError.InvalidInput && refused.message.contains("no-such-method"))

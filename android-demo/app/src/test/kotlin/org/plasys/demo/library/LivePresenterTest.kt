@@ -6,7 +6,9 @@ import org.junit.Assert.assertEquals
 import org.junit.Assert.assertNull
 import org.junit.Assert.assertTrue
 import org.junit.Assert.fail
+import org.junit.Rule
 import org.junit.Test
+import org.junit.rules.Timeout
 import org.plasys.demo.state.AppError
 import org.plasys.demo.state.ErrorAction
 import org.plasys.demo.state.InMemorySettings
@@ -18,6 +20,10 @@ import org.plasys.demo.state.PhoneFix
 /** The live screen's state on the real library, simulated module. */
 class LivePresenterTest {
     private val lib = LibraryFixture()
+
+    /** A hang (a trip that never stops) fails the test instead of the whole CI run. */
+    @get:Rule
+    val timeout: Timeout = Timeout.seconds(120)
 
     @After
     fun tearDown() = lib.close()

@@ -7,7 +7,9 @@ import org.junit.Assert.assertFalse
 import org.junit.Assert.assertNull
 import org.junit.Assert.assertTrue
 import org.junit.Assume.assumeTrue
+import org.junit.Rule
 import org.junit.Test
+import org.junit.rules.Timeout
 import org.plasys.demo.state.AppError
 import org.plasys.demo.state.ErrorAction
 import org.plasys.demo.state.FoundModule
@@ -19,6 +21,10 @@ import java.io.File
 /** The pair screen on the real library (no Bluetooth on a build machine). */
 class PairPresenterTest {
     private val lib = LibraryFixture()
+
+    /** A hang (a trip that never stops) fails the test instead of the whole CI run. */
+    @get:Rule
+    val timeout: Timeout = Timeout.seconds(120)
 
     @After
     fun tearDown() = lib.close()
