@@ -198,11 +198,19 @@ fn step_nav_summary() {
         StepLengthModel::Thesis { height_m: 1.8 },
         StepDetectorConfig::default(),
     );
-    let mut events = 0;
+    // One stride event per stride, with the body steps so far.
+    let mut events = Vec::new();
     for s in &walk.samples {
-        events += nav.push(s).len();
+        events.extend(nav.push(s));
     }
-    assert_eq!(events, 24);
+    assert_eq!(events.len(), 12);
+    match events.last() {
+        Some(plasys_core::nav::NavEvent::Stride(st)) => {
+            assert_eq!((st.strides, st.steps), (12, 24));
+            assert!(st.record.is_none());
+        }
+        other => panic!("{other:?}"),
+    }
     let sum = nav.finish();
     assert_eq!(sum.method, Method::StepsThesis);
     assert_eq!(sum.strides, 12);

@@ -25,7 +25,7 @@ pub enum EvalError {
         path: PathBuf,
         /// The importer's reason (with the line and column).
         #[source]
-        source: ImportError,
+        source: Box<ImportError>,
     },
     /// Navigation failed on a recording or a simulated walk.
     #[error("navigating {what}: {source}")]

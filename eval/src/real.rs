@@ -116,7 +116,7 @@ fn load(path: &Path, opts: &ImportOptions) -> Result<Vec<ImuSample>, EvalError> 
     )
     .map_err(|source| EvalError::Import {
         path: path.to_owned(),
-        source,
+        source: Box::new(source),
     })?;
     Ok(rec.samples)
 }

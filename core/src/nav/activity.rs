@@ -115,11 +115,52 @@ pub const SIDE_MIN_ANGLE_RAD: f64 = 60.0 * std::f64::consts::PI / 180.0;
 pub const BACK_MIN_ANGLE_RAD: f64 = 135.0 * std::f64::consts::PI / 180.0;
 /// Shortest stride duration used for the speed, s (guards a division by a tiny interval).
 const MIN_STRIDE_S: f64 = 0.2;
+/// Strides at least this long (horizontally) teach the forward direction, m.
+pub const FORWARD_MIN_STRIDE_M: f64 = 0.5;
 
-/// The activity of the stride from `prev` to `cur` (consecutive stance positions of one track).
-/// `cur.heading_rad` is the foot's direction: the first stride defines the frame, so a trip that
-/// starts with a side step reads its later forward strides as side steps.
-pub fn classify(prev: &StrideRecord, cur: &StrideRecord) -> Activity {
+/// The direction a stride went relative to the foot's heading over its swing (the mean of the
+/// headings at its two ends), rad; `None` for a stride too short to tell.
+pub fn stride_offset_rad(prev: &StrideRecord, cur: &StrideRecord) -> Option<f64> {
+    let (de, dn) = (
+        cur.position_m[0] - prev.position_m[0],
+        cur.position_m[1] - prev.position_m[1],
+    );
+    if de.hypot(dn) < FORWARD_MIN_STRIDE_M {
+        return None;
+    }
+    let mid = prev.heading_rad + 0.5 * wrap_pi(cur.heading_rad - prev.heading_rad);
+    Some(wrap_pi(dn.atan2(de) - mid))
+}
+
+/// Where "forward" is relative to the foot's heading: the circular mean of the strides'
+/// offsets ([`stride_offset_rad`]). The heading is the sensor's yaw relative to the first
+/// stride, so a first stride that was not straight ahead (a curve, a step aside) shifts every
+/// later heading; most strides are forward, and their mean finds the shift.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ForwardEstimate {
+    sum: [f64; 2],
+}
+
+impl ForwardEstimate {
+    /// Adds the offset of one stride.
+    pub fn push(&mut self, offset_rad: f64) {
+        self.sum[0] += offset_rad.cos();
+        self.sum[1] += offset_rad.sin();
+    }
+
+    /// The forward direction relative to the heading, rad (0 before any stride).
+    pub fn offset_rad(&self) -> f64 {
+        if self.sum[0] == 0.0 && self.sum[1] == 0.0 {
+            0.0
+        } else {
+            self.sum[1].atan2(self.sum[0])
+        }
+    }
+}
+
+/// The activity of the stride from `prev` to `cur` (consecutive stance positions of one track);
+/// `forward_rad` is where forward is relative to the heading ([`ForwardEstimate`]).
+pub fn classify(prev: &StrideRecord, cur: &StrideRecord, forward_rad: f64) -> Activity {
     let [de, dn, du] = [0, 1, 2].map(|i| cur.position_m[i] - prev.position_m[i]);
     let horizontal = de.hypot(dn);
     if du.abs() >= STAIR_MIN_RISE_M && du.abs() >= STAIR_MIN_GRADE * horizontal {
@@ -132,7 +173,8 @@ pub fn classify(prev: &StrideRecord, cur: &StrideRecord) -> Activity {
     if horizontal < STILL_MAX_STRIDE_M {
         return Activity::Still;
     }
-    let off = wrap_pi(dn.atan2(de) - cur.heading_rad).abs();
+    let mid = prev.heading_rad + 0.5 * wrap_pi(cur.heading_rad - prev.heading_rad);
+    let off = wrap_pi(dn.atan2(de) - mid - forward_rad).abs();
     if off >= BACK_MIN_ANGLE_RAD {
         return Activity::Backwards;
     }
@@ -160,13 +202,20 @@ pub fn floor_of(stairs_m: f64) -> i32 {
 /// Sets `activity` and `floor` of every record of a track (the first, the start, is still on
 /// floor 0); returns the net height climbed on stairs, m.
 pub fn annotate(track: &mut [StrideRecord]) -> f64 {
+    let mut forward = ForwardEstimate::default();
+    for w in track.windows(2) {
+        if let Some(o) = stride_offset_rad(&w[0], &w[1]) {
+            forward.push(o);
+        }
+    }
+    let forward_rad = forward.offset_rad();
     let mut stairs_m = 0.0;
     if let Some(first) = track.first_mut() {
         first.activity = Activity::Still;
         first.floor = 0;
     }
     for k in 1..track.len() {
-        let a = classify(&track[k - 1], &track[k]);
+        let a = classify(&track[k - 1], &track[k], forward_rad);
         if a.is_stairs() {
             stairs_m += track[k].position_m[2] - track[k - 1].position_m[2];
         }
@@ -255,39 +304,67 @@ mod tests {
         }
     }
 
+    fn classify0(a: &StrideRecord, b: &StrideRecord) -> Activity {
+        classify(a, b, 0.0)
+    }
+
+    #[test]
+    fn forward_is_learnt_from_the_strides() {
+        // The heading reads 50 degrees off the way every stride goes (a curved first stride);
+        // one stride among them goes 90 degrees to the side of the others.
+        let off = 50f64.to_radians();
+        let mut track = vec![rec(0.0, 0.0, 0.0, 0.0, -off)];
+        let (mut e, mut n) = (0.0, 0.0);
+        for k in 1..12 {
+            let dir = if k == 6 {
+                std::f64::consts::FRAC_PI_2
+            } else {
+                0.0
+            };
+            let len = if k == 6 { 0.5 } else { 1.4 };
+            (e, n) = (e + len * f64::cos(dir), n + len * f64::sin(dir));
+            track.push(rec(1.1 * k as f64, e, n, 0.0, -off));
+        }
+        annotate(&mut track);
+        let c = ActivityCounts::of_track(&track);
+        assert_eq!((c.walk, c.side_step), (10, 1), "{c:?}");
+        assert_eq!(track[6].activity, Activity::SideStep);
+    }
+
     #[test]
     fn strides_are_classified_by_geometry_and_timing() {
         let o = rec(0.0, 0.0, 0.0, 0.0, 0.0);
-        assert_eq!(classify(&o, &rec(1.1, 1.4, 0.0, 0.0, 0.0)), Activity::Walk);
-        assert_eq!(classify(&o, &rec(0.75, 2.3, 0.0, 0.0, 0.0)), Activity::Run);
+        assert_eq!(classify0(&o, &rec(1.1, 1.4, 0.0, 0.0, 0.0)), Activity::Walk);
+        assert_eq!(classify0(&o, &rec(0.75, 2.3, 0.0, 0.0, 0.0)), Activity::Run);
         // Fast walking: long strides, but a walking cadence.
-        assert_eq!(classify(&o, &rec(1.0, 2.3, 0.0, 0.0, 0.0)), Activity::Walk);
+        assert_eq!(classify0(&o, &rec(1.0, 2.3, 0.0, 0.0, 0.0)), Activity::Walk);
         assert_eq!(
-            classify(&o, &rec(1.2, 0.56, 0.0, 0.34, 0.0)),
+            classify0(&o, &rec(1.2, 0.56, 0.0, 0.34, 0.0)),
             Activity::StairsUp
         );
         assert_eq!(
-            classify(&o, &rec(1.2, 0.56, 0.0, -0.34, 0.0)),
+            classify0(&o, &rec(1.2, 0.56, 0.0, -0.34, 0.0)),
             Activity::StairsDown
         );
         // A steep street is not stairs.
-        assert_eq!(classify(&o, &rec(1.1, 1.4, 0.0, 0.2, 0.0)), Activity::Walk);
+        assert_eq!(classify0(&o, &rec(1.1, 1.4, 0.0, 0.2, 0.0)), Activity::Walk);
         assert_eq!(
-            classify(&o, &rec(1.0, 0.05, 0.03, 0.0, 0.0)),
+            classify0(&o, &rec(1.0, 0.05, 0.03, 0.0, 0.0)),
             Activity::Still
         );
         assert_eq!(
-            classify(&o, &rec(1.0, 0.0, 0.5, 0.0, 0.0)),
+            classify0(&o, &rec(1.0, 0.0, 0.5, 0.0, 0.0)),
             Activity::SideStep
         );
         assert_eq!(
-            classify(&o, &rec(1.0, -0.6, 0.0, 0.0, 0.0)),
+            classify0(&o, &rec(1.0, -0.6, 0.0, 0.0, 0.0)),
             Activity::Backwards
         );
         // Forward after a turn: the foot points where it goes.
-        let h = 2.0;
+        let h: f64 = 2.0;
+        let o2 = rec(0.0, 0.0, 0.0, 0.0, h);
         assert_eq!(
-            classify(&o, &rec(1.1, 1.4 * h.cos(), 1.4 * h.sin(), 0.0, h)),
+            classify0(&o2, &rec(1.1, 1.4 * h.cos(), 1.4 * h.sin(), 0.0, h)),
             Activity::Walk
         );
     }

@@ -137,6 +137,8 @@ struct Running {
     log: Option<SmootherLog>,
     /// Net height climbed on stairs so far (live events), m.
     stairs_m: f64,
+    /// Where forward is relative to the heading (live events).
+    forward: activity::ForwardEstimate,
 }
 
 /// The streaming navigator.
@@ -311,6 +313,7 @@ impl Navigator {
             ),
             log: (self.cfg.method == Method::EkfSmoothed).then(SmootherLog::default),
             stairs_m: 0.0,
+            forward: activity::ForwardEstimate::default(),
             calib,
         });
     }
@@ -717,12 +720,15 @@ fn to_record(tp: &TrackPoint, r: &Matrix3<f64>, yaw0: f64) -> StrideRecord {
 
 /// The output record of the last stride of `track`, with its activity and floor (`stairs_m`:
 /// the net stair height before it, updated).
-fn record(run: &Running, track: &[TrackPoint], stairs_m: &mut f64) -> Option<StrideRecord> {
+fn record(run: &mut Running, track: &[TrackPoint], stairs_m: &mut f64) -> Option<StrideRecord> {
     let r = rot_z(run.frame_rot?);
     let mut cur = to_record(track.last()?, &r, run.yaw0);
     if let Some(prev) = track.len().checked_sub(2).and_then(|i| track.get(i)) {
         let prev = to_record(prev, &r, run.yaw0);
-        cur.activity = activity::classify(&prev, &cur);
+        if let Some(o) = activity::stride_offset_rad(&prev, &cur) {
+            run.forward.push(o);
+        }
+        cur.activity = activity::classify(&prev, &cur, run.forward.offset_rad());
         if cur.activity.is_stairs() {
             *stairs_m += cur.position_m[2] - prev.position_m[2];
         }

@@ -575,7 +575,8 @@ impl ThesisIns {
         let record = self.track.last().map(|r| {
             let mut r = *r;
             if n >= 2 {
-                r.activity = crate::nav::activity::classify(&self.track[n - 2], &r);
+                // Live: forward as the heading says (the summary learns it over the trip).
+                r.activity = crate::nav::activity::classify(&self.track[n - 2], &r, 0.0);
             }
             r
         });
