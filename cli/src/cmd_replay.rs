@@ -2,10 +2,12 @@
 
 use std::path::PathBuf;
 
-use plasys_core::nav::{navigate, Method, NavConfig, StanceKind};
+use plasys_core::nav::{Method, NavConfig, Navigator, StanceKind};
 use serde_json::json;
 
-use crate::import_args::{load_recording, ImportArgs};
+use crate::import_args::{check_recording, fixed, ImportArgs, SampleStream};
+use crate::learn_args::{fused_json, load_gps, ProfileArgs};
+use plasys_core::learn::{fuse_trip, FusionConfig, Priors};
 
 /// Arguments of `plasys replay`.
 #[derive(clap::Args, Debug)]
@@ -26,14 +28,48 @@ pub struct Args {
     /// Heuristic drift reduction (straight-corridor heading pull), see docs/navigation.md.
     #[arg(long)]
     pub hdr: bool,
+    /// GPS fixes of the walk (`t_s,lat_deg,lon_deg,alt_m,h_acc_m[,speed_mps,bearing_deg]`, on
+    /// the recording's clock): fuse them with the track (`fused` in the JSON).
+    #[arg(long)]
+    pub gps: Option<PathBuf>,
+    /// With `--gps`: the smoother over the whole trip instead of the live filter.
+    #[arg(long, requires = "gps")]
+    pub smooth: bool,
+    /// The stored profile to apply (with `--db`/`--user`; without, none).
+    #[command(flatten)]
+    pub profile: ProfileArgs,
     /// Print one JSON object instead of text.
     #[arg(long)]
     pub json: bool,
+    /// Navigate even when the units look wrong (rate outside 25-2000 Hz, gravity at rest far
+    /// from 9.81 m/s^2, a gyroscope that only makes sense in another unit): warn instead of
+    /// refusing.
+    #[arg(long)]
+    pub force: bool,
 }
 
 /// Runs `plasys replay`.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let rec = load_recording(&args.file, &args.import)?.recording;
+    // Pass 1 (streaming): the unit checks, before any distance is printed.
+    let checked = check_recording(&args.file, &args.import)?;
+    if !checked.problems.is_empty() {
+        let list: Vec<String> = checked
+            .problems
+            .iter()
+            .map(|(p, advice)| format!("{p}; {advice}"))
+            .collect();
+        if !args.force {
+            anyhow::bail!(
+                "{}: the units look wrong, so no distance is computed:\n  {}\n(give --force to navigate anyway)",
+                args.file.display(),
+                list.join("\n  ")
+            );
+        }
+        for l in &list {
+            tracing::warn!("{}: {l} (navigating anyway: --force)", args.file.display());
+        }
+    }
+    let import = &checked.end.report;
     let mut cfg = NavConfig {
         method: args.method,
         stance: args.stance,
@@ -41,7 +77,43 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         ..NavConfig::default()
     };
     cfg.filter.hdr = args.hdr;
-    let s = navigate(&cfg, &rec.samples)?;
+    // Pass 2 (streaming): navigate.
+    let mut stream = SampleStream::open(&args.file, &args.import)?;
+    let mut nav = Navigator::new(cfg.clone())?;
+    let mut events = Vec::with_capacity(64);
+    let mut samples = 0usize;
+    let mut span_s: Option<(f64, f64)> = None;
+    while let Some(sample) = stream.next_sample()? {
+        samples += 1;
+        span_s = Some(span_s.map_or((sample.t_s, sample.t_s), |(a, _)| (a, sample.t_s)));
+        nav.push(&sample, &mut events)?;
+        events.clear();
+    }
+    let s = nav.finish()?;
+    let priors = if args.profile.given() {
+        let p = args.profile.open(false)?.profile();
+        if p.is_empty() {
+            Priors::default()
+        } else {
+            p.priors()
+        }
+    } else {
+        Priors::default()
+    };
+    let fused = match &args.gps {
+        Some(path) => {
+            let (t0, t1) = span_s.unwrap_or((0.0, 0.0));
+            let fixes = load_gps(path, t0, t1)?;
+            Some(fuse_trip(
+                &FusionConfig::default(),
+                priors,
+                &s.track,
+                &fixes,
+                args.smooth,
+            )?)
+        }
+        None => None,
+    };
     let strides_enu: Vec<serde_json::Value> = s
         .track
         .iter()
@@ -60,7 +132,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             "method": s.method.name(),
             "stance": cfg.stance.name(),
             "hdr": cfg.filter.hdr,
-            "samples": rec.samples.len(),
+            "samples": samples,
             "distance_m": s.distance_m,
             "strides": s.strides,
             "steps": s.steps,
@@ -68,22 +140,28 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             "final_position_m": s.final_position_m,
             "gap_s": s.gap_s,
             "skipped_samples": s.skipped_samples,
-            "import_dropped_timestamps": rec.report.dropped_timestamps,
-            "import_dropped_non_finite": rec.report.dropped_non_finite,
+            "import_dropped_timestamps": import.dropped_timestamps,
+            "import_dropped_non_finite": import.dropped_non_finite,
+            "import_dropped_impossible": import.dropped_impossible,
+            "unit_problems": checked.problems.iter().map(|(p, a)| format!("{p}; {a}")).collect::<Vec<_>>(),
             "strides_enu_m": strides_enu,
             "activity": s.activity,
             "stairs_height_m": s.stairs_height_m,
             "floor": s.floor,
             "track": s.track,
         });
+        let mut v = v;
+        if let (Some(f), Some(obj)) = (&fused, v.as_object_mut()) {
+            obj.insert("fused".into(), fused_json(f));
+        }
         println!("{}", serde_json::to_string_pretty(&v)?);
         return Ok(());
     }
     let f = s.final_position_m;
     println!("file            {}", args.file.display());
     println!("method          {} (stance {})", s.method, cfg.stance);
-    println!("duration        {:.2} s", s.duration_s);
-    println!("distance        {:.2} m", s.distance_m);
+    println!("duration        {} s", fixed(s.duration_s, 2));
+    println!("distance        {} m", fixed(s.distance_m, 2));
     println!("strides         {} ({} steps)", s.strides, s.steps);
     if !s.track.is_empty() {
         println!("activity        {}", activity_line(&s.activity));
@@ -93,17 +171,54 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         );
     }
     println!(
-        "final position  [{:.2}, {:.2}, {:.2}] m (E, N, U; first stride along +E)",
-        f[0], f[1], f[2]
+        "final position  [{}, {}, {}] m (E, N, U; first stride along +E)",
+        fixed(f[0], 2),
+        fixed(f[1], 2),
+        fixed(f[2], 2)
     );
     println!(
-        "closure         {:.2} m horizontal from the start",
-        f[0].hypot(f[1])
+        "closure         {} m horizontal from the start",
+        fixed(f[0].hypot(f[1]), 2)
     );
+    if let Some(r) = &fused {
+        let c = &r.counts;
+        println!(
+            "GPS fusion      {} fixes used, {} rejected ({} speed, {} innovation, {} accuracy, {} invalid, {} out of order, {} alignment outliers), {} re-anchorings{}",
+            c.accepted, c.rejected(), c.speed, c.innovation, c.poor_accuracy, c.invalid,
+            c.out_of_order, c.alignment_outlier, c.reanchors,
+            if r.profile_applied { ", profile applied" } else { "" }
+        );
+        match r
+            .points
+            .iter()
+            .rev()
+            .find_map(|p| p.geo.map(|g| (g, p.sigma_m)))
+        {
+            Some((g, sig)) => println!(
+                "fused end       {:.7}, {:.7} (+- {:.1} m); scale {:+.2} %, drift {:+.1} deg/h",
+                g.lat_deg,
+                g.lon_deg,
+                sig,
+                100.0 * r.estimate.scale.value,
+                r.estimate.drift_rad_s.value.to_degrees() * 3600.0
+            ),
+            None => println!(
+                "fused           not anchored (not enough good GPS over a long enough track)"
+            ),
+        }
+    }
     if s.gap_s > 0.0 || s.skipped_samples > 0 {
         println!(
-            "gaps            {:.2} s not integrated, {} samples skipped",
-            s.gap_s, s.skipped_samples
+            "gaps            {} s not integrated, {} samples skipped",
+            fixed(s.gap_s, 2),
+            s.skipped_samples
+        );
+    }
+    let dropped = import.dropped_timestamps + import.dropped_non_finite + import.dropped_impossible;
+    if dropped > 0 {
+        println!(
+            "import          {} rows dropped ({} repeated/backward timestamps, {} NaN/inf, {} physically impossible)",
+            dropped, import.dropped_timestamps, import.dropped_non_finite, import.dropped_impossible
         );
     }
     Ok(())

@@ -28,7 +28,7 @@ const X_LABEL_PX: u32 = 45;
 const Y_LABEL_PX: u32 = 65;
 const CAPTION_PX: u32 = 40;
 
-fn register_font() {
+pub(crate) fn register_font() {
     static ONCE: Once = Once::new();
     ONCE.call_once(|| {
         if plotters::style::register_font(FONT_NAME, FontStyle::Normal, FONT).is_err() {
@@ -123,7 +123,7 @@ fn ranges(track: &Track, size: (u32, u32)) -> ((f64, f64), (f64, f64)) {
     ((x0, x1), (y0, y1))
 }
 
-fn draw<DB: DrawingBackend>(
+pub(crate) fn draw<DB: DrawingBackend>(
     root: DrawingArea<DB, Shift>,
     track: &Track,
     title: &str,
@@ -265,7 +265,7 @@ fn activity_color(a: Activity) -> RGBColor {
     }
 }
 
-fn title_of(track: &Track) -> String {
+pub(crate) fn title_of(track: &Track) -> String {
     format!(
         "trip {}: {:.1} m, {} strides, {:.0} s ({})",
         track.info.trip_id,
@@ -300,6 +300,18 @@ fn plot_to_file_inner(track: &Track, path: &Path) -> Result<()> {
             path.display()
         ))
     })?;
+    if path.is_dir() {
+        return Err(Error::InvalidInput(format!(
+            "plot file {} is a directory: give a file name ending in .svg or .png",
+            path.display()
+        )));
+    }
+    // Open the file first, so that a missing folder or a permission problem is reported with
+    // the operating system's words and the path (not as a drawing-library error).
+    std::fs::File::create(path).map_err(|source| Error::Io {
+        path: path.to_owned(),
+        source,
+    })?;
     let title = title_of(track);
     match format {
         PlotFormat::Svg => {
@@ -311,7 +323,8 @@ fn plot_to_file_inner(track: &Track, path: &Path) -> Result<()> {
         }
         PlotFormat::Png => {
             let root = BitMapBackend::new(path, SIZE_PX).into_drawing_area();
-            draw(root, track, &title).map_err(|e| Error::Plot(e.to_string()))?;
+            draw(root, track, &title)
+                .map_err(|e| Error::Plot(format!("could not write {}: {e}", path.display())))?;
         }
     }
     Ok(())
