@@ -158,7 +158,14 @@ fn open(db: Option<PathBuf>) -> anyhow::Result<Database> {
         Some(p) => p,
         None => default_db_path()?,
     };
-    Ok(Database::open_existing(&path)?)
+    match Database::open_existing(&path) {
+        Ok(db) => Ok(db),
+        Err(e @ plasys_storage::StorageError::NoDatabase(_)) => Err(anyhow::anyhow!(
+            "{e}; record a trip first (`plasys record`, `plasys demo`) or pass --db with an \
+             existing database"
+        )),
+        Err(e) => Err(e.into()),
+    }
 }
 
 fn opt_num(v: Option<f64>, decimals: usize) -> String {
