@@ -55,6 +55,11 @@ pub struct SessionConfig {
     /// Trip seconds per wall second: 1 for a real module; the pace of a simulated module, so
     /// that stored arrival times are on the module's clock.
     pub time_scale: f64,
+    /// Bound on the data held in memory while the database refuses writes (disk full, a lock
+    /// never released), bytes; reaching it stops the recording
+    /// ([`LiveSession::storage_failed`]). Default
+    /// [`plasys_storage::writer::DEFAULT_MEMORY_LIMIT_BYTES`] (64 MiB, about 5 hours).
+    pub storage_memory_limit_bytes: usize,
 }
 
 impl SessionConfig {
@@ -67,6 +72,7 @@ impl SessionConfig {
             user: None,
             pair_module: true,
             time_scale: 1.0,
+            storage_memory_limit_bytes: plasys_storage::writer::DEFAULT_MEMORY_LIMIT_BYTES,
         }
     }
 }
@@ -199,7 +205,7 @@ impl LiveSession {
                 db.upsert_device(&device_info, &name, unix_now_s())
                     .map_err(ApiError::storage)?;
             }
-            let writer = db
+            let mut writer = db
                 .start_trip(&NewTrip {
                     started_at_unix_s: unix_now_s(),
                     device: Some(device_info.clone()),
@@ -207,6 +213,7 @@ impl LiveSession {
                     method: config.nav.method,
                 })
                 .map_err(ApiError::storage)?;
+            writer.set_memory_limit_bytes(config.storage_memory_limit_bytes);
             Ok((db, writer))
         })();
         let (db, writer) = match opened {
