@@ -36,6 +36,16 @@ pub struct Args {
     /// Only the EKF (no other methods, no smoother): quicker, for comparing configurations.
     #[arg(long)]
     pub ekf_only: bool,
+    /// The learning layer's protocol instead (docs/learning.md): calibration walk, test walks
+    /// with GPS outages, with and without the profile.
+    #[arg(long)]
+    pub learning: bool,
+    /// Test walks of `--learning`.
+    #[arg(long, default_value_t = 20)]
+    pub walks: u64,
+    /// Module seed of `--learning`.
+    #[arg(long, default_value_t = 7)]
+    pub module_seed: u64,
 }
 
 fn parse_parts(s: &str) -> Result<Parts, String> {
@@ -55,6 +65,20 @@ pub fn datasets_dir(flag: Option<PathBuf>) -> PathBuf {
 
 /// Runs `plasys eval`.
 pub fn run(args: Args) -> anyhow::Result<()> {
+    if args.learning {
+        let quiet = args.json;
+        let r = plasys_eval::learning::evaluate(args.walks, args.module_seed, &|m| {
+            if !quiet {
+                eprintln!("{m}");
+            }
+        })?;
+        if args.json {
+            println!("{}", serde_json::to_string_pretty(&r)?);
+        } else {
+            plasys_eval::learning::print(&r);
+        }
+        return Ok(());
+    }
     let dir = datasets_dir(args.datasets.clone());
     let base = match &args.config {
         Some(p) => {
@@ -150,6 +174,8 @@ fn print_sim(r: &SimResults) {
         println!("{line}");
     }
     println!("  (thesis per gait for ZUPT+AUPT: 13.7 slow, 8.1 normal, 5.9 fast; best 8.172% with force-sensor stance)");
+    print_force(r);
+    print_activity(r);
     println!("== Simulator: longer walks ==");
     println!("  scenario  gait    method              truth_m  ours_m   err%   end_err%  strides");
     for w in &r.long_walks {
@@ -217,5 +243,83 @@ fn print_real(label: &str, r: &real::RealResults) {
             "  {:<5} truth {:.2} m ({} foot-flat phases; heel path {:.2} m), ours {:.2} m, error {:+.2}%, strides {} ({} labelled straight strides), closure {:.2} m",
             m.foot, m.truth_distance_m, m.truth_stances, m.heel_path_m, m.distance_m, m.distance_error_pct, m.strides, m.labelled_strides, m.closure_m
         );
+    }
+}
+
+fn print_force(r: &SimResults) {
+    if r.force_sensors.is_empty() {
+        return;
+    }
+    println!(
+        "== Simulator: force-sensor family ({} straight 10 m walks per gait and model) ==",
+        plasys_eval::sim::FORCE_WALKS_PER_GAIT
+    );
+    println!("  mean |distance error| % (exact strides), with force sensors | without");
+    println!(
+        "  {:<26} {:<9} {:>25} {:>25} {:>25}",
+        "model", "detector", "slow", "normal", "fast"
+    );
+    let mut keys: Vec<(&str, &str)> = Vec::new();
+    for c in &r.force_sensors {
+        let k = (c.model.as_str(), c.detector.as_str());
+        if !keys.contains(&k) {
+            keys.push(k);
+        }
+    }
+    for (model, det) in keys {
+        let mut line = format!("  {model:<26} {det:<9}");
+        for g in GAITS {
+            let g = g.to_string();
+            let cell = |with: bool| {
+                r.force_sensors.iter().find(|c| {
+                    c.model == model
+                        && c.detector == det
+                        && c.gait == g
+                        && c.with_force_sensors == with
+                })
+            };
+            if let (Some(a), Some(b)) = (cell(true), cell(false)) {
+                line += &format!(
+                    " {:>5.2} ({}/{}) | {:>5.2} ({}/{})",
+                    a.mean_abs_distance_error_pct,
+                    a.exact_strides,
+                    a.walks,
+                    b.mean_abs_distance_error_pct,
+                    b.exact_strides,
+                    b.walks
+                );
+            }
+        }
+        println!("{line}");
+    }
+}
+
+fn print_activity(r: &SimResults) {
+    let a = &r.activity;
+    if a.walks == 0 {
+        return;
+    }
+    println!(
+        "== Simulator: activity per stride (ekf; {} walks, {} skipped for a stride count off the truth) ==",
+        a.walks, a.skipped_walks
+    );
+    println!(
+        "  {} of {} strides right: {:.1} %  (rows: truth, columns: ours)",
+        a.correct, a.strides, a.accuracy_pct
+    );
+    let mut head = format!("  {:<12}", "");
+    for l in &a.labels {
+        head += &format!(" {l:>11}");
+    }
+    println!("{head}");
+    for (l, row) in a.labels.iter().zip(&a.confusion) {
+        if row.iter().all(|v| *v == 0) {
+            continue;
+        }
+        let mut line = format!("  {l:<12}");
+        for v in row {
+            line += &format!(" {v:>11}");
+        }
+        println!("{line}");
     }
 }

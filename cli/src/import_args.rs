@@ -63,7 +63,7 @@ pub enum SampleStream {
         /// The reader.
         rows: Box<CsvSamples<std::io::BufReader<std::fs::File>>>,
         /// The options it was read with.
-        opts: ImportOptions,
+        opts: Box<ImportOptions>,
     },
     /// A raw frame log.
     Log(Box<FrameLogSamples<std::io::BufReader<std::fs::File>>>),
@@ -100,7 +100,7 @@ impl SampleStream {
         let rows = CsvSamples::new(open()?, &name, &opts)?;
         Ok(SampleStream::Csv {
             rows: Box::new(rows),
-            opts,
+            opts: Box::new(opts),
         })
     }
 
@@ -204,4 +204,23 @@ pub fn fixed(v: f64, decimals: usize) -> String {
     } else {
         format!("{v:.3e}")
     }
+}
+
+/// Every sample of a recording in memory, after the same unit checks as `replay` (refused when
+/// the units look wrong): for commands that need the whole walk at once (`calibrate`). A
+/// recording is a walk of minutes to hours (an hour at 400 Hz: about 100 MB).
+pub fn load_samples(path: &Path, args: &ImportArgs) -> anyhow::Result<Vec<ImuSample>> {
+    let checked = check_recording(path, args)?;
+    if let Some((problem, advice)) = checked.problems.first() {
+        anyhow::bail!(
+            "{}: the units look wrong: {problem}; {advice}",
+            path.display()
+        );
+    }
+    let mut stream = SampleStream::open(path, args)?;
+    let mut samples = Vec::new();
+    while let Some(s) = stream.next_sample()? {
+        samples.push(s);
+    }
+    Ok(samples)
 }

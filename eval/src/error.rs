@@ -2,6 +2,7 @@
 
 use std::path::PathBuf;
 
+use plasys_core::learn::LearnError;
 use plasys_core::nav::NavError;
 use plasys_core::recording::ImportError;
 use plasys_core::sim::SimError;
@@ -45,4 +46,26 @@ pub enum EvalError {
         #[source]
         source: SimError,
     },
+    /// The learning layer refused a simulated walk of the learning protocol.
+    #[error("learning protocol: {0}")]
+    Learn(#[from] LearnError),
+}
+
+/// Errors of the learning protocol's simulated walks (one protocol, so no file to name).
+impl From<SimError> for EvalError {
+    fn from(source: SimError) -> Self {
+        EvalError::Sim {
+            what: "a learning-protocol walk".to_owned(),
+            source,
+        }
+    }
+}
+
+impl From<NavError> for EvalError {
+    fn from(source: NavError) -> Self {
+        EvalError::Nav {
+            what: "a learning-protocol walk".to_owned(),
+            source,
+        }
+    }
 }

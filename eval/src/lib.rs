@@ -6,6 +6,7 @@
 //! handed in. Progress is reported through a callback, printing is the caller's.
 
 pub mod error;
+pub mod learning;
 pub mod real;
 pub mod sim;
 
@@ -110,7 +111,7 @@ pub fn evaluate(
             progress(Progress {
                 part: "simulator",
                 item,
-                total: sim::WALKS,
+                total: sim::ticks(),
             })
         })?;
         report.simulator = Some(r);

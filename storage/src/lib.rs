@@ -21,10 +21,12 @@
 pub mod db;
 pub mod error;
 pub mod export;
+pub mod extra;
 pub mod files;
 mod lock;
 pub mod model;
 pub mod plot;
+pub mod profile;
 pub mod reprocess;
 pub mod schema;
 mod sql;
