@@ -7,7 +7,7 @@ use plasys_core::link::simulated::{SimOptions, SimulatedTransport};
 use plasys_mobile::simulated::{
     simulated_module, simulated_reconnect_policy, SimulatedTripOptions,
 };
-use plasys_mobile::{ApiError, LiveSession, NoListener, SessionConfig};
+use plasys_mobile::{LiveSession, NoListener, SessionConfig};
 use plasys_storage::{Database, TripState};
 use std::path::Path;
 use std::process::{Command, Stdio};
@@ -93,10 +93,14 @@ fn a_full_disk_stops_the_recording_at_the_memory_bound_and_keeps_the_trip_consis
         "{reason}"
     );
     match result {
-        Err(ApiError::Storage { reason: r }) => {
+        Err(e) => {
+            let r = e.to_string();
             assert!(r.contains("recording stopped") && r.contains("f.db"), "{r}")
         }
-        other => panic!("expected the storage stop, got {other:?}"),
+        Ok(r) => panic!(
+            "expected the storage stop, got a finished trip {}",
+            r.trip_id
+        ),
     }
     std::fs::remove_file(fs.0.path().join("fill")).expect("free space");
     let mut d = Database::open(&db).expect("reopen");
