@@ -246,6 +246,7 @@ impl LiveSession {
                 name: module.name.clone(),
             },
             last_t_s: 0.0,
+            last_steps: 0,
             first_arrival: None,
             last_arrival: None,
         };
@@ -443,6 +444,8 @@ struct Pipeline {
     down_since: Option<Instant>,
     state: LinkState,
     last_t_s: f64,
+    /// Body steps last published to the listener.
+    last_steps: u32,
     first_arrival: Option<Instant>,
     last_arrival: Option<Instant>,
 }
@@ -544,7 +547,16 @@ impl Pipeline {
             }
         };
         // The navigator may close the last stance phase at finish: the listener's last
-        // position is the summary's.
+        // step count and position are the summary's (what is stored).
+        if summary.steps != self.last_steps {
+            self.outbox.rare(Rare::Step(StepUpdate {
+                t_s: summary
+                    .track
+                    .last()
+                    .map_or(self.last_t_s, |l| l.t_s.max(self.last_t_s)),
+                steps: summary.steps,
+            }));
+        }
         if let Some(last) = summary.track.last() {
             self.outbox.position(
                 PositionUpdate {
@@ -765,10 +777,13 @@ impl Pipeline {
                         arrived.into_std(),
                     );
                 }
-                NavEvent::Step { t_s, steps } => self.outbox.rare(Rare::Step(StepUpdate {
-                    t_s: *t_s,
-                    steps: *steps,
-                })),
+                NavEvent::Step { t_s, steps } => {
+                    self.last_steps = *steps;
+                    self.outbox.rare(Rare::Step(StepUpdate {
+                        t_s: *t_s,
+                        steps: *steps,
+                    }));
+                }
                 _ => {}
             }
         }

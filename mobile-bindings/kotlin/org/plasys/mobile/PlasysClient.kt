@@ -157,27 +157,27 @@ class PlasysClient private constructor(
      */
     fun liveTrip(source: ModuleSource): Flow<LiveEvent> =
         callbackFlow {
+            // Updates that arrive before Started was sent wait here, so Started is first.
+            val lock = Any()
+            val early = ArrayList<LiveEvent>()
+            var started = false
+
+            fun deliver(ev: LiveEvent) {
+                synchronized(lock) {
+                    if (started) trySend(ev) else early.add(ev)
+                }
+            }
             val listener =
                 object : LiveTripListener {
-                    override fun onPosition(position: LivePosition) {
-                        trySend(LiveEvent.Position(position))
-                    }
+                    override fun onPosition(position: LivePosition) = deliver(LiveEvent.Position(position))
 
-                    override fun onStep(step: LiveStep) {
-                        trySend(LiveEvent.Step(step))
-                    }
+                    override fun onStep(step: LiveStep) = deliver(LiveEvent.Step(step))
 
-                    override fun onLinkStatus(status: LinkStatusRecord) {
-                        trySend(LiveEvent.Link(status))
-                    }
+                    override fun onLinkStatus(status: LinkStatusRecord) = deliver(LiveEvent.Link(status))
 
-                    override fun onGpsFix(fix: GpsFixRecord) {
-                        trySend(LiveEvent.Gps(fix))
-                    }
+                    override fun onGpsFix(fix: GpsFixRecord) = deliver(LiveEvent.Gps(fix))
 
-                    override fun onGpsStatus(status: GpsStatus) {
-                        trySend(LiveEvent.GpsState(status))
-                    }
+                    override fun onGpsStatus(status: GpsStatus) = deliver(LiveEvent.GpsState(status))
                 }
             val trip = withContext(io) { checked { ffi.startLiveTrip(source, listener) } }
             val control =
@@ -185,7 +185,12 @@ class PlasysClient private constructor(
                     trySend(LiveEvent.Stopped(summary))
                     channel.close()
                 }
-            send(LiveEvent.Started(control))
+            synchronized(lock) {
+                trySend(LiveEvent.Started(control))
+                early.forEach { trySend(it) }
+                early.clear()
+                started = true
+            }
             awaitClose {
                 try {
                     if (trip.isRecording()) trip.stop()
