@@ -82,8 +82,17 @@ pub enum PlasysError {
         id: i64,
     },
     /// The database stayed locked by another writer longer than the wait. Action: retry.
-    #[error("the trip database is busy, try again")]
-    DatabaseBusy,
+    #[error("{reason}; try again")]
+    DatabaseBusy {
+        /// Which file and how long it was waited for.
+        reason: String,
+    },
+    /// The disk is full: the database cannot take more. Action: free space.
+    #[error("{reason}")]
+    DiskFull {
+        /// The storage layer's message (names the file).
+        reason: String,
+    },
     /// The database file is damaged. Action: restore a backup or start a new database.
     #[error("the trip database is damaged: {reason}")]
     DatabaseDamaged {
@@ -120,11 +129,11 @@ pub enum PlasysError {
         /// Why.
         reason: String,
     },
-    /// A file could not be read or written.
-    #[error("{path}: {reason}")]
+    /// A file could not be read or written (also: the database is read-only or missing).
+    #[error("{}{reason}", path.as_ref().map(|p| format!("{p}: ")).unwrap_or_default())]
     Io {
-        /// The file (or "database" when storage did not say which).
-        path: String,
+        /// The file, when the message does not already name it.
+        path: Option<String>,
         /// The system's reason.
         reason: String,
     },
@@ -172,7 +181,7 @@ impl PlasysError {
     }
     pub(crate) fn io(path: &std::path::Path, e: &std::io::Error) -> Self {
         PlasysError::Io {
-            path: path.display().to_string(),
+            path: Some(path.display().to_string()),
             reason: e.to_string(),
         }
     }
@@ -210,7 +219,11 @@ impl From<StorageError> for PlasysError {
                 what: what.to_owned(),
                 id,
             },
-            StorageError::Busy => PlasysError::DatabaseBusy,
+            StorageError::Busy(reason) => PlasysError::DatabaseBusy { reason },
+            StorageError::DiskFull(reason) => PlasysError::DiskFull { reason },
+            StorageError::NoDatabase(reason)
+            | StorageError::ReadOnly(reason)
+            | StorageError::WriterStopped(reason) => PlasysError::Io { path: None, reason },
             StorageError::Corrupt(reason) => PlasysError::DatabaseDamaged { reason },
             StorageError::NotAPlasysDatabase(reason) => PlasysError::NotAPlasysDatabase { reason },
             StorageError::NewerSchema { found, supported } => {
@@ -218,10 +231,7 @@ impl From<StorageError> for PlasysError {
             }
             StorageError::InvalidRequest(reason) => PlasysError::InvalidInput { reason },
             StorageError::Unprocessable(reason) => PlasysError::Unprocessable { reason },
-            StorageError::Io(reason) => PlasysError::Io {
-                path: "database".to_owned(),
-                reason,
-            },
+            StorageError::Io(reason) => PlasysError::Io { path: None, reason },
             other => PlasysError::Internal {
                 reason: other.to_string(),
             },
@@ -242,8 +252,9 @@ mod tests {
         .into();
         assert_eq!(e, PlasysError::TripNotFound { trip_id: 7 });
         assert_eq!(e.to_string(), "trip 7 not found");
-        let e: PlasysError = StorageError::Busy.into();
-        assert_eq!(e, PlasysError::DatabaseBusy);
+        let e: PlasysError = StorageError::Busy("plasys.db is locked (waited 5 s)".into()).into();
+        assert_eq!(e.to_string(), "plasys.db is locked (waited 5 s); try again");
+        assert!(matches!(e, PlasysError::DatabaseBusy { .. }));
         let e: PlasysError = StorageError::NewerSchema {
             found: 9,
             supported: 3,
