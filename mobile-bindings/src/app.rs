@@ -8,6 +8,7 @@
 //! After [`Plasys::shutdown`] every call fails with [`PlasysError::Closed`].
 
 use crate::error::PlasysError;
+use crate::listener::TripListener;
 use crate::live::{lock_slot, ListenerBridge, LiveSlot, LiveTrip, LiveTripListener, SharedSlot};
 use crate::recorder::{ModuleChoice, Recorder};
 use crate::records::{FoundModuleRecord, ModuleSource, SimulatedWalk};
@@ -64,6 +65,59 @@ impl Plasys {
     /// The database file (for the CLI and tests).
     pub fn db_path(&self) -> &Path {
         &self.db_path
+    }
+
+    /// Starts a live trip (one at a time) with any [`TripListener`]; `connecting` runs once the
+    /// slot is taken, before connecting.
+    pub(crate) fn start_trip_with(
+        &self,
+        source: ModuleSource,
+        listener: Arc<dyn TripListener>,
+        connecting: impl FnOnce(),
+    ) -> Result<Arc<LiveTrip>, PlasysError> {
+        self.ensure_open()?;
+        {
+            let mut g = lock_slot(&self.live);
+            match &*g {
+                LiveSlot::Live(t) if t.is_recording() => {
+                    return Err(PlasysError::AlreadyRecording {
+                        trip_id: Some(t.trip_id()),
+                    })
+                }
+                LiveSlot::Starting => return Err(PlasysError::AlreadyRecording { trip_id: None }),
+                _ => *g = LiveSlot::Starting,
+            }
+        }
+        connecting();
+        let started = match &source {
+            ModuleSource::Simulated { walk } => simulated_options(walk)
+                .and_then(|o| Recorder::start_simulated(&self.db_path, &o, listener))
+                .map(|r| (r, true)),
+            ModuleSource::Device { id } => {
+                Recorder::start_device(&self.db_path, ModuleChoice::Device(id.clone()), listener)
+                    .map(|r| (r, false))
+            }
+            ModuleSource::Paired { scan_timeout_s } => Recorder::start_device(
+                &self.db_path,
+                ModuleChoice::Paired {
+                    scan_timeout_s: *scan_timeout_s,
+                },
+                listener,
+            )
+            .map(|r| (r, false)),
+        };
+        let mut g = lock_slot(&self.live);
+        match started {
+            Ok((recorder, simulated)) => {
+                let trip = Arc::new(LiveTrip::new(recorder, simulated, &self.live));
+                *g = LiveSlot::Live(Arc::clone(&trip));
+                Ok(trip)
+            }
+            Err(e) => {
+                *g = LiveSlot::Idle;
+                Err(e)
+            }
+        }
     }
 
     pub(crate) fn ensure_open(&self) -> Result<(), PlasysError> {
@@ -230,50 +284,9 @@ impl Plasys {
         source: ModuleSource,
         listener: Box<dyn LiveTripListener>,
     ) -> Result<Arc<LiveTrip>, PlasysError> {
-        self.ensure_open()?;
-        {
-            let mut g = lock_slot(&self.live);
-            match &*g {
-                LiveSlot::Live(t) if t.is_recording() => {
-                    return Err(PlasysError::AlreadyRecording {
-                        trip_id: Some(t.trip_id()),
-                    })
-                }
-                LiveSlot::Starting => return Err(PlasysError::AlreadyRecording { trip_id: None }),
-                _ => *g = LiveSlot::Starting,
-            }
-        }
         let bridge = Arc::new(ListenerBridge::new(listener));
-        bridge.connecting();
-        let started = match &source {
-            ModuleSource::Simulated { walk } => simulated_options(walk)
-                .and_then(|o| Recorder::start_simulated(&self.db_path, &o, bridge))
-                .map(|r| (r, true)),
-            ModuleSource::Device { id } => {
-                Recorder::start_device(&self.db_path, ModuleChoice::Device(id.clone()), bridge)
-                    .map(|r| (r, false))
-            }
-            ModuleSource::Paired { scan_timeout_s } => Recorder::start_device(
-                &self.db_path,
-                ModuleChoice::Paired {
-                    scan_timeout_s: *scan_timeout_s,
-                },
-                bridge,
-            )
-            .map(|r| (r, false)),
-        };
-        let mut g = lock_slot(&self.live);
-        match started {
-            Ok((recorder, simulated)) => {
-                let trip = Arc::new(LiveTrip::new(recorder, simulated, &self.live));
-                *g = LiveSlot::Live(Arc::clone(&trip));
-                Ok(trip)
-            }
-            Err(e) => {
-                *g = LiveSlot::Idle;
-                Err(e)
-            }
-        }
+        let b = Arc::clone(&bridge);
+        self.start_trip_with(source, bridge, move || b.connecting())
     }
 
     /// The live trip being recorded, if any (e.g. after the UI was recreated).

@@ -1,89 +1,491 @@
 //! Calibration walks and the user's profile, as the app sees them.
 //!
-//! The records and the progress listener are the API's shape; the walk itself is the learning
-//! layer's sans-IO state machine (`plasys_core::learn`), driven by a live trip's samples and
-//! GPS fixes, and the profile is stored by the storage layer.
+//! - The **guided walk** ([`Plasys::start_calibration_walk`]): a live trip whose strides and
+//!   GPS fixes go, as they come, into the learning layer's sans-IO state machine
+//!   ([`plasys_core::learn::CalibrationWalk`]); its progress reaches a
+//!   [`CalibrationListener`]; [`CalibrationWalkSession::finish`] stops the trip and either
+//!   teaches the profile or says why the walk does not count.
+//! - The **known-distance walk** ([`Plasys::calibrate_known_distance`]): a stored trip walked
+//!   on a track of known length ([`plasys_core::learn::known_distance_calibration`]).
+//! - The **profile** ([`Plasys::profile`], [`Plasys::reset_profile`]): the learning layer's
+//!   [`plasys_core::learn::Profile`], stored as the model of the database's user (one user on
+//!   a phone: created on first use, named [`PROFILE_USER`]).
+//!
+//! The facade only moves data between the trip, the state machine and storage.
+
+use crate::app::Plasys;
+use crate::error::PlasysError;
+use crate::listener::{LinkStatus, PositionUpdate, StepUpdate, TripListener};
+use crate::live::LiveTrip;
+use crate::records::ModuleSource;
+use plasys_core::learn::{
+    self, CalibrationConfig, CalibrationMessage, CalibrationWalk, Profile as CoreProfile,
+};
+use plasys_core::nav::StrideRecord;
+use plasys_core::GpsFix;
+use plasys_storage::Database;
+use std::sync::{Arc, Mutex};
+
+/// The name of the phone's one user, whose model holds the profile.
+pub const PROFILE_USER: &str = "me";
 
 /// Where a guided calibration walk is.
-#[derive(Clone, Debug, PartialEq, uniffi::Enum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, uniffi::Enum)]
 pub enum CalibrationPhase {
-    /// Stand still: the set-up calibration measures the sensors.
-    StandStill,
-    /// Waiting for good GPS (guided walk) before walking.
-    WaitingForGps,
-    /// Walk (straight, at a normal pace).
+    /// Waiting for good GPS before walking (stand in the open).
+    CheckingGps,
+    /// Walking, learning.
     Walking,
-    /// Enough collected: stop walking.
-    Done,
+    /// Known well enough: the walker may stop.
+    Converged,
 }
 
-/// Progress of a calibration walk, for the guided UI.
+/// Progress of a guided calibration walk.
 #[derive(Clone, Debug, PartialEq, uniffi::Record)]
 pub struct CalibrationProgress {
     /// The phase.
     pub phase: CalibrationPhase,
-    /// Distance walked so far (foot navigation), m.
-    pub distance_m: f64,
-    /// Strides so far.
-    pub strides: u32,
-    /// 0..1 of what the walk needs.
-    pub fraction: f64,
-    /// What the user should do now, for people.
-    pub instruction: String,
+    /// Time since the first input, s.
+    pub elapsed_s: f64,
+    /// Metres walked with good GPS.
+    pub gps_distance_m: f64,
+    /// 1-sigma of the distance scale now (0.003 = 0.3 %).
+    pub scale_sigma: f64,
+    /// 1-sigma of the heading drift rate now, rad/s.
+    pub drift_sigma_rad_s: f64,
+    /// GPS fixes used.
+    pub gps_used: u32,
+    /// GPS fixes rejected.
+    pub gps_rejected: u32,
+    /// What to tell the walker now, sentences.
+    pub messages: Vec<String>,
 }
 
-/// Why a calibration walk was refused.
-#[derive(Clone, Debug, PartialEq, uniffi::Enum)]
-pub enum CalibrationRefusal {
-    /// Too short to calibrate from.
-    TooShort {
-        /// Walked, m.
-        walked_m: f64,
-        /// Needed, m.
-        needed_m: f64,
-    },
-    /// GPS was too poor during the walk.
-    GpsTooPoor {
-        /// Median horizontal accuracy, m.
-        median_h_acc_m: f64,
-    },
-    /// The walk was not steady enough (turns, stops).
-    NotSteady {
-        /// What was wrong, for people.
-        reason: String,
-    },
+fn sentence(m: &CalibrationMessage) -> String {
+    match m {
+        CalibrationMessage::GpsPoor { median_h_acc_m } => format!(
+            "GPS is poor ({median_h_acc_m:.0} m): wait in the open, away from buildings and trees"
+        ),
+        CalibrationMessage::GpsRateLow { rate_hz } => {
+            format!("too few GPS fixes ({rate_hz:.1} per second)")
+        }
+        CalibrationMessage::StartWalking => "GPS is good: start walking".to_owned(),
+        CalibrationMessage::KeepWalking { remaining_m } => {
+            format!("keep walking (at least {remaining_m:.0} m more)")
+        }
+        CalibrationMessage::WalkStraight { needed_m } => {
+            format!("walk straight for {needed_m:.0} m")
+        }
+        CalibrationMessage::ManyRejected { fraction } => {
+            format!("many GPS fixes are rejected ({:.0} %)", 100.0 * fraction)
+        }
+        CalibrationMessage::Converged => "done: you can stop".to_owned(),
+    }
 }
 
-/// The outcome of a calibration walk.
+impl From<learn::CalibrationProgress> for CalibrationProgress {
+    fn from(p: learn::CalibrationProgress) -> Self {
+        Self {
+            phase: match p.phase {
+                learn::CalibrationPhase::CheckingGps => CalibrationPhase::CheckingGps,
+                learn::CalibrationPhase::Walking => CalibrationPhase::Walking,
+                learn::CalibrationPhase::Converged => CalibrationPhase::Converged,
+            },
+            elapsed_s: p.elapsed_s,
+            gps_distance_m: p.gps_distance_m,
+            scale_sigma: p.scale_sigma,
+            drift_sigma_rad_s: p.drift_sigma_rad_s,
+            gps_used: p.gps_used,
+            gps_rejected: p.gps_rejected,
+            messages: p.messages.iter().map(sentence).collect(),
+        }
+    }
+}
+
+/// The learned distance scale for one cadence band.
+#[derive(Clone, Debug, PartialEq, uniffi::Record)]
+pub struct BandScale {
+    /// The cadence band ("slow", "normal", "fast", ...).
+    pub band: String,
+    /// Distance scale correction: true distance = (1 + scale) x measured.
+    pub scale: f64,
+    /// Its 1-sigma.
+    pub sigma: f64,
+}
+
+/// The user's calibration profile.
+#[derive(Clone, Debug, PartialEq, uniffi::Record)]
+pub struct Profile {
+    /// False until a walk taught it (the defaults are used).
+    pub calibrated: bool,
+    /// Walks that taught it.
+    pub walks: u32,
+    /// Metres that taught it.
+    pub metres: f64,
+    /// GPS walks offered that did not teach.
+    pub walks_refused: u32,
+    /// Distance scale per cadence band.
+    pub scales: Vec<BandScale>,
+    /// Heading drift rate, rad/s.
+    pub drift_rad_s: f64,
+    /// Its 1-sigma, rad/s.
+    pub drift_sigma_rad_s: f64,
+}
+
+impl From<&CoreProfile> for Profile {
+    fn from(p: &CoreProfile) -> Self {
+        Self {
+            calibrated: !p.is_empty(),
+            walks: p.walks,
+            metres: p.metres,
+            walks_refused: p.walks_refused,
+            scales: p
+                .scale_by_band
+                .iter()
+                .map(|(band, v)| BandScale {
+                    band: band.as_str().to_owned(),
+                    scale: v.value,
+                    sigma: v.sigma,
+                })
+                .collect(),
+            drift_rad_s: p.drift_rad_s.value,
+            drift_sigma_rad_s: p.drift_rad_s.sigma,
+        }
+    }
+}
+
+/// How a calibration walk ended.
 #[derive(Clone, Debug, PartialEq, uniffi::Enum)]
 pub enum CalibrationOutcome {
-    /// The profile was updated.
+    /// The walk taught the profile.
     Calibrated {
         /// The new profile.
         profile: Profile,
         /// The walk's trip.
         trip_id: i64,
     },
-    /// The walk was refused; the profile is unchanged.
+    /// The walk does not count; the profile is unchanged (except its refused-walks count).
     Refused {
-        /// Why.
-        refusal: CalibrationRefusal,
+        /// Why, a sentence for the user.
+        reason: String,
         /// The walk's trip (kept).
         trip_id: i64,
     },
 }
 
-/// The user's calibration profile.
-#[derive(Clone, Debug, PartialEq, uniffi::Record)]
-pub struct Profile {
-    /// Calibrated: false until a walk succeeded (the defaults are used).
-    pub calibrated: bool,
-    /// Distance scale applied to foot navigation (1 = none).
-    pub distance_scale: f64,
-    /// Calibration walks behind it.
-    pub walks: u32,
-    /// Last calibration, Unix time, s.
-    pub calibrated_at_unix_s: Option<f64>,
-    /// The body height used by step-length methods, m.
-    pub height_m: Option<f64>,
+/// Receives a guided walk's progress (from a Rust thread; return quickly, do not throw).
+#[uniffi::export(callback_interface)]
+pub trait CalibrationListener: Send + Sync {
+    /// Progress after a stride or a GPS fix.
+    fn on_progress(&self, progress: CalibrationProgress);
+}
+
+/// Feeds the trip's strides and fixes into the state machine in time order: a fix waits until
+/// the navigator has published the strides up to its time (the phone's fixes arrive ahead of
+/// the module's samples, which come through the link's buffers).
+struct WalkFeeder {
+    state: Mutex<Option<Feed>>,
+    app: Box<dyn CalibrationListener>,
+}
+
+struct Feed {
+    walk: CalibrationWalk,
+    pending: std::collections::VecDeque<GpsFix>,
+}
+
+impl WalkFeeder {
+    fn with_feed(&self, f: impl FnOnce(&mut Feed) -> Option<learn::CalibrationProgress>) {
+        let progress = {
+            let mut g = self
+                .state
+                .lock()
+                .unwrap_or_else(std::sync::PoisonError::into_inner);
+            match g.as_mut() {
+                Some(feed) => f(feed),
+                None => return,
+            }
+        };
+        if let Some(p) = progress {
+            self.app.on_progress(p.into());
+        }
+    }
+
+    /// The walk with every queued fix pushed (at the end of the trip).
+    fn take(&self) -> Option<CalibrationWalk> {
+        let mut g = self
+            .state
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        g.take().map(|mut feed| {
+            for fix in feed.pending.drain(..) {
+                feed.walk.push_fix(&fix);
+            }
+            feed.walk
+        })
+    }
+}
+
+impl TripListener for WalkFeeder {
+    fn on_position(&self, _update: PositionUpdate) {}
+    fn on_step(&self, _step: StepUpdate) {}
+    fn on_link_status(&self, _status: LinkStatus) {}
+    fn on_gps_fix(&self, fix: GpsFix) {
+        self.with_feed(|feed| {
+            feed.pending.push_back(fix);
+            None
+        });
+    }
+    fn on_stride(&self, stride: StrideRecord) {
+        self.with_feed(|feed| {
+            while feed.pending.front().is_some_and(|f| f.t_s <= stride.t_s) {
+                if let Some(fix) = feed.pending.pop_front() {
+                    feed.walk.push_fix(&fix);
+                }
+            }
+            Some(feed.walk.push_stride(&stride))
+        });
+    }
+}
+
+/// A guided calibration walk in progress (a live trip underneath).
+#[derive(uniffi::Object)]
+pub struct CalibrationWalkSession {
+    trip: Arc<LiveTrip>,
+    feeder: Arc<WalkFeeder>,
+    owner: std::sync::Weak<Plasys>,
+}
+
+impl std::fmt::Debug for CalibrationWalkSession {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("CalibrationWalkSession")
+            .field("trip_id", &self.trip.trip_id())
+            .finish_non_exhaustive()
+    }
+}
+
+fn learn_error(e: &learn::LearnError) -> PlasysError {
+    PlasysError::invalid(e.to_string())
+}
+
+/// The stored profile (the empty one when none was learned yet).
+fn load_profile(db: &Database) -> Result<(i64, CoreProfile), PlasysError> {
+    let users = db.users()?;
+    let user = users.into_iter().find(|u| u.name == PROFILE_USER);
+    match user {
+        Some(u) => {
+            let profile = match &u.model {
+                Some(v) => CoreProfile::from_json(&v.to_string()).map_err(|e| {
+                    PlasysError::DatabaseDamaged {
+                        reason: format!("the stored profile: {e}"),
+                    }
+                })?,
+                None => CoreProfile::new(),
+            };
+            Ok((u.id, profile))
+        }
+        None => Ok((0, CoreProfile::new())),
+    }
+}
+
+fn store_profile(db: &mut Database, user: i64, p: &CoreProfile) -> Result<i64, PlasysError> {
+    let user = if user == 0 {
+        db.add_user(PROFILE_USER, None, crate::unix_now_s())?
+    } else {
+        user
+    };
+    let json =
+        serde_json::to_value(p).map_err(|e| PlasysError::internal(format!("profile JSON: {e}")))?;
+    db.set_user_model(user, &json)?;
+    Ok(user)
+}
+
+#[uniffi::export]
+impl CalibrationWalkSession {
+    /// The walk's trip id.
+    pub fn trip_id(&self) -> i64 {
+        self.trip.trip_id()
+    }
+
+    /// The walk's live trip (push GPS fixes into it; its listener is not used).
+    pub fn trip(&self) -> Arc<LiveTrip> {
+        Arc::clone(&self.trip)
+    }
+
+    /// Blocking: for a simulated module, waits until its walk was delivered (true) or
+    /// `timeout_s` passed.
+    pub fn wait_walk_finished(&self, timeout_s: f64) -> bool {
+        self.trip.wait_walk_finished(timeout_s)
+    }
+
+    /// Blocking: stops the walk's trip, ends the walk and, when it counts, teaches the
+    /// profile and stores it with the walk.
+    ///
+    /// # Errors
+    /// [`PlasysError::Closed`] when already finished; the trip's stop errors; storage errors.
+    pub fn finish(&self) -> Result<CalibrationOutcome, PlasysError> {
+        let summary = self.trip.stop()?;
+        let walk = self.feeder.take().ok_or_else(|| PlasysError::Closed {
+            what: "calibration walk".to_owned(),
+        })?;
+        let plasys = self.owner.upgrade().ok_or_else(|| PlasysError::Closed {
+            what: "PLASYS".to_owned(),
+        })?;
+        let trip_id = summary.trip_id;
+        let outcome = walk.finish();
+        plasys.with_db(|db| {
+            let (user, mut profile) = load_profile(db)?;
+            let (result, out) = match &outcome {
+                learn::CalibrationOutcome::Accepted(r) => {
+                    let taught = profile.learn(&r.fusion);
+                    match taught {
+                        learn::LearnOutcome::Learned => (
+                            serde_json::to_value(&outcome).ok(),
+                            CalibrationOutcome::Calibrated {
+                                profile: Profile::from(&profile),
+                                trip_id,
+                            },
+                        ),
+                        learn::LearnOutcome::NotEnoughGps {
+                            gps_distance_m,
+                            needed_m,
+                        } => (
+                            serde_json::to_value(&outcome).ok(),
+                            CalibrationOutcome::Refused {
+                                reason: format!(
+                                    "too short: {gps_distance_m:.0} m walked with good GPS, {needed_m:.0} m needed"
+                                ),
+                                trip_id,
+                            },
+                        ),
+                    }
+                }
+                learn::CalibrationOutcome::Refused { reason, .. } => {
+                    profile.walks_refused += 1;
+                    (
+                        serde_json::to_value(reason).ok(),
+                        CalibrationOutcome::Refused {
+                            reason: reason.describe(),
+                            trip_id,
+                        },
+                    )
+                }
+            };
+            let user = store_profile(db, user, &profile)?;
+            db.add_calibration_walk(
+                user,
+                Some(trip_id),
+                crate::unix_now_s(),
+                summary.nav.distance_m,
+                Some(summary.nav.distance_m),
+                result.as_ref(),
+            )?;
+            Ok(out)
+        })
+    }
+}
+
+#[uniffi::export]
+impl Plasys {
+    /// Blocking (connects, like [`Plasys::start_live_trip`]): starts a guided calibration
+    /// walk: a live trip whose strides and the GPS fixes pushed into it (or the simulated
+    /// module's own) teach the profile. Walk in the open until the progress says `Converged`,
+    /// then [`CalibrationWalkSession::finish`].
+    ///
+    /// # Errors
+    /// As [`Plasys::start_live_trip`] ([`PlasysError::AlreadyRecording`], link errors...).
+    pub fn start_calibration_walk(
+        self: Arc<Self>,
+        source: ModuleSource,
+        listener: Box<dyn CalibrationListener>,
+    ) -> Result<Arc<CalibrationWalkSession>, PlasysError> {
+        // The walk measures the module from the default priors (the learning layer's rule),
+        // so the stored profile is not read here.
+        self.ensure_open()?;
+        let walk =
+            CalibrationWalk::new(CalibrationConfig::default()).map_err(|e| learn_error(&e))?;
+        let feeder = Arc::new(WalkFeeder {
+            state: Mutex::new(Some(Feed {
+                walk,
+                pending: std::collections::VecDeque::new(),
+            })),
+            app: listener,
+        });
+        let trip = self.start_trip_with(source, feeder.clone(), || {})?;
+        Ok(Arc::new(CalibrationWalkSession {
+            trip,
+            feeder,
+            owner: Arc::downgrade(&self),
+        }))
+    }
+
+    /// Known-distance calibration: the stored trip `trip_id` was walked on a track of
+    /// `true_distance_m` (measured to `track_sigma_m`, 1 sigma); teaches the profile's
+    /// distance scale and stores the walk.
+    ///
+    /// # Errors
+    /// [`PlasysError::TripNotFound`]; [`PlasysError::InvalidInput`] when the trip has no
+    /// track yet or the numbers do not fit (with what was expected).
+    pub fn calibrate_known_distance(
+        &self,
+        trip_id: i64,
+        true_distance_m: f64,
+        track_sigma_m: f64,
+    ) -> Result<Profile, PlasysError> {
+        self.with_db(|db| {
+            let row = db.trip_row(trip_id)?;
+            let (Some(measured), Some(steps), Some(duration)) =
+                (row.distance_m, row.steps, row.duration_s)
+            else {
+                return Err(PlasysError::invalid(format!(
+                    "trip {trip_id} is {} and has no measured distance: finish or reprocess it first",
+                    row.state
+                )));
+            };
+            let r = learn::known_distance_calibration(
+                true_distance_m,
+                track_sigma_m,
+                measured,
+                steps,
+                duration,
+            )
+            .map_err(|e| learn_error(&e))?;
+            let (user, mut profile) = load_profile(db)?;
+            profile.learn_known_distance(&r);
+            let user = store_profile(db, user, &profile)?;
+            let result = serde_json::to_value(&r).ok();
+            db.add_calibration_walk(
+                user,
+                Some(trip_id),
+                crate::unix_now_s(),
+                true_distance_m,
+                Some(measured),
+                result.as_ref(),
+            )?;
+            Ok(Profile::from(&profile))
+        })
+    }
+
+    /// The user's profile (not calibrated until a walk taught it).
+    ///
+    /// # Errors
+    /// Storage errors; [`PlasysError::DatabaseDamaged`] for a stored profile that does not
+    /// read.
+    pub fn profile(&self) -> Result<Profile, PlasysError> {
+        self.with_db(|db| Ok(Profile::from(&load_profile(db)?.1)))
+    }
+
+    /// Forgets everything the profile learned (the calibration walks stay in the history).
+    ///
+    /// # Errors
+    /// Storage errors.
+    pub fn reset_profile(&self) -> Result<Profile, PlasysError> {
+        self.with_db(|db| {
+            let (user, _) = load_profile(db)?;
+            let fresh = CoreProfile::new();
+            if user != 0 {
+                store_profile(db, user, &fresh)?;
+            }
+            Ok(Profile::from(&fresh))
+        })
+    }
 }

@@ -84,6 +84,11 @@ pub trait TripListener: Send + Sync + 'static {
     fn on_gps_fix(&self, fix: GpsFix) {
         let _ = fix;
     }
+    /// A stride with its record, as the navigator published it (every one, in order; for
+    /// consumers that learn from strides, e.g. the calibration walk; default: ignored).
+    fn on_stride(&self, stride: plasys_core::nav::StrideRecord) {
+        let _ = stride;
+    }
 }
 
 /// A listener that ignores everything.
@@ -121,6 +126,7 @@ pub(crate) enum Rare {
     Step(StepUpdate),
     Link(LinkStatus),
     Gps(GpsFix),
+    Stride(plasys_core::nav::StrideRecord),
 }
 
 #[derive(Default)]
@@ -253,6 +259,7 @@ fn dispatch(inner: &(Mutex<Inner>, Condvar), listener: &dyn TripListener) -> Del
                 Rare::Step(s) => listener.on_step(s),
                 Rare::Link(l) => listener.on_link_status(l),
                 Rare::Gps(f) => listener.on_gps_fix(f),
+                Rare::Stride(r) => listener.on_stride(r),
             }
         }
         if let Some((p, arrived)) = position {

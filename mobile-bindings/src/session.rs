@@ -807,6 +807,7 @@ impl Pipeline {
                 ),
                 NavEvent::Stride(st) => {
                     if let Some(r) = st.record {
+                        self.outbox.rare(Rare::Stride(r));
                         self.outbox.position(
                             PositionUpdate {
                                 t_s: r.t_s,
