@@ -172,3 +172,33 @@ def test_replay_a_recording_file(tmp_path):
     with pytest.raises(pm.PlasysError.InvalidInput) as e:
         pm.replay_recording(str(csv), pm.NavMethod.EKF, "no-such-preset")
     assert "no-such-preset" in str(e.value)
+
+
+class Progress(pm.CalibrationListener):
+    def __init__(self):
+        self.n = 0
+
+    def on_progress(self, progress):
+        self.n += 1
+
+
+def test_calibration_walks_on_the_simulated_module_produce_a_profile(tmp_path):
+    with pm.open(str(tmp_path)) as p:
+        assert not p.profile().calibrated
+        trip = p.start_live_trip(simulated(40.0, 50.0, seed=9), Recorder())
+        assert trip.wait_walk_finished(60.0)
+        s = trip.stop()
+        profile = p.calibrate_known_distance(s.trip_id, 40.0, 0.1)
+        assert profile.calibrated and profile.walks == 1
+        with pytest.raises(pm.PlasysError.InvalidInput):
+            p.calibrate_known_distance(s.trip_id, 5.0, 0.1)
+        progress = Progress()
+        walk = p.start_calibration_walk(simulated(300.0, 60.0, seed=7), progress)
+        assert walk.wait_walk_finished(120.0)
+        outcome = walk.finish()
+        if outcome.is_calibrated():
+            assert outcome.profile.walks == 2
+        else:
+            assert outcome.reason and p.profile().walks_refused == 1
+        assert progress.n > 50
+        assert not p.reset_profile().calibrated

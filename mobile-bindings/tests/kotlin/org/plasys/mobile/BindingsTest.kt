@@ -16,6 +16,9 @@ import org.junit.Test
 import org.junit.runner.JUnitCore
 import org.junit.runner.notification.Failure
 import org.junit.runner.notification.RunListener
+import org.plasys.mobile.ffi.CalibrationListener
+import org.plasys.mobile.ffi.CalibrationOutcome
+import org.plasys.mobile.ffi.CalibrationProgress
 import org.plasys.mobile.ffi.ExportFormat
 import org.plasys.mobile.ffi.ExportOptions
 import org.plasys.mobile.ffi.GpsFixRecord
@@ -215,11 +218,59 @@ class BindingsTest {
             val summary = trip.stop()
             trip.close()
             val calls = counting.total()
+            println(
+                "measured: ${summary.positionsDelivered} positions, notification -> Kotlin listener " +
+                    "p50 ${summary.listenerLatencyP50Us} us, p99 ${summary.listenerLatencyP99Us} us",
+            )
             assertTrue("listener calls $calls", calls >= 1000)
             assertTrue("API calls during the trip $apiCalls", apiCalls > 10)
             assertEquals(summary.positionsDelivered.toInt(), counting.positions.get())
             assertEquals(summary.nav.steps.toInt(), counting.lastSteps.get())
             assertEquals(summary.nav.distanceM, counting.lastDistance, 0.0)
+        }
+    }
+
+    @Test fun calibrationWalksOnTheSimulatedModuleProduceAProfile() {
+        Plasys.open(dir.path).use { p ->
+            assertFalse(p.profile().calibrated)
+            // Known-distance walk: a 40 m simulated walk on a 40 m track.
+            val trip = p.startLiveTrip(simulated(40.0, 50.0, 9UL), Counting())
+            assertTrue(trip.waitWalkFinished(60.0))
+            val s = trip.stop()
+            val profile = p.calibrateKnownDistance(s.tripId, 40.0, 0.1)
+            assertTrue(profile.calibrated)
+            assertEquals(1u, profile.walks)
+            assertEquals(1u, p.profile().walks)
+            try {
+                p.calibrateKnownDistance(s.tripId, 5.0, 0.1)
+                fail("5 m track accepted")
+            } catch (e: PlasysException.InvalidInput) {
+                assertTrue(e.message!!, e.message!!.contains("true_distance_m"))
+            }
+            // Guided walk: progress arrives; the outcome is stored (taught or refused).
+            val updates = AtomicInteger()
+            val walk =
+                p.startCalibrationWalk(
+                    simulated(300.0, 60.0, 7UL),
+                    object : CalibrationListener {
+                        override fun onProgress(progress: CalibrationProgress) {
+                            updates.incrementAndGet()
+                        }
+                    },
+                )
+            assertTrue(walk.waitWalkFinished(120.0))
+            when (val outcome = walk.finish()) {
+                is CalibrationOutcome.Calibrated -> assertEquals(2u, outcome.profile.walks)
+                is CalibrationOutcome.Refused -> {
+                    assertTrue(outcome.reason.isNotEmpty())
+                    assertEquals(1u, p.profile().walksRefused)
+                }
+            }
+            assertTrue("progress updates ${updates.get()}", updates.get() > 50)
+            assertFalse(p.resetProfile().calibrated)
+            assertFalse(p.profile().calibrated)
+            walk.close()
+            trip.close()
         }
     }
 
