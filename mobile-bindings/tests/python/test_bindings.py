@@ -134,7 +134,7 @@ def test_a_second_live_trip_is_refused(tmp_path):
 def test_a_thousand_listener_calls_while_the_api_is_called(tmp_path):
     with pm.open(str(tmp_path)) as p:
         listener = Recorder()
-        trip = p.start_live_trip(simulated(150.0, 100.0, seed=5), listener)
+        trip = p.start_live_trip(simulated(150.0, 25.0, seed=5), listener)
         api_calls = 0
         while not trip.wait_walk_finished(0.001):
             assert len(p.list_trips(0, 10)) == 1

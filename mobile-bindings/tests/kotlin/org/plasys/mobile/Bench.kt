@@ -3,7 +3,9 @@
 package org.plasys.mobile.bench
 
 import org.plasys.mobile.ffi.ExportOptions
+import org.plasys.mobile.Counting
 import org.plasys.mobile.ffi.Plasys
+import org.plasys.mobile.simulated
 
 fun timeMs(
     runs: Int,
@@ -26,6 +28,17 @@ fun main(args: Array<String>) {
     val track = timeMs(20) { points = p.track(longTrip, ExportOptions()).points.size }
     println("measured: listTrips(0, 10000) -> $listed trips: median ${"%.1f".format(list[10])} ms, max ${"%.1f".format(list.last())} ms")
     println("measured: track($longTrip) -> $points points: median ${"%.1f".format(track[10])} ms, max ${"%.1f".format(track.last())} ms")
+    // The Rust-side measurement's load (examples/live_latency.rs defaults): a 30 m walk at
+    // real pace, 100 Hz, 4 samples per frame, 20-byte notifications.
+    val listener = Counting()
+    val trip = p.startLiveTrip(simulated(30.0, 1.0), listener)
+    trip.waitWalkFinished(120.0)
+    val s = trip.stop()
+    trip.close()
+    println(
+        "measured: live 30 m at pace 1: ${s.positionsDelivered} positions to the Kotlin listener, " +
+            "notification -> listener p50 ${s.listenerLatencyP50Us} us, p99 ${s.listenerLatencyP99Us} us",
+    )
     p.shutdown()
     p.close()
 }

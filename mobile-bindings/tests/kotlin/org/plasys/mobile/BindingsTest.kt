@@ -208,7 +208,7 @@ class BindingsTest {
     @Test fun aThousandListenerCallsWhileTheTestThreadCallsTheApi() {
         Plasys.open(dir.path).use { p ->
             val counting = Counting()
-            val trip = p.startLiveTrip(simulated(150.0, 100.0, 5UL), counting)
+            val trip = p.startLiveTrip(simulated(150.0, 25.0, 5UL), counting)
             var apiCalls = 0
             while (trip.isRecording() && !trip.waitWalkFinished(0.001)) {
                 assertEquals(1, p.listTrips(0UL, 10u).size)
