@@ -28,7 +28,7 @@ pub enum ModuleChoice {
 }
 
 enum Running {
-    Live(LiveSession),
+    Live(Box<LiveSession>),
     Simulated(Box<SimulatedSession>),
 }
 
@@ -113,7 +113,7 @@ impl Recorder {
             config.pair_module = pair;
             LiveSession::start(Box::new(transport), config, listener).await
         })?;
-        Ok(Self::new(rt, Running::Live(session)))
+        Ok(Self::new(rt, Running::Live(Box::new(session))))
     }
 
     /// Starts recording a trip from the simulated module (the app's demo mode). Blocks until

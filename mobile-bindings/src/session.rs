@@ -262,6 +262,7 @@ impl LiveSession {
                 name: module.name.clone(),
             },
             last_t_s: 0.0,
+            last_steps: 0,
             first_arrival: None,
             last_arrival: None,
         };
@@ -486,6 +487,8 @@ struct Pipeline {
     down_since: Option<Instant>,
     state: LinkState,
     last_t_s: f64,
+    /// Body steps last published to the listener.
+    last_steps: u32,
     first_arrival: Option<Instant>,
     last_arrival: Option<Instant>,
 }
@@ -594,7 +597,16 @@ impl Pipeline {
             }
         };
         // The navigator may close the last stance phase at finish: the listener's last
-        // position is the summary's.
+        // step count and position are the summary's (what is stored).
+        if summary.steps != self.last_steps {
+            self.outbox.rare(Rare::Step(StepUpdate {
+                t_s: summary
+                    .track
+                    .last()
+                    .map_or(self.last_t_s, |l| l.t_s.max(self.last_t_s)),
+                steps: summary.steps,
+            }));
+        }
         if let Some(last) = summary.track.last() {
             self.outbox.position(
                 PositionUpdate {
@@ -803,6 +815,7 @@ impl Pipeline {
                 ),
                 NavEvent::Stride(st) => {
                     if let Some(r) = st.record {
+                        self.outbox.rare(Rare::Stride(r));
                         self.outbox.position(
                             PositionUpdate {
                                 t_s: r.t_s,
@@ -813,6 +826,7 @@ impl Pipeline {
                             arrived.into_std(),
                         );
                     }
+                    self.last_steps = st.steps;
                     self.outbox.rare(Rare::Step(StepUpdate {
                         t_s: st.t_s,
                         steps: st.steps,
