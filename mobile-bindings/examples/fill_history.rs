@@ -15,6 +15,8 @@ fn summary(strides: u32) -> NavSummary {
                 position_m: [x, (x / 50.0).sin() * 5.0, 0.0],
                 heading_rad: 0.0,
                 sigma_m: [0.1 + x * 0.001, 0.1 + x * 0.001, 0.05],
+                activity: Default::default(),
+                floor: 0,
             }
         })
         .collect();
@@ -29,6 +31,9 @@ fn summary(strides: u32) -> NavSummary {
         gap_s: 0.0,
         skipped_samples: 0,
         track,
+        activity: Default::default(),
+        stairs_height_m: 0.0,
+        floor: 0,
     }
 }
 
