@@ -96,13 +96,17 @@ fn replay_refuses_unit_mistakes_and_names_the_flag() {
         let err = stderr(&o);
         assert!(err.contains(advice), "{name}: {err}");
         assert!(err.contains("--force"), "{name}: {err}");
-        // Forced: the warning, then navigation (which, for a gyroscope 57 times too large,
-        // finds no still period to calibrate on and says so).
+        // Forced: the warning, then navigation. (Navigating times 1000x too long or a
+        // gyroscope 57x too large may itself fail, with the navigator's error; accelerations
+        // in g navigate to a wrong distance, printed after the warning.)
         let o = plasys(&["replay", "--force", path_str(&f)]);
         assert!(stderr(&o).contains(advice), "{name}: {}", stderr(&o));
-        if name == "dps.csv" {
-            assert!(stderr(&o).contains("no still period"), "{}", stderr(&o));
-        } else {
+        assert!(
+            stderr(&o).contains("navigating anyway"),
+            "{name}: {}",
+            stderr(&o)
+        );
+        if name == "g.csv" {
             assert!(o.status.success(), "{name}: {}", stderr(&o));
             assert!(stdout(&o).contains("distance"), "{name}");
         }

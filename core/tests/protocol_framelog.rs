@@ -216,10 +216,14 @@ fn truncated_header_and_bad_headers_are_typed() {
     let n = log.len() - RECORD_CRC_LEN;
     let crc = FRAMELOG_CRC.checksum(&bad[..n]);
     bad[n..].copy_from_slice(&crc.to_le_bytes());
-    assert!(matches!(
-        FrameLogReader::new(bad.as_slice()),
-        Err(FrameLogError::DeviceInfo(_))
-    ));
+    let err = FrameLogReader::new(bad.as_slice()).expect_err("bad device info");
+    assert!(matches!(err, FrameLogError::DeviceInfo(_)), "{err}");
+    // The cause is printed once when the chain is printed (as the CLI does): the message
+    // does not repeat its source.
+    let cause = std::error::Error::source(&err)
+        .expect("a cause")
+        .to_string();
+    assert!(!err.to_string().contains(&cause), "{err} repeats {cause}");
 }
 
 #[test]

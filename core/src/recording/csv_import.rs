@@ -365,7 +365,8 @@ pub enum ImportError {
     },
     /// A cell that is not a number.
     #[error(
-        "{source_name}: line {line}, column {column} ({column_name}): {value:?} is not a number{hint}"
+        "{source_name}: line {line}, column {column} ({column_name}): {value:?} is not a number{}",
+        if *time_column { TIME_COLUMN_HINT } else { "" }
     )]
     NotANumber {
         /// File name.
@@ -378,8 +379,8 @@ pub enum ImportError {
         column_name: String,
         /// The cell as found (cut if long).
         value: String,
-        /// Advice for the time column (empty otherwise).
-        hint: &'static str,
+        /// True when the cell is in the time column (the message then says what to do).
+        time_column: bool,
     },
     /// A row shorter than the columns needed.
     #[error(
@@ -398,6 +399,10 @@ pub enum ImportError {
         column_name: String,
     },
 }
+
+/// Advice appended to [`ImportError::NotANumber`] in the time column.
+const TIME_COLUMN_HINT: &str = "; the time column must hold numbers (give its unit with \
+     --time-unit), or use --columns t= --rate-hz R to ignore it";
 
 /// Columns resolved to indices.
 struct Resolved {
@@ -841,12 +846,7 @@ impl<R: Read> CsvSamples<R> {
                 column: c + 1,
                 column_name: names[c].clone(),
                 value: cut(raw, 40),
-                hint: if Some(c) == time_col {
-                    "; the time column must hold numbers (give its unit with --time-unit), \
-                     or use --columns t= --rate-hz R to ignore it"
-                } else {
-                    ""
-                },
+                time_column: Some(c) == time_col,
             })
         };
         let [a_scale, g_scale, t_scale] = self.scales;
