@@ -223,7 +223,11 @@ fn calibrate(module: u64) -> Result<(Profile, CalibrationOutcome)> {
 }
 
 /// Runs the protocol over `walks` test walks.
-pub fn evaluate(walks: u64, module: u64, progress: &dyn Fn(&str)) -> Result<LearningResults> {
+pub fn evaluate(
+    walks: u64,
+    module: u64,
+    progress: &dyn Fn(&str),
+) -> Result<LearningResults> {
     let fcfg = FusionConfig::default();
     progress("calibration walk");
     let (profile, outcome) = calibrate(module)?;
