@@ -469,15 +469,26 @@ proptest! {
         let (mut bytes, frames) = stream();
         let n = bytes.len();
         for (pos, x) in flips { bytes[pos % n] ^= x; }
-        let tail = encode_frame(40, 6_000_000, 0, &samples(1, 10)).expect("enc");
-        bytes.extend_from_slice(&tail);
+        // Clean frames after the damage, more bytes than the longest frame: a flip that makes
+        // the last damaged frame claim more samples can hold back at most that many bytes
+        // (until its CRC fails), so the last clean frame always decodes.
+        let mut tail_frames = 0u16;
+        let mut tail_len = 0;
+        while tail_len <= MAX_FRAME_LEN {
+            let seq = 40 + tail_frames;
+            let t0 = 6_000_000 + u32::from(tail_frames) * 100_000;
+            let tail = encode_frame(seq, t0, 0, &samples(1, 10)).expect("enc");
+            tail_len += tail.len();
+            bytes.extend_from_slice(&tail);
+            tail_frames += 1;
+        }
         let mut d = Decoder::new();
         let out = decode_chunks(&mut d, &notify_chunks(&bytes, 20));
         let good = oks(&out);
-        let last = good.last().expect("the clean frame decodes");
-        prop_assert_eq!(last.seq, 40);
+        let last = good.last().expect("the clean frames decode");
+        prop_assert_eq!(last.seq, 40 + tail_frames - 1);
         prop_assert_eq!(&last.samples, &samples(1, 10));
-        prop_assert!(good.len() <= frames.len() + 1);
+        prop_assert!(good.len() <= frames.len() + usize::from(tail_frames));
         check_byte_accounting(&d);
     }
 }
