@@ -16,14 +16,22 @@
 //!    anchor and good fixes at least [`MIN_ALIGN_DISTANCE_M`] from it, the least-squares
 //!    rotation that best lays the track on those fixes; else none (+x is east).
 //!
-//! Metres become degrees on the WGS84 ellipsoid's local radii of curvature at the anchor
-//! (good to centimetres over the few kilometres of a walk).
+//! 3. **Fusion**: with good GPS fixes, the learning layer's fusion (`plasys_core::learn`, the
+//!    smoother over the whole trip, default priors) places every stride on Earth instead of
+//!    the one rigid rotation: heading drift, distance scale and GPS multipath are estimated
+//!    along the trip. A point between strides (or the start) takes the nearest stride's fused
+//!    position plus its track offset, rotated by that stride's fused heading correction. When
+//!    the fusion cannot anchor (track too short, too few fixes), the rigid placement is used.
+//!
+//! Metres become degrees through `plasys_core::geo` (WGS84, local east/north/up at the anchor).
 //!
 //! Times: a record's `t_s` is seconds after the trip's `started_at`.
 
 use crate::db::{self, Database};
 use crate::error::{Error, Result, StorageResult};
 use crate::model::{Track, TrackId, TripId, TripRow};
+use plasys_core::geo::{GeoPoint, LocalFrame};
+use plasys_core::learn::{fuse_trip, FusionConfig, FusionResult, Priors};
 use plasys_core::nav::StrideRecord;
 use plasys_core::{GpsFix, ImuSample};
 use std::io::Write;
@@ -33,9 +41,6 @@ use std::str::FromStr;
 pub const GOOD_FIX_H_ACC_M: f64 = 20.0;
 /// GPS fixes closer than this to the anchor do not vote on the rotation, m.
 pub const MIN_ALIGN_DISTANCE_M: f64 = 15.0;
-
-const WGS84_A_M: f64 = 6_378_137.0;
-const WGS84_E2: f64 = 6.694_379_990_14e-3;
 
 /// An export format.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -87,8 +92,67 @@ pub struct ExportOptions {
     pub initial_bearing_deg: Option<f64>,
 }
 
+/// The fused track of a trip (see the module docs, 3.).
+#[derive(Clone, Debug, PartialEq)]
+pub struct FusedPlacement {
+    /// The fusion's local frame.
+    pub frame: LocalFrame,
+    /// Stride times, s.
+    pub t_s: Vec<f64>,
+    /// Track positions at those times (track frame), m.
+    pub track_m: Vec<[f64; 2]>,
+    /// Fused east/north in `frame`, m.
+    pub enu_m: Vec<[f64; 2]>,
+    /// Rotation track frame -> east/north at each stride, rad.
+    pub rotation_rad: Vec<f64>,
+}
+
+impl FusedPlacement {
+    fn from_fusion(points: &[StrideRecord], r: &FusionResult) -> Option<Self> {
+        let frame = r.frame?;
+        let mut out = FusedPlacement {
+            frame,
+            t_s: Vec::new(),
+            track_m: Vec::new(),
+            enu_m: Vec::new(),
+            rotation_rad: Vec::new(),
+        };
+        for fp in &r.points {
+            let Some(i) = points.iter().position(|p| p.t_s == fp.t_s) else {
+                continue;
+            };
+            fp.geo?;
+            out.t_s.push(fp.t_s);
+            out.track_m
+                .push([points[i].position_m[0], points[i].position_m[1]]);
+            out.enu_m.push(fp.position_m);
+            out.rotation_rad
+                .push(fp.heading_rad - points[i].heading_rad);
+        }
+        (!out.t_s.is_empty()).then_some(out)
+    }
+
+    fn to_geo(&self, t_s: f64, p: [f64; 3]) -> (f64, f64, f64) {
+        let i = self.t_s.partition_point(|&t| t <= t_s);
+        let j = match i {
+            0 => 0,
+            i if i >= self.t_s.len() => self.t_s.len() - 1,
+            i if (t_s - self.t_s[i - 1]) <= (self.t_s[i] - t_s) => i - 1,
+            i => i,
+        };
+        let d = [p[0] - self.track_m[j][0], p[1] - self.track_m[j][1]];
+        let (s, c) = self.rotation_rad[j].sin_cos();
+        let q = [
+            self.enu_m[j][0] + c * d[0] - s * d[1],
+            self.enu_m[j][1] + s * d[0] + c * d[1],
+        ];
+        let g = self.frame.to_geo([q[0], q[1], p[2]]);
+        (g.lat_deg, g.lon_deg, g.alt_m)
+    }
+}
+
 /// How track metres are put on the map.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct Placement {
     /// The point on Earth of track position `anchor_track_m`.
     pub anchor: GeoOrigin,
@@ -98,6 +162,8 @@ pub struct Placement {
     pub rotation_rad: f64,
     /// Where the anchor came from.
     pub anchor_source: AnchorSource,
+    /// The fused track, when the fusion could anchor on the trip's GPS.
+    pub fused: Option<FusedPlacement>,
 }
 
 /// Where a placement's anchor came from.
@@ -119,21 +185,22 @@ fn is_good_fix(f: &GpsFix) -> bool {
         && f.lon_deg.abs() <= 180.0
 }
 
-/// Radii of curvature (meridian M, prime vertical N) at a latitude, m.
-fn radii(lat_deg: f64) -> (f64, f64) {
-    let s = lat_deg.to_radians().sin();
-    let w = (1.0 - WGS84_E2 * s * s).sqrt();
-    let n = WGS84_A_M / w;
-    let m = WGS84_A_M * (1.0 - WGS84_E2) / (w * w * w);
-    (m, n)
+fn frame_of(origin: &GeoOrigin) -> LocalFrame {
+    LocalFrame::new(GeoPoint {
+        lat_deg: origin.lat_deg,
+        lon_deg: origin.lon_deg,
+        alt_m: origin.alt_m,
+    })
 }
 
-/// Local east/north metres of `p` from `origin`.
+/// Local east/north metres of `p` from `origin` (at the origin's altitude).
 fn geo_to_local(origin: &GeoOrigin, lat_deg: f64, lon_deg: f64) -> [f64; 2] {
-    let (m, n) = radii(origin.lat_deg);
-    let de = (lon_deg - origin.lon_deg).to_radians() * n * origin.lat_deg.to_radians().cos();
-    let dn = (lat_deg - origin.lat_deg).to_radians() * m;
-    [de, dn]
+    let e = frame_of(origin).to_enu(GeoPoint {
+        lat_deg,
+        lon_deg,
+        alt_m: origin.alt_m,
+    });
+    [e[0], e[1]]
 }
 
 /// Track position (east, north) at time `t_s`: linear between stride records, the start (0, 0)
@@ -200,11 +267,25 @@ impl Placement {
                     cross.atan2(dot)
                 }
             });
+            let fused = if user_rotation.is_none() {
+                fuse_trip(
+                    &FusionConfig::default(),
+                    Priors::default(),
+                    points,
+                    gps,
+                    true,
+                )
+                .ok()
+                .and_then(|r| FusedPlacement::from_fusion(points, &r))
+            } else {
+                None
+            };
             return Some(Placement {
                 anchor,
                 anchor_track_m,
                 rotation_rad,
                 anchor_source: AnchorSource::Gps,
+                fused,
             });
         }
         let origin = opts.origin.filter(|o| {
@@ -219,6 +300,7 @@ impl Placement {
             anchor_track_m: [0.0, 0.0],
             rotation_rad: user_rotation.unwrap_or(0.0),
             anchor_source: AnchorSource::UserOrigin,
+            fused: None,
         })
     }
 
@@ -230,14 +312,21 @@ impl Placement {
         [c * x - s * y, s * x + c * y]
     }
 
-    /// Latitude, longitude (degrees) and altitude (m) of a track position.
+    /// Latitude, longitude (degrees) and altitude (m) of a track position, by the rigid
+    /// placement (anchor and rotation).
     pub fn to_geo(&self, p: [f64; 3]) -> (f64, f64, f64) {
         let [e, n] = self.to_map_m(p);
-        let (m, nr) = radii(self.anchor.lat_deg);
-        let lat = self.anchor.lat_deg + (n / m).to_degrees();
-        let lon =
-            self.anchor.lon_deg + (e / (nr * self.anchor.lat_deg.to_radians().cos())).to_degrees();
-        (lat, lon, self.anchor.alt_m + p[2])
+        let g = frame_of(&self.anchor).to_geo([e, n, p[2]]);
+        (g.lat_deg, g.lon_deg, g.alt_m)
+    }
+
+    /// Latitude, longitude (degrees) and altitude (m) of the track position `p` at time
+    /// `t_s`: by the fusion when there is one, else [`Placement::to_geo`].
+    pub fn to_geo_at(&self, t_s: f64, p: [f64; 3]) -> (f64, f64, f64) {
+        match &self.fused {
+            Some(f) => f.to_geo(t_s, p),
+            None => self.to_geo(p),
+        }
     }
 }
 
@@ -346,7 +435,7 @@ fn write_gpx_inner(input: &ExportInput, opts: &ExportOptions, out: impl Write) -
     let started = input.trip.started_at;
     let mut seg = gpx::TrackSegment::new();
     for p in path_points(&input.track) {
-        let (lat, lon, alt) = place.to_geo(p.position_m);
+        let (lat, lon, alt) = place.to_geo_at(p.t_s, p.position_m);
         let mut wp = gpx::Waypoint::new(geo_types::Point::new(lon, lat));
         wp.elevation = Some(alt);
         wp.time = Some(time_of(started, p.t_s)?.into());
@@ -403,8 +492,8 @@ pub fn write_geojson(
         use serde_json::json;
         let place = Placement::resolve(&input.track.points, &input.gps, opts)
             .ok_or_else(|| no_anchor(input.trip.id))?;
-        let pos = |p: [f64; 3]| {
-            let (lat, lon, alt) = place.to_geo(p);
+        let pos = |t_s: f64, p: [f64; 3]| {
+            let (lat, lon, alt) = place.to_geo_at(t_s, p);
             vec![lon, lat, alt]
         };
         let info = &input.track.info;
@@ -412,7 +501,7 @@ pub fn write_geojson(
             geometry: Some(geojson::Geometry::new(geojson::Value::LineString(
                 path_points(&input.track)
                     .iter()
-                    .map(|p| pos(p.position_m))
+                    .map(|p| pos(p.t_s, p.position_m))
                     .collect(),
             ))),
             properties: Some(props(vec![
@@ -433,13 +522,22 @@ pub fn write_geojson(
                         AnchorSource::UserOrigin => "origin",
                     }),
                 ),
+                (
+                    "placement",
+                    json!(if place.fused.is_some() {
+                        "fusion"
+                    } else {
+                        "rigid"
+                    }),
+                ),
             ])),
             ..Default::default()
         }];
         for (i, p) in input.track.points.iter().enumerate() {
             features.push(geojson::Feature {
                 geometry: Some(geojson::Geometry::new(geojson::Value::Point(pos(
-                    p.position_m
+                    p.t_s,
+                    p.position_m,
                 )))),
                 properties: Some(props(vec![
                     ("kind", json!("stride")),
@@ -497,7 +595,7 @@ pub fn write_csv_strides(
         ])
         .map_err(err)?;
         for (i, p) in input.track.points.iter().enumerate() {
-            let geo = place.map(|pl| pl.to_geo(p.position_m));
+            let geo = place.as_ref().map(|pl| pl.to_geo_at(p.t_s, p.position_m));
             let mut rec = vec![
                 i.to_string(),
                 format!("{:.3}", p.t_s),
@@ -604,11 +702,13 @@ mod tests {
         let (lat, lon, alt) = p.to_geo([100.0, 0.0, 2.0]);
         let back = geo_to_local(&p.anchor, lat, lon);
         assert!(
-            (back[0]).abs() < 1e-6 && (back[1] - 100.0).abs() < 1e-6,
+            // Exact geodesy: the tangent-plane point is not on the anchor's altitude surface,
+            // which moves it by well under a millimetre.
+            (back[0]).abs() < 1e-3 && (back[1] - 100.0).abs() < 1e-3,
             "{back:?}"
         );
         assert!((lat - 45.0 - 100.0 / 111_132.0).abs() < 1e-6);
-        assert_eq!(alt, 102.0);
+        assert!((alt - 102.0).abs() < 0.01, "{alt}");
     }
 
     #[test]
@@ -629,6 +729,7 @@ mod tests {
             anchor_track_m: [0.0, 0.0],
             rotation_rad: truth_rot,
             anchor_source: AnchorSource::Gps,
+            fused: None,
         };
         let mut gps = vec![GpsFix {
             t_s: 0.0,
@@ -667,6 +768,57 @@ mod tests {
         let err = geo_to_local(&anchor, lat, lon);
         let want = geo_to_local(&anchor, gps[3].lat_deg, gps[3].lon_deg);
         assert!((err[0] - want[0]).abs() < 1e-3 && (err[1] - want[1]).abs() < 1e-3);
+    }
+
+    #[test]
+    fn fusion_follows_a_drifting_track_that_no_rigid_rotation_fits() {
+        // Truth: straight east at 1.3 m/s, a stride every 1.1 s. The INS heading drifts by
+        // 1 mrad/s, so its track curves; GPS (exact here, 3 m reported) sees the truth.
+        let anchor = GeoOrigin {
+            lat_deg: 41.0,
+            lon_deg: -8.0,
+            alt_m: 50.0,
+        };
+        let truth_frame = frame_of(&anchor);
+        let (mut pts, mut gps) = (Vec::new(), Vec::new());
+        let (mut pos, mut heading) = ([0.0f64, 0.0f64], 0.0f64);
+        for k in 0..300 {
+            let t = 1.1 * k as f64;
+            pts.push(StrideRecord {
+                t_s: t,
+                position_m: [pos[0], pos[1], 0.0],
+                heading_rad: heading,
+                sigma_m: [0.1; 3],
+            });
+            // The next stride: 1.43 m along the INS's (drifting) heading.
+            heading += 1e-3 * 1.1;
+            pos = [pos[0] + 1.43 * heading.cos(), pos[1] + 1.43 * heading.sin()];
+        }
+        for k in 0..330 {
+            let t = k as f64;
+            let g = truth_frame.to_geo([1.3 * t, 0.0, 0.0]);
+            gps.push(GpsFix {
+                t_s: t,
+                lat_deg: g.lat_deg,
+                lon_deg: g.lon_deg,
+                alt_m: 50.0,
+                h_acc_m: 3.0,
+            });
+        }
+        let p = Placement::resolve(&pts, &gps, &ExportOptions::default()).expect("placed");
+        assert!(p.fused.is_some(), "the fusion anchored");
+        let last = pts[pts.len() - 1];
+        let truth_end = [1.3 * last.t_s, 0.0];
+        let err = |(lat, lon, _): (f64, f64, f64)| {
+            let q = geo_to_local(&anchor, lat, lon);
+            (q[0] - truth_end[0]).hypot(q[1] - truth_end[1])
+        };
+        let fused = err(p.to_geo_at(last.t_s, last.position_m));
+        let rigid = err(p.to_geo(last.position_m));
+        assert!(
+            fused < 3.0 && fused < 0.5 * rigid,
+            "fused {fused:.2} m, rigid {rigid:.2} m"
+        );
     }
 
     #[test]
