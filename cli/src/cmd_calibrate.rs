@@ -83,6 +83,14 @@ fn describe(m: &CalibrationMessage) -> String {
         CalibrationMessage::KeepWalking { remaining_m } => {
             format!("keep walking ({remaining_m:.0} m to go at least)")
         }
+        CalibrationMessage::Refining {
+            scale_sigma,
+            target,
+        } => format!(
+            "keep walking: distance scale known to {:.2} % (target {:.2} %)",
+            100.0 * scale_sigma,
+            100.0 * target
+        ),
         CalibrationMessage::WalkStraight { needed_m } => {
             format!("walk a straight stretch of {needed_m:.0} m")
         }

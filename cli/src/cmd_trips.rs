@@ -85,6 +85,9 @@ enum TripsCommand {
         /// Navigation method (e.g. ekf, ekf-smoothed, ins-zupt, steps-thesis).
         #[arg(long)]
         method: plasys_core::nav::Method,
+        /// Apply this user's learned profile (`plasys calibrate`) through the fusion.
+        #[arg(long)]
+        user: Option<String>,
     },
 }
 
@@ -355,10 +358,37 @@ fn run_to(args: Args, out: &mut dyn Write) -> anyhow::Result<()> {
             db.delete_trip(id)?;
             writeln!(out, "deleted trip {id}")?;
         }
-        TripsCommand::Reprocess { id, method } => {
+        TripsCommand::Reprocess { id, method, user } => {
             let mut db = open(args.db)?;
             let cfg = plasys_storage::reprocess::config_for_trip(&mut db, id, method)?;
-            let r = plasys_storage::reprocess::reprocess(&mut db, id, &cfg, now_unix_s())?;
+            let r = match user {
+                None => plasys_storage::reprocess::reprocess(&mut db, id, &cfg, now_unix_s())?,
+                Some(name) => {
+                    let uid = db
+                        .user_id(&name)?
+                        .with_context(|| format!("no user {name:?} (calibrate first)"))?;
+                    let loaded = db.load_user_model(uid, now_unix_s())?;
+                    if let Some(w) = &loaded.warning {
+                        eprintln!("warning: {w}");
+                    }
+                    let profile = loaded
+                        .model
+                        .profile(plasys_core::learn::UserModel::DEFAULT_MODULE);
+                    writeln!(
+                        out,
+                        "applying the profile of {name} ({} walks)",
+                        profile.walks
+                    )?;
+                    plasys_storage::profile::reprocess_with_profile(
+                        &mut db,
+                        id,
+                        &cfg,
+                        &profile,
+                        &name,
+                        now_unix_s(),
+                    )?
+                }
+            };
             writeln!(
                 out,
                 "trip {id}: track #{} with {}: {:.2} m, {} strides, {} steps \

@@ -118,7 +118,7 @@ mod tests {
             (-33.9, 151.2, 5.0),
             (69.6, 18.9, 300.0),
         ] {
-            let f = LocalFrame::new(GeoPoint::new(lat, lon, alt).unwrap());
+            let f = LocalFrame::new(GeoPoint::new(lat, lon, alt).expect("test value"));
             let enu = [1234.5, -678.9, 12.3];
             let back = f.to_enu(f.to_geo(enu));
             for i in 0..3 {
@@ -126,8 +126,8 @@ mod tests {
             }
         }
         // 1 degree of latitude at 45 N is about 111.1 km.
-        let f = LocalFrame::new(GeoPoint::new(45.0, 0.0, 0.0).unwrap());
-        let d = f.to_enu(GeoPoint::new(46.0, 0.0, 0.0).unwrap());
+        let f = LocalFrame::new(GeoPoint::new(45.0, 0.0, 0.0).expect("test value"));
+        let d = f.to_enu(GeoPoint::new(46.0, 0.0, 0.0).expect("test value"));
         assert!((d[1] - 111_141.0).abs() < 200.0, "{d:?}");
     }
 

@@ -3,8 +3,8 @@
 //! profile applied to a trip without GPS, the calibration walk's refusals.
 
 use plasys_core::learn::{
-    fuse_trip, CalibrationConfig, CalibrationMessage, CalibrationOutcome, CalibrationWalk,
-    Fusion, FusionConfig, FusionResult, GateDecision, Priors, Profile, RefusalReason,
+    fuse_trip, CalibrationConfig, CalibrationMessage, CalibrationOutcome, CalibrationWalk, Fusion,
+    FusionConfig, FusionResult, GateDecision, Priors, Profile, RefusalReason,
 };
 use plasys_core::nav::{navigate, NavConfig, NavSummary};
 use plasys_core::sim::{self, gps::geodetic_to_enu, Gait, Scenario, SimWalk, WalkSpec};
@@ -46,10 +46,22 @@ fn rms(v: &[f64]) -> f64 {
 #[test]
 fn fused_track_beats_the_gps_and_the_smoother_beats_the_live_filter() {
     let (w, s) = walk(400.0, 11, 0.01);
-    let live = fuse_trip(&FusionConfig::default(), Priors::default(), &s.track, &w.gps, false)
-        .expect("fuse");
-    let smooth = fuse_trip(&FusionConfig::default(), Priors::default(), &s.track, &w.gps, true)
-        .expect("fuse");
+    let live = fuse_trip(
+        &FusionConfig::default(),
+        Priors::default(),
+        &s.track,
+        &w.gps,
+        false,
+    )
+    .expect("fuse");
+    let smooth = fuse_trip(
+        &FusionConfig::default(),
+        Priors::default(),
+        &s.track,
+        &w.gps,
+        true,
+    )
+    .expect("fuse");
     assert!(live.frame.is_some(), "not anchored");
     // Every stride on Earth, from the first.
     assert_eq!(errors(&w, &live).len(), s.track.len());
@@ -63,7 +75,11 @@ fn fused_track_beats_the_gps_and_the_smoother_beats_the_live_filter() {
             (e[0] - t[0]).hypot(e[1] - t[1])
         })
         .collect();
-    let (l, sm, g) = (rms(&errors(&w, &live)), rms(&errors(&w, &smooth)), rms(&gps));
+    let (l, sm, g) = (
+        rms(&errors(&w, &live)),
+        rms(&errors(&w, &smooth)),
+        rms(&gps),
+    );
     assert!(l < g, "live fused RMS {l:.2} m vs GPS {g:.2} m");
     assert!(sm <= l * 1.02, "smoothed {sm:.2} m vs live {l:.2} m");
     // The reported sigma is honest: most errors within 3 sigma.
@@ -73,7 +89,11 @@ fn fused_track_beats_the_gps_and_the_smoother_beats_the_live_filter() {
         .zip(errors(&w, &live))
         .filter(|(p, e)| *e <= 3.0 * p.sigma_m.max(0.5))
         .count();
-    assert!(within as f64 >= 0.9 * live.points.len() as f64, "{within}/{}", live.points.len());
+    assert!(
+        within as f64 >= 0.9 * live.points.len() as f64,
+        "{within}/{}",
+        live.points.len()
+    );
 }
 
 #[test]
@@ -99,7 +119,10 @@ fn rejected_fixes_never_move_the_track_and_half_outliers_do_not_break_it() {
         assert_eq!(c.accepted + c.rejected() + c.pending, c.seen, "{c:?}");
         // Most outliers are caught.
         let outliers = w.truth.gps_outlier_t_s.len() as u32;
-        assert!(c.rejected() >= outliers * 8 / 10, "{c:?} vs {outliers} outliers");
+        assert!(
+            c.rejected() >= outliers * 8 / 10,
+            "{c:?} vs {outliers} outliers"
+        );
         let e = rms(&errors(&w, &r));
         assert!(e < 5.0, "rate {rate}: fused RMS {e:.2} m");
     }
@@ -115,12 +138,22 @@ fn gps_is_never_locked_out_after_a_long_outage() {
         .copied()
         .filter(|f| f.t_s < 120.0 || f.t_s > 420.0)
         .collect();
-    let r = fuse_trip(&FusionConfig::default(), Priors::default(), &s.track, &fixes, false)
-        .expect("fuse");
+    let r = fuse_trip(
+        &FusionConfig::default(),
+        Priors::default(),
+        &s.track,
+        &fixes,
+        false,
+    )
+    .expect("fuse");
     let end = errors(&w, &r);
     let tail = &end[end.len() - 20..];
     assert!(rms(tail) < 5.0, "after GPS came back: {:.2} m", rms(tail));
-    assert!(r.counts.accepted as usize > fixes.len() * 8 / 10, "{:?}", r.counts);
+    assert!(
+        r.counts.accepted as usize > fixes.len() * 8 / 10,
+        "{:?}",
+        r.counts
+    );
 }
 
 #[test]
@@ -159,8 +192,14 @@ fn bad_fixes_are_counted_not_fatal() {
     }
     // A fix back in time (out of order).
     fixes.insert(40, GpsFix { t_s: 1.0, ..good });
-    let r = fuse_trip(&FusionConfig::default(), Priors::default(), &s.track, &fixes, false)
-        .expect("fuse");
+    let r = fuse_trip(
+        &FusionConfig::default(),
+        Priors::default(),
+        &s.track,
+        &fixes,
+        false,
+    )
+    .expect("fuse");
     assert!(r.counts.invalid >= 6, "{:?}", r.counts);
     assert!(r.counts.out_of_order >= 1, "{:?}", r.counts);
     assert!(r.frame.is_some());
@@ -169,8 +208,14 @@ fn bad_fixes_are_counted_not_fatal() {
 #[test]
 fn a_profile_corrects_a_trip_without_gps_and_its_sigma_stays_honest() {
     let (w, s) = walk(500.0, 15, 0.0);
-    let calib = fuse_trip(&FusionConfig::default(), Priors::default(), &s.track, &w.gps, false)
-        .expect("fuse");
+    let calib = fuse_trip(
+        &FusionConfig::default(),
+        Priors::default(),
+        &s.track,
+        &w.gps,
+        false,
+    )
+    .expect("fuse");
     let mut profile = Profile::new();
     profile.learn(&calib);
     assert_eq!(profile.walks, 1);
@@ -197,7 +242,10 @@ fn calibration_walk_refuses_with_reasons_and_says_what_is_wrong() {
     let poor: Vec<GpsFix> = w
         .gps
         .iter()
-        .map(|f| GpsFix { h_acc_m: 50.0, ..*f })
+        .map(|f| GpsFix {
+            h_acc_m: 50.0,
+            ..*f
+        })
         .collect();
     let mut cal = CalibrationWalk::new(CalibrationConfig::default()).expect("cal");
     let mut said_poor = false;
@@ -225,7 +273,10 @@ fn calibration_walk_refuses_with_reasons_and_says_what_is_wrong() {
     }
     match cal.finish() {
         CalibrationOutcome::Refused { reason, .. } => {
-            assert!(matches!(reason, RefusalReason::TooShort { .. }), "{reason:?}")
+            assert!(
+                matches!(reason, RefusalReason::TooShort { .. }),
+                "{reason:?}"
+            )
         }
         other => panic!("{other:?}"),
     }

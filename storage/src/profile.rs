@@ -187,6 +187,75 @@ impl Database {
     }
 }
 
+/// Navigates a stored trip again with `cfg`, then applies a learned profile through the
+/// fusion (the smoother, with the trip's GPS fixes if it has any): the stored track is the
+/// corrected one (positions from the start; east/north when GPS anchored it, else the INS
+/// frame corrected for scale and drift), and what was applied goes to `tracks.learning_json`.
+pub fn reprocess_with_profile(
+    db: &mut Database,
+    trip: crate::model::TripId,
+    cfg: &plasys_core::nav::NavConfig,
+    profile: &plasys_core::learn::Profile,
+    user_name: &str,
+    created_at_unix_s: f64,
+) -> StorageResult<crate::reprocess::Reprocessed> {
+    use plasys_core::learn::{fuse_trip, FusionConfig};
+    let decoded = crate::reprocess::decode_trip(db, trip)?;
+    let mut summary = plasys_core::nav::navigate(cfg, &decoded.samples)
+        .map_err(|e| Error::Reprocess(e.to_string()))?;
+    let gps = db.gps_fixes(trip)?;
+    let priors = profile.priors();
+    let fused = fuse_trip(
+        &FusionConfig::default(),
+        priors.clone(),
+        &summary.track,
+        &gps,
+        true,
+    )
+    .map_err(|e| Error::Reprocess(e.to_string()))?;
+    if let Some(first) = fused.points.first() {
+        let o = first.position_m;
+        let mut track = Vec::with_capacity(fused.points.len());
+        for (p, s) in fused.points.iter().zip(&summary.track) {
+            track.push(plasys_core::nav::StrideRecord {
+                t_s: p.t_s,
+                position_m: [
+                    p.position_m[0] - o[0],
+                    p.position_m[1] - o[1],
+                    s.position_m[2],
+                ],
+                heading_rad: p.heading_rad,
+                sigma_m: [p.sigma_m, p.sigma_m, s.sigma_m[2]],
+            });
+        }
+        if let Some(l) = track.last() {
+            summary.final_position_m = l.position_m;
+        }
+        summary.distance_m = fused.distance_m;
+        summary.track = track;
+    }
+    let track_id = db.add_track(trip, &summary, created_at_unix_s)?;
+    let learning = serde_json::json!({
+        "profile_applied": !profile.is_empty(),
+        "user": user_name,
+        "profile_walks": profile.walks,
+        "priors": priors,
+        "gate": fused.counts,
+        "estimate": fused.estimate,
+        "anchored": fused.frame.is_some(),
+        "frame": if fused.frame.is_some() { "east_north_from_start" } else { "ins_corrected" },
+    });
+    db.set_track_learning(track_id, &learning)?;
+    tracing::info!(trip, track_id, "trip reprocessed with the learned profile");
+    Ok(crate::reprocess::Reprocessed {
+        track_id,
+        summary,
+        samples: decoded.samples.len(),
+        frames: decoded.frames,
+        frame_errors: decoded.frame_errors,
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -194,18 +263,18 @@ mod tests {
 
     #[test]
     fn profile_round_trip_and_corrupt_profile_is_kept_aside() {
-        let dir = tempfile::tempdir().unwrap();
-        let mut db = Database::open(dir.path().join("p.db")).unwrap();
-        let u = db.ensure_user("ana", 1.0).unwrap();
-        assert_eq!(db.ensure_user("ana", 2.0).unwrap(), u);
-        let loaded = db.load_user_model(u, 3.0).unwrap();
+        let dir = tempfile::tempdir().expect("test value");
+        let mut db = Database::open(dir.path().join("p.db")).expect("test value");
+        let u = db.ensure_user("ana", 1.0).expect("test value");
+        assert_eq!(db.ensure_user("ana", 2.0).expect("test value"), u);
+        let loaded = db.load_user_model(u, 3.0).expect("test value");
         assert!(loaded.model.profiles.is_empty() && loaded.warning.is_none());
         let mut m = UserModel::new();
         let mut p = Profile::new();
         p.walks = 2;
         m.profiles.insert("default".into(), p);
-        db.save_user_model(u, &m).unwrap();
-        let back = db.load_user_model(u, 4.0).unwrap().model;
+        db.save_user_model(u, &m).expect("test value");
+        let back = db.load_user_model(u, 4.0).expect("test value").model;
         assert_eq!(back.profiles["default"].walks, 2);
         // Corrupt it behind the API's back.
         db.write(|tx| {
@@ -214,18 +283,18 @@ mod tests {
                 [u],
             )
         })
-        .unwrap();
-        let l = db.load_user_model(u, 5.0).unwrap();
+        .expect("test value");
+        let l = db.load_user_model(u, 5.0).expect("test value");
         assert!(l
             .warning
             .as_deref()
             .is_some_and(|w| w.contains("kept aside")));
         assert!(l.model.profiles.is_empty());
-        let q = db.quarantined_profiles(u).unwrap();
+        let q = db.quarantined_profiles(u).expect("test value");
         assert_eq!(q.len(), 1);
         assert!(q[0].model_json.contains("\"profiles\": 7"));
         // Reset: the next load is clean.
-        let again = db.load_user_model(u, 6.0).unwrap();
+        let again = db.load_user_model(u, 6.0).expect("test value");
         assert!(again.warning.is_none());
     }
 }

@@ -92,6 +92,13 @@ pub enum CalibrationMessage {
         /// Good-GPS metres still needed (at least).
         remaining_m: f64,
     },
+    /// Enough metres, but the parameters are not known well enough yet: keep walking.
+    Refining {
+        /// Scale sigma now.
+        scale_sigma: f64,
+        /// Target.
+        target: f64,
+    },
     /// Walk a straight stretch (the distance scale needs one).
     WalkStraight {
         /// Needed, m.
@@ -347,9 +354,16 @@ impl CalibrationWalk {
         let counts = self.fusion.counts();
         if self.phase == CalibrationPhase::Walking {
             let remaining = (self.cfg.min_gps_distance_m - self.fusion.gps_distance_m()).max(0.0);
-            messages.push(CalibrationMessage::KeepWalking {
-                remaining_m: remaining,
-            });
+            if remaining > 0.0 {
+                messages.push(CalibrationMessage::KeepWalking {
+                    remaining_m: remaining,
+                });
+            } else {
+                messages.push(CalibrationMessage::Refining {
+                    scale_sigma: self.fusion.estimate().scale.sigma,
+                    target: self.cfg.target_scale_sigma,
+                });
+            }
             if self.fusion.longest_straight_gps_m() < self.cfg.min_straight_m
                 && self.fusion.gps_distance_m() > 0.5 * self.cfg.min_gps_distance_m
             {
@@ -527,7 +541,7 @@ mod tests {
 
     #[test]
     fn known_distance_gives_the_scale_and_refuses_nonsense() {
-        let r = known_distance_calibration(100.0, 0.1, 98.0, 140, 75.0).unwrap();
+        let r = known_distance_calibration(100.0, 0.1, 98.0, 140, 75.0).expect("test value");
         assert!((r.scale.value - (100.0 / 98.0 - 1.0)).abs() < 1e-12);
         assert!(r.scale.sigma < 0.003);
         assert_eq!(r.band, CadenceBand::Normal);

@@ -1148,7 +1148,7 @@ pub fn fuse_trip(
     let mut f = Fusion::new(cfg, priors)?;
     let mut j = 0;
     for s in track {
-        while j < fixes.len() && !(fixes[j].t_s > s.t_s) {
+        while j < fixes.len() && (fixes[j].t_s <= s.t_s || fixes[j].t_s.is_nan()) {
             f.push_fix(&fixes[j]);
             j += 1;
         }

@@ -103,17 +103,17 @@ mod tests {
     #[test]
     fn reads_the_simulator_format_with_and_without_speed() {
         let a = "t_s,lat_deg,lon_deg,alt_m,h_acc_m\n0.5,41.1,-8.6,100.0,3.2\n";
-        let f = read_gps_csv(a.as_bytes()).unwrap();
+        let f = read_gps_csv(a.as_bytes()).expect("test value");
         assert_eq!(f.len(), 1);
         assert_eq!(f[0].h_acc_m, 3.2);
         let b =
             "t_s,lat_deg,lon_deg,alt_m,h_acc_m,speed_mps,bearing_deg\n1,41.1,-8.6,100,3,1.3,90\n";
-        assert_eq!(read_gps_csv(b.as_bytes()).unwrap().len(), 1);
+        assert_eq!(read_gps_csv(b.as_bytes()).expect("test value").len(), 1);
     }
 
     #[test]
     fn foreign_header_and_bad_fields_name_the_line() {
-        let e = read_gps_csv("time,lat,lon\n1,2,3\n".as_bytes()).unwrap_err();
+        let e = read_gps_csv("time,lat,lon\n1,2,3\n".as_bytes()).expect_err("must fail");
         assert!(
             e.to_string().contains("line 1") && e.to_string().contains("expected"),
             "{e}"
@@ -121,14 +121,14 @@ mod tests {
         let e = read_gps_csv(
             "t_s,lat_deg,lon_deg,alt_m,h_acc_m\n1,41,8,0,3\n2,north,8,0,3\n".as_bytes(),
         )
-        .unwrap_err();
+        .expect_err("must fail");
         assert!(
             e.to_string().contains("line 3") && e.to_string().contains("lat_deg"),
             "{e}"
         );
         // NaN parses (the gate rejects and counts it).
-        let f =
-            read_gps_csv("t_s,lat_deg,lon_deg,alt_m,h_acc_m\n1,NaN,8,0,3\n".as_bytes()).unwrap();
+        let f = read_gps_csv("t_s,lat_deg,lon_deg,alt_m,h_acc_m\n1,NaN,8,0,3\n".as_bytes())
+            .expect("test value");
         assert!(f[0].lat_deg.is_nan());
     }
 
@@ -141,7 +141,7 @@ mod tests {
             alt_m: 0.0,
             h_acc_m: 3.0,
         }];
-        let e = check_overlap(&f, 0.0, 600.0).unwrap_err();
+        let e = check_overlap(&f, 0.0, 600.0).expect_err("must fail");
         assert!(matches!(e, LearnError::NoTimeOverlap { .. }), "{e}");
         assert!(check_overlap(&f, 1.7e9 - 10.0, 1.7e9 + 10.0).is_ok());
     }

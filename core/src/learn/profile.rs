@@ -559,7 +559,7 @@ mod tests {
         );
         p.walks = 1;
         m.profiles.insert("default".into(), p.clone());
-        let back = UserModel::from_json(&m.to_json()).unwrap();
+        let back = UserModel::from_json(&m.to_json()).expect("test value");
         assert_eq!(back, m);
         assert!(matches!(
             UserModel::from_json("{not json"),
