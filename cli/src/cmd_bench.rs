@@ -90,6 +90,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let summary = nav.finish()?;
     let secs = t0.elapsed().as_secs_f64();
     let rate = all.len() as f64 / secs;
+    let (fusion_s, fixes) = bench_fusion(&summary.track)?;
     if args.json {
         println!(
             "{}",
@@ -100,6 +101,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 "seconds": secs,
                 "samples_per_s": rate,
                 "distance_m": summary.distance_m,
+                "fusion_seconds": fusion_s,
+                "fusion_fixes": fixes,
+                "fusion_pct_of_navigation": 100.0 * fusion_s / secs,
             }))?
         );
     } else {
@@ -111,6 +115,52 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             rate,
             rate / 400.0
         );
+        println!(
+            "GPS fusion over the same trip ({} strides, {fixes} fixes at 1 Hz): {:.4} s = {:.2} % of the navigation time",
+            summary.track.len(),
+            fusion_s,
+            100.0 * fusion_s / secs
+        );
     }
     Ok(())
+}
+
+/// Times the live fusion over the navigated track with 1 Hz GPS fixes laid along it (the
+/// track rotated by 0.3 rad, placed at 41 N 8 W): what `replay --gps` adds. Returns the
+/// seconds and the number of fixes.
+fn bench_fusion(track: &[plasys_core::nav::StrideRecord]) -> anyhow::Result<(f64, usize)> {
+    use plasys_core::geo::{GeoPoint, LocalFrame};
+    use plasys_core::learn::{Fusion, FusionConfig, Priors};
+    let frame = LocalFrame::new(GeoPoint::new(41.0, -8.0, 100.0)?);
+    let (s, c) = 0.3f64.sin_cos();
+    let mut fixes = Vec::new();
+    let mut next_t = track.first().map_or(0.0, |p| p.t_s);
+    for p in track {
+        while next_t <= p.t_s {
+            let [x, y, _] = p.position_m;
+            let g = frame.to_geo([c * x - s * y, s * x + c * y, 0.0]);
+            fixes.push(plasys_core::GpsFix {
+                t_s: next_t,
+                lat_deg: g.lat_deg,
+                lon_deg: g.lon_deg,
+                alt_m: g.alt_m,
+                h_acc_m: 3.0,
+            });
+            next_t += 1.0;
+        }
+    }
+    let t0 = Instant::now();
+    let mut f = Fusion::new(FusionConfig::default(), Priors::default())?;
+    let mut j = 0;
+    for p in track {
+        while j < fixes.len() && fixes[j].t_s <= p.t_s {
+            f.push_fix(&fixes[j]);
+            j += 1;
+        }
+        f.push_stride(p);
+    }
+    let r = f.finish();
+    let secs = t0.elapsed().as_secs_f64();
+    anyhow::ensure!(r.points.len() == track.len(), "fusion lost strides");
+    Ok((secs, fixes.len()))
 }
