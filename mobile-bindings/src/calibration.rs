@@ -73,6 +73,14 @@ fn sentence(m: &CalibrationMessage) -> String {
         CalibrationMessage::KeepWalking { remaining_m } => {
             format!("keep walking (at least {remaining_m:.0} m more)")
         }
+        CalibrationMessage::Refining {
+            scale_sigma,
+            target,
+        } => format!(
+            "keep walking: distance scale known to {:.2} %, {:.2} % needed",
+            100.0 * scale_sigma,
+            100.0 * target
+        ),
         CalibrationMessage::WalkStraight { needed_m } => {
             format!("walk straight for {needed_m:.0} m")
         }

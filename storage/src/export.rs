@@ -793,6 +793,8 @@ mod tests {
                 position_m: [pos[0], pos[1], 0.0],
                 heading_rad: heading,
                 sigma_m: [0.1; 3],
+                activity: Activity::Walk,
+                floor: 0,
             });
             // The next stride: 1.43 m along the INS's (drifting) heading.
             heading += 1e-3 * 1.1;

@@ -226,6 +226,8 @@ pub fn reprocess_with_profile(
                 ],
                 heading_rad: p.heading_rad,
                 sigma_m: [p.sigma_m, p.sigma_m, s.sigma_m[2]],
+                activity: s.activity,
+                floor: s.floor,
             });
         }
         if let Some(l) = track.last() {
