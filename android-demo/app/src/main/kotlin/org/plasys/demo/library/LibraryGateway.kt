@@ -44,7 +44,6 @@ import org.plasys.mobile.ffi.SimulatedWalk
 import org.plasys.mobile.ffi.TripStatus
 import org.plasys.mobile.LiveEvent as FfiEvent
 import org.plasys.mobile.ffi.CalibrationOutcome as FfiOutcome
-import org.plasys.mobile.ffi.CalibrationRefusal as FfiRefusal
 import org.plasys.mobile.ffi.ExportFormat as FfiFormat
 import org.plasys.mobile.ffi.GpsQuality as FfiGpsQuality
 import org.plasys.mobile.ffi.LinkPhase as FfiLinkPhase
@@ -272,22 +271,23 @@ class LibraryGateway private constructor(private val client: PlasysClient) : Pla
             gapS = s.nav.gapS,
         )
 
-        private fun profile(p: FfiProfile) = Profile(
-            distanceScale = p.distanceScale,
-            walks = p.walks.toInt(),
-            details = listOfNotNull(p.heightM?.let { "Body height used by step-length methods: ${"%.2f".format(it)} m" }),
-        )
-
-        private fun refusal(r: FfiRefusal): String = when (r) {
-            is FfiRefusal.TooShort -> "The walk was too short: ${"%.0f".format(r.walkedM)} m walked, ${"%.0f".format(r.neededM)} m needed."
-            is FfiRefusal.GpsTooPoor -> "GPS was too poor (median accuracy ±${"%.0f".format(r.medianHAccM)} m): walk where the sky is open."
-            is FfiRefusal.NotSteady -> r.reason
+        /** The library's profile: the scale as a multiplier (true = scale x measured), per band in the details. */
+        private fun profile(p: FfiProfile): Profile {
+            val main = p.scales.firstOrNull { it.band == "normal" } ?: p.scales.firstOrNull()
+            return Profile(
+                distanceScale = 1.0 + (main?.scale ?: 0.0),
+                walks = p.walks.toInt(),
+                details = p.scales.map {
+                    "Distance scale at a ${it.band} pace: ${"%.3f".format(1.0 + it.scale)} ± ${"%.3f".format(it.sigma)}"
+                } + "Heading drift: ${"%.2f".format(Math.toDegrees(p.driftRadS) * 3600.0)} ± " +
+                    "${"%.2f".format(Math.toDegrees(p.driftSigmaRadS) * 3600.0)} °/h, from ${"%.0f".format(p.metres)} m walked",
+            )
         }
 
         @Suppress("unused")
         private fun outcome(o: FfiOutcome): CalibrationOutcome = when (o) {
             is FfiOutcome.Calibrated -> CalibrationOutcome.Accepted(profile(o.profile), "Trip ${o.tripId} calibrated your stride.")
-            is FfiOutcome.Refused -> CalibrationOutcome.Refused(listOf(refusal(o.refusal)))
+            is FfiOutcome.Refused -> CalibrationOutcome.Refused(listOf(o.reason))
         }
 
         /** The library's exception as the app's error (the message is the library's, for people). */
