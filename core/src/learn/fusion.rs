@@ -1133,9 +1133,10 @@ fn fit_rigid(pairs: &[(usize, [f64; 2])], fixes: &[PendingFix], inlier: &[bool])
     })
 }
 
-/// Runs the filter over a finished trip: strides and fixes merged in time order (a fix is
-/// pushed before the first stride after it, as the live filter would see it). With `smooth`,
-/// the points since anchoring come from the smoother.
+/// Runs the filter over a finished trip: strides and fixes put in time order by
+/// [`super::TimeMerge`] (a fix is pushed before the first stride after it, as the live filter
+/// sees it; [`super::LiveFusion`] uses the same step). With `smooth`, the points since
+/// anchoring come from the smoother.
 pub fn fuse_trip(
     cfg: &FusionConfig,
     priors: Priors,
@@ -1146,16 +1147,22 @@ pub fn fuse_trip(
     let mut cfg = cfg.clone();
     cfg.keep_history |= smooth;
     let mut f = Fusion::new(cfg, priors)?;
-    let mut j = 0;
-    for s in track {
-        while j < fixes.len() && (fixes[j].t_s <= s.t_s || fixes[j].t_s.is_nan()) {
-            f.push_fix(&fixes[j]);
-            j += 1;
-        }
-        f.push_stride(s);
+    let mut merge = super::TimeMerge::default();
+    for fix in fixes {
+        merge.push_fix(*fix);
     }
-    for fix in &fixes[j..] {
-        f.push_fix(fix);
+    for s in track {
+        merge.push_stride(*s);
+    }
+    while let Some(item) = merge.finish() {
+        match item {
+            super::Merged::Fix(fix) => {
+                f.push_fix(&fix);
+            }
+            super::Merged::Stride(s) => {
+                f.push_stride(&s);
+            }
+        }
     }
     Ok(if smooth { f.smooth() } else { f.finish() })
 }

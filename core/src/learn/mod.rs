@@ -18,6 +18,9 @@
 //!   walks and metres behind it, updated recursively with forgetting; versioned JSON.
 //! - [`CalibrationWalk`]: the guided calibration walk as a state machine (checks, progress,
 //!   messages, result or refusal); [`known_distance_calibration`] for a measured track without GPS.
+//! - [`LiveFusion`]: the same filter in a live trip, fed in arrival order ([`TimeMerge`] puts
+//!   strides and fixes in the filter's order), with the fusion's phase (off, waiting, fusing,
+//!   coasting on the learned errors) and the gate's counts.
 //! - [`gps_csv`]: the GPS file format of `plasys simulate` and `replay --gps`.
 //!
 //! Models, gates and the measured accuracy: `docs/learning.md`.
@@ -27,6 +30,8 @@ pub mod error;
 pub mod fusion;
 pub mod gate;
 pub mod gps_csv;
+pub mod live;
+pub mod merge;
 pub mod profile;
 
 pub use calibration::{
@@ -40,7 +45,12 @@ pub use fusion::{
     StepSample,
 };
 pub use gate::{GateConfig, GateCounts, GateDecision, RejectReason};
+pub use live::{
+    fused_summary, FusionPhase, LiveFusion, LiveFusionConfig, LiveFusionEvent, LiveFusionStatus,
+    LivePoint,
+};
+pub use merge::{Merged, TimeMerge};
 pub use profile::{
-    CadenceBand, LearnOutcome, LearnedValue, Profile, ProfileError, StepModel, UserModel,
-    PROFILE_VERSION,
+    module_key, CadenceBand, LearnOutcome, LearnedValue, Profile, ProfileError, ProfileSource,
+    StepModel, UserModel, PROFILE_VERSION,
 };

@@ -463,7 +463,9 @@ impl UserModel {
         }
     }
 
-    /// Reads `users.model_json` (version and every profile checked).
+    /// Reads `users.model_json` (version and every profile checked). A bare [`Profile`] (what
+    /// the phone API stored before profiles were kept per module) is read as the profile of
+    /// [`UserModel::DEFAULT_MODULE`], so nothing learned is lost.
     pub fn from_json(s: &str) -> Result<Self, ProfileError> {
         let v: serde_json::Value = serde_json::from_str(s).map_err(|e| ProfileError::Corrupt {
             reason: e.to_string(),
@@ -474,6 +476,12 @@ impl UserModel {
                 got: version,
                 expected: PROFILE_VERSION,
             });
+        }
+        if v.get("profiles").is_none() && v.get("scale_by_band").is_some() {
+            let p = Profile::from_json(s)?;
+            let mut m = UserModel::new();
+            m.profiles.insert(Self::DEFAULT_MODULE.to_owned(), p);
+            return Ok(m);
         }
         let m: UserModel = serde_json::from_value(v).map_err(|e| ProfileError::Corrupt {
             reason: e.to_string(),
@@ -489,10 +497,45 @@ impl UserModel {
         serde_json::to_string_pretty(self).unwrap_or_else(|_| String::from("{}"))
     }
 
-    /// The profile of a module (empty if none yet).
+    /// The profile stored under exactly this key (empty if none yet).
     pub fn profile(&self, module: &str) -> Profile {
         self.profiles.get(module).cloned().unwrap_or_default()
     }
+
+    /// The profile that applies to a module: its own, else the one learned before profiles
+    /// were kept per module ([`UserModel::DEFAULT_MODULE`]: same user, most likely the same
+    /// shoe; it is the start of the module's own profile at its next walk), else an empty one.
+    pub fn profile_for(&self, module: &str) -> (Profile, ProfileSource) {
+        if let Some(p) = self.profiles.get(module) {
+            return (p.clone(), ProfileSource::Module);
+        }
+        match self.profiles.get(Self::DEFAULT_MODULE) {
+            Some(p) if !p.is_empty() => (p.clone(), ProfileSource::Default),
+            _ => (Profile::new(), ProfileSource::None),
+        }
+    }
+
+    /// Stores a module's profile (the [`UserModel::DEFAULT_MODULE`] one stays as it is).
+    pub fn set_profile(&mut self, module: &str, p: Profile) {
+        self.profiles.insert(module.to_owned(), p);
+    }
+}
+
+/// Where [`UserModel::profile_for`] found a module's profile.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ProfileSource {
+    /// The module's own.
+    Module,
+    /// The user's profile from before profiles were kept per module (key "default").
+    Default,
+    /// Nothing learned for this module.
+    None,
+}
+
+/// The profile key of a module: its device id, 16 lowercase hex digits.
+pub fn module_key(device_id: &[u8; 8]) -> String {
+    device_id.iter().map(|b| format!("{b:02x}")).collect()
 }
 
 #[cfg(test)]
@@ -578,6 +621,29 @@ mod tests {
             .to_json()
             .replacen("\"forgetting\": 0.85", "\"forgetting\": -3", 1);
         assert!(Profile::from_json(&nan).is_err());
+    }
+
+    #[test]
+    fn profiles_are_per_module_and_the_old_default_one_is_kept_and_used_as_a_start() {
+        let mut learned = Profile::new();
+        learned.walks = 3;
+        // What the phone API stored before: a bare profile.
+        let m = UserModel::from_json(&learned.to_json()).expect("test value");
+        assert_eq!(m.profiles[UserModel::DEFAULT_MODULE].walks, 3);
+        let key = module_key(&[0xab, 1, 2, 3, 4, 5, 6, 0xff]);
+        assert_eq!(key, "ab010203040506ff");
+        let (p, src) = m.profile_for(&key);
+        assert_eq!((p.walks, src), (3, ProfileSource::Default));
+        let mut m = m;
+        let mut own = p;
+        own.walks += 1;
+        m.set_profile(&key, own);
+        assert_eq!(m.profile_for(&key).1, ProfileSource::Module);
+        assert_eq!(m.profile_for(&key).0.walks, 4);
+        assert_eq!(m.profiles[UserModel::DEFAULT_MODULE].walks, 3);
+        assert_eq!(UserModel::new().profile_for(&key).1, ProfileSource::None);
+        let back = UserModel::from_json(&m.to_json()).expect("test value");
+        assert_eq!(back.profiles.len(), 2);
     }
 
     #[test]

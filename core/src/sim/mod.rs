@@ -249,7 +249,8 @@ pub struct WalkSpec {
     /// gyroscope bias) and of the way it sits on this user's shoe (mounting, with +-2 degrees
     /// of walk-to-walk jitter): the same module seed on several walk seeds is the same module
     /// and user on several walks, which is what a learned profile can learn. `None`: every
-    /// error comes from the walk seed (a new module each walk).
+    /// error comes from the walk seed (a new module each walk). The module's device id comes
+    /// from it too.
     #[serde(default)]
     pub module_seed: Option<u64>,
     /// The GPS's quality (sigma, correlation, outliers, outages, urban canyon).
@@ -550,7 +551,9 @@ pub fn simulate(spec: &WalkSpec) -> Result<SimWalk, SimError> {
     let mount = mounting_rpy_deg.map(f64::to_radians);
 
     let mut device_info = DeviceInfo::thesis_module({
-        let mut r = rng_stream(spec.seed, stream::DEVICE);
+        // The module seed is the module: its device id (what a learned profile is kept
+        // under) comes from it.
+        let mut r = rng_stream(spec.module_seed.unwrap_or(spec.seed), stream::DEVICE);
         std::array::from_fn(|_| r.random::<u8>())
     });
     device_info.sample_rate_hz = spec.rate_hz as f32;
