@@ -147,6 +147,15 @@ fn simulated_options(walk: &SimulatedWalk) -> Result<SimulatedTripOptions, Plasy
     let mut opts = SimulatedTripOptions::new(walk.distance_m, walk.seed);
     opts.pace = walk.pace;
     opts.feed_gps = walk.feed_gps;
+    opts.module_seed = Some(walk.module_seed);
+    if let Some(t) = walk.gps_until_s {
+        if !t.is_finite() {
+            return Err(PlasysError::invalid(format!(
+                "simulated gps_until_s must be a finite time, got {t}"
+            )));
+        }
+        opts.gps_until_s = Some(t);
+    }
     opts.faults = Faults {
         loss_pct: f.loss_pct,
         outages: f
@@ -178,7 +187,11 @@ impl Plasys {
         let dir = PathBuf::from(&data_dir);
         std::fs::create_dir_all(&dir).map_err(|e| PlasysError::io(&dir, &e))?;
         let db_path = dir.join(DATABASE_FILE);
-        let db = Database::open(&db_path).map_err(PlasysError::storage)?;
+        let mut db = Database::open(&db_path).map_err(PlasysError::storage)?;
+        // The phone's user had its own name before it was shared with the CLI.
+        if db.adopt_legacy_phone_user().map_err(PlasysError::storage)? {
+            tracing::info!("the phone's user now has the CLI's default name");
+        }
         tracing::info!("PLASYS opened");
         Ok(Arc::new(Self {
             data_dir: dir,

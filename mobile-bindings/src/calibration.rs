@@ -8,8 +8,9 @@
 //! - The **known-distance walk** ([`Plasys::calibrate_known_distance`]): a stored trip walked
 //!   on a track of known length ([`plasys_core::learn::known_distance_calibration`]).
 //! - The **profile** ([`Plasys::profile`], [`Plasys::reset_profile`]): the learning layer's
-//!   [`plasys_core::learn::Profile`], stored as the model of the database's user (one user on
-//!   a phone: created on first use, named [`PROFILE_USER`]).
+//!   [`plasys_core::learn::Profile`] of one shoe module (keyed by its device id; the paired
+//!   module's unless another is named), stored in the model of the database's user (one user
+//!   on a phone, [`PROFILE_USER`], the CLI's default user too: created on first use).
 //!
 //! The facade only moves data between the trip, the state machine and storage.
 
@@ -19,15 +20,16 @@ use crate::listener::{LinkStatus, PositionUpdate, StepUpdate, TripListener};
 use crate::live::LiveTrip;
 use crate::records::ModuleSource;
 use plasys_core::learn::{
-    self, CalibrationConfig, CalibrationMessage, CalibrationWalk, Profile as CoreProfile,
+    self, CalibrationConfig, CalibrationMessage, CalibrationWalk, Merged, Profile as CoreProfile,
+    ProfileSource, TimeMerge, UserModel,
 };
 use plasys_core::nav::StrideRecord;
 use plasys_core::GpsFix;
 use plasys_storage::Database;
 use std::sync::{Arc, Mutex};
 
-/// The name of the phone's one user, whose model holds the profile.
-pub const PROFILE_USER: &str = "me";
+/// The name of the phone's one user, whose model holds the profiles (the CLI's default user).
+pub const PROFILE_USER: &str = plasys_storage::profile::DEFAULT_USER;
 
 /// Where a guided calibration walk is.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, uniffi::Enum)]
@@ -121,11 +123,17 @@ pub struct BandScale {
     pub sigma: f64,
 }
 
-/// The user's calibration profile.
+/// A shoe module's calibration profile.
 #[derive(Clone, Debug, PartialEq, uniffi::Record)]
 pub struct Profile {
+    /// The module it belongs to: its device id (16 hex digits), or "default" for the profile
+    /// learned before profiles were kept per module.
+    pub module: String,
     /// False until a walk taught it (the defaults are used).
     pub calibrated: bool,
+    /// True when the module has no profile of its own yet and this is the user's earlier
+    /// profile (from before profiles were kept per module), which it starts from.
+    pub inherited: bool,
     /// Walks that taught it.
     pub walks: u32,
     /// Metres that taught it.
@@ -140,10 +148,12 @@ pub struct Profile {
     pub drift_sigma_rad_s: f64,
 }
 
-impl From<&CoreProfile> for Profile {
-    fn from(p: &CoreProfile) -> Self {
+impl Profile {
+    fn of(module: &str, p: &CoreProfile, source: ProfileSource) -> Self {
         Self {
+            module: module.to_owned(),
             calibrated: !p.is_empty(),
+            inherited: source == ProfileSource::Default,
             walks: p.walks,
             metres: p.metres,
             walks_refused: p.walks_refused,
@@ -198,7 +208,27 @@ struct WalkFeeder {
 
 struct Feed {
     walk: CalibrationWalk,
-    pending: std::collections::VecDeque<GpsFix>,
+    /// Fixes and strides in the order the walk needs (the same step as the live fusion's).
+    merge: TimeMerge,
+}
+
+impl Feed {
+    /// Pushes what may go now (everything with `finishing`); the newest progress.
+    fn run(&mut self, finishing: bool) -> Option<learn::CalibrationProgress> {
+        let mut last = None;
+        loop {
+            let item = if finishing {
+                self.merge.finish()
+            } else {
+                self.merge.pop()
+            };
+            match item {
+                Some(Merged::Fix(f)) => last = Some(self.walk.push_fix(&f)),
+                Some(Merged::Stride(s)) => last = Some(self.walk.push_stride(&s)),
+                None => return last,
+            }
+        }
+    }
 }
 
 impl WalkFeeder {
@@ -225,9 +255,7 @@ impl WalkFeeder {
             .lock()
             .unwrap_or_else(std::sync::PoisonError::into_inner);
         g.take().map(|mut feed| {
-            for fix in feed.pending.drain(..) {
-                feed.walk.push_fix(&fix);
-            }
+            feed.run(true);
             feed.walk
         })
     }
@@ -239,18 +267,14 @@ impl TripListener for WalkFeeder {
     fn on_link_status(&self, _status: LinkStatus) {}
     fn on_gps_fix(&self, fix: GpsFix) {
         self.with_feed(|feed| {
-            feed.pending.push_back(fix);
-            None
+            feed.merge.push_fix(fix);
+            feed.run(false)
         });
     }
     fn on_stride(&self, stride: StrideRecord) {
         self.with_feed(|feed| {
-            while feed.pending.front().is_some_and(|f| f.t_s <= stride.t_s) {
-                if let Some(fix) = feed.pending.pop_front() {
-                    feed.walk.push_fix(&fix);
-                }
-            }
-            Some(feed.walk.push_stride(&stride))
+            feed.merge.push_stride(stride);
+            feed.run(false)
         });
     }
 }
@@ -275,36 +299,44 @@ fn learn_error(e: &learn::LearnError) -> PlasysError {
     PlasysError::invalid(e.to_string())
 }
 
-/// The stored profile (the empty one when none was learned yet).
-fn load_profile(db: &Database) -> Result<(i64, CoreProfile), PlasysError> {
-    let users = db.users()?;
-    let user = users.into_iter().find(|u| u.name == PROFILE_USER);
-    match user {
-        Some(u) => {
-            let profile = match &u.model {
-                Some(v) => CoreProfile::from_json(&v.to_string()).map_err(|e| {
-                    PlasysError::DatabaseDamaged {
-                        reason: format!("the stored profile: {e}"),
-                    }
-                })?,
-                None => CoreProfile::new(),
-            };
-            Ok((u.id, profile))
-        }
-        None => Ok((0, CoreProfile::new())),
+/// The phone user's model: (user id, 0 when the user does not exist yet; the model). A
+/// stored model that does not read is kept aside and reset by storage (logged).
+fn load_model(db: &mut Database) -> Result<(i64, UserModel), PlasysError> {
+    match db.user_id(PROFILE_USER)? {
+        Some(id) => Ok((id, db.load_user_model(id, crate::unix_now_s())?.model)),
+        None => Ok((0, UserModel::new())),
     }
 }
 
-fn store_profile(db: &mut Database, user: i64, p: &CoreProfile) -> Result<i64, PlasysError> {
+fn store_model(db: &mut Database, user: i64, m: &UserModel) -> Result<i64, PlasysError> {
     let user = if user == 0 {
-        db.add_user(PROFILE_USER, None, crate::unix_now_s())?
+        db.ensure_user(PROFILE_USER, crate::unix_now_s())?
     } else {
         user
     };
-    let json =
-        serde_json::to_value(p).map_err(|e| PlasysError::internal(format!("profile JSON: {e}")))?;
-    db.set_user_model(user, &json)?;
+    db.save_user_model(user, m)?;
     Ok(user)
+}
+
+/// The module a profile call is about: `module` when given (16 hex digits), else the paired
+/// module (the most recently seen), else "default".
+fn module_or_paired(db: &Database, module: Option<String>) -> Result<String, PlasysError> {
+    if let Some(m) = module {
+        let m = m.trim().to_ascii_lowercase();
+        let ok = m == UserModel::DEFAULT_MODULE
+            || (m.len() == 16 && m.chars().all(|c| c.is_ascii_hexdigit()));
+        if !ok {
+            return Err(PlasysError::invalid(format!(
+                "a module is named by its device id, 16 hex digits (or \"default\"); got {m:?}"
+            )));
+        }
+        return Ok(m);
+    }
+    Ok(db
+        .devices()?
+        .into_iter()
+        .next()
+        .map_or_else(|| UserModel::DEFAULT_MODULE.to_owned(), |d| d.device_id))
 }
 
 #[uniffi::export]
@@ -340,8 +372,12 @@ impl CalibrationWalkSession {
         })?;
         let trip_id = summary.trip_id;
         let outcome = walk.finish();
+        let module = summary.device_id.clone();
         plasys.with_db(|db| {
-            let (user, mut profile) = load_profile(db)?;
+            let (user, mut model) = load_model(db)?;
+            // The walk teaches the module's profile (its own, or the user's earlier one it
+            // starts from).
+            let (mut profile, _) = model.profile_for(&module);
             let (result, out) = match &outcome {
                 learn::CalibrationOutcome::Accepted(r) => {
                     let taught = profile.learn(&r.fusion);
@@ -349,7 +385,7 @@ impl CalibrationWalkSession {
                         learn::LearnOutcome::Learned => (
                             serde_json::to_value(&outcome).ok(),
                             CalibrationOutcome::Calibrated {
-                                profile: Profile::from(&profile),
+                                profile: Profile::of(&module, &profile, ProfileSource::Module),
                                 trip_id,
                             },
                         ),
@@ -378,7 +414,8 @@ impl CalibrationWalkSession {
                     )
                 }
             };
-            let user = store_profile(db, user, &profile)?;
+            model.set_profile(&module, profile);
+            let user = store_model(db, user, &model)?;
             db.add_calibration_walk(
                 user,
                 Some(trip_id),
@@ -414,7 +451,7 @@ impl Plasys {
         let feeder = Arc::new(WalkFeeder {
             state: Mutex::new(Some(Feed {
                 walk,
-                pending: std::collections::VecDeque::new(),
+                merge: TimeMerge::default(),
             })),
             app: listener,
         });
@@ -457,9 +494,16 @@ impl Plasys {
                 duration,
             )
             .map_err(|e| learn_error(&e))?;
-            let (user, mut profile) = load_profile(db)?;
+            // The trip's module (a trip without a known module teaches "default").
+            let module = row
+                .device_id
+                .clone()
+                .unwrap_or_else(|| UserModel::DEFAULT_MODULE.to_owned());
+            let (user, mut model) = load_model(db)?;
+            let (mut profile, _) = model.profile_for(&module);
             profile.learn_known_distance(&r);
-            let user = store_profile(db, user, &profile)?;
+            model.set_profile(&module, profile.clone());
+            let user = store_model(db, user, &model)?;
             let result = serde_json::to_value(&r).ok();
             db.add_calibration_walk(
                 user,
@@ -469,31 +513,41 @@ impl Plasys {
                 Some(measured),
                 result.as_ref(),
             )?;
-            Ok(Profile::from(&profile))
+            Ok(Profile::of(&module, &profile, ProfileSource::Module))
         })
     }
 
-    /// The user's profile (not calibrated until a walk taught it).
+    /// A module's profile (not calibrated until a walk taught it): `module` (its device id,
+    /// 16 hex digits), or the paired module's when `None` (with no paired module, the
+    /// user's profile from before profiles were kept per module, "default"). A stored model
+    /// that does not read is kept aside in the database and reset (never an error).
     ///
     /// # Errors
-    /// Storage errors; [`PlasysError::DatabaseDamaged`] for a stored profile that does not
-    /// read.
-    pub fn profile(&self) -> Result<Profile, PlasysError> {
-        self.with_db(|db| Ok(Profile::from(&load_profile(db)?.1)))
+    /// Storage errors; [`PlasysError::InvalidInput`] for a module id that is not 16 hex digits.
+    #[uniffi::method(default(module = None))]
+    pub fn profile(&self, module: Option<String>) -> Result<Profile, PlasysError> {
+        self.with_db(|db| {
+            let module = module_or_paired(db, module)?;
+            let (_, model) = load_model(db)?;
+            let (p, source) = model.profile_for(&module);
+            Ok(Profile::of(&module, &p, source))
+        })
     }
 
-    /// Forgets everything the profile learned (the calibration walks stay in the history).
+    /// Forgets everything a module's profile learned (`module` as in [`Self::profile`]; the
+    /// calibration walks stay in the history, and so do other modules' profiles).
     ///
     /// # Errors
-    /// Storage errors.
-    pub fn reset_profile(&self) -> Result<Profile, PlasysError> {
+    /// As [`Self::profile`].
+    #[uniffi::method(default(module = None))]
+    pub fn reset_profile(&self, module: Option<String>) -> Result<Profile, PlasysError> {
         self.with_db(|db| {
-            let (user, _) = load_profile(db)?;
+            let module = module_or_paired(db, module)?;
+            let (user, mut model) = load_model(db)?;
             let fresh = CoreProfile::new();
-            if user != 0 {
-                store_profile(db, user, &fresh)?;
-            }
-            Ok(Profile::from(&fresh))
+            model.set_profile(&module, fresh.clone());
+            store_model(db, user, &model)?;
+            Ok(Profile::of(&module, &fresh, ProfileSource::Module))
         })
     }
 }

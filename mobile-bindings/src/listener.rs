@@ -21,8 +21,12 @@ pub struct PositionUpdate {
     pub position_m: [f64; 3],
     /// 1-sigma uncertainty [east, north, up], m.
     pub sigma_m: [f64; 3],
-    /// Walked distance so far (sum of horizontal stride displacements), m.
+    /// Walked distance so far, m: the navigator's (sum of horizontal stride displacements),
+    /// or, once the live GPS fusion is active, the fused (corrected) one; either way the
+    /// trip's stored distance equals the last one published.
     pub distance_m: f64,
+    /// On Earth, once the live GPS fusion has anchored the trip on GPS.
+    pub geo: Option<plasys_core::geo::GeoPoint>,
 }
 
 /// A body step.
@@ -89,6 +93,10 @@ pub trait TripListener: Send + Sync + 'static {
     fn on_stride(&self, stride: plasys_core::nav::StrideRecord) {
         let _ = stride;
     }
+    /// The live GPS fusion's phase or gate counts changed (in order; default: ignored).
+    fn on_fusion_status(&self, status: plasys_core::learn::LiveFusionStatus) {
+        let _ = status;
+    }
 }
 
 /// A listener that ignores everything.
@@ -127,6 +135,7 @@ pub(crate) enum Rare {
     Link(LinkStatus),
     Gps(GpsFix),
     Stride(plasys_core::nav::StrideRecord),
+    Fusion(plasys_core::learn::LiveFusionStatus),
 }
 
 #[derive(Default)]
@@ -260,6 +269,7 @@ fn dispatch(inner: &(Mutex<Inner>, Condvar), listener: &dyn TripListener) -> Del
                 Rare::Link(l) => listener.on_link_status(l),
                 Rare::Gps(f) => listener.on_gps_fix(f),
                 Rare::Stride(r) => listener.on_stride(r),
+                Rare::Fusion(f) => listener.on_fusion_status(f),
             }
         }
         if let Some((p, arrived)) = position {
@@ -314,6 +324,7 @@ mod tests {
                 position_m: [0.0; 3],
                 sigma_m: [0.0; 3],
                 distance_m: 0.0,
+                geo: None,
             };
             outbox.position(p, Instant::now());
             if i % 10 == 0 {

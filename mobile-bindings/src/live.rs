@@ -27,20 +27,46 @@ pub struct GpsStatus {
     pub last_h_acc_m: Option<f64>,
     /// What the fusion of GPS and foot navigation is doing.
     pub fusion: FusionState,
+    /// Fixes the fusion's gate accepted so far.
+    pub accepted: u32,
+    /// Fixes it rejected so far (poor accuracy, impossible speed, inconsistent with the
+    /// track, out of order, invalid).
+    pub rejected: u32,
+    /// True when the module's learned profile corrects the trip (scale, heading drift).
+    pub profile_applied: bool,
 }
 
 /// What the GPS / foot-navigation fusion is doing during a live trip.
 #[derive(Clone, Debug, PartialEq, uniffi::Enum)]
 pub enum FusionState {
-    /// Fusion is not running in this trip (the position is foot navigation only).
+    /// No GPS fix yet: positions are foot navigation only (corrected by the module's profile
+    /// when `GpsStatus.profile_applied`).
     Off,
-    /// Waiting for enough good fixes to place the trip.
+    /// Fixes arrive; waiting for enough good ones over enough walking to place the trip.
     Waiting,
     /// GPS and foot navigation are fused.
     Fusing {
-        /// Size of the newest GPS correction, m.
+        /// How far the newest accepted fix moved the position, m.
         last_correction_m: f64,
     },
+    /// GPS lost (no accepted fix for a while): coasting on the errors learned from this
+    /// trip's GPS and the profile.
+    Coasting {
+        /// Trip time of the last accepted fix, s.
+        since_t_s: f64,
+    },
+}
+
+impl From<plasys_core::learn::FusionPhase> for FusionState {
+    fn from(p: plasys_core::learn::FusionPhase) -> Self {
+        use plasys_core::learn::FusionPhase as P;
+        match p {
+            P::Off => FusionState::Off,
+            P::Waiting => FusionState::Waiting,
+            P::Fusing { last_correction_m } => FusionState::Fusing { last_correction_m },
+            P::Coasting { since_t_s } => FusionState::Coasting { since_t_s },
+        }
+    }
 }
 
 /// Receives a live trip's updates (implemented by the app).
@@ -69,15 +95,43 @@ const GOOD_FIX_H_ACC_M: f64 = plasys_storage::export::GOOD_FIX_H_ACC_M;
 /// Adapts the app's listener to the session's [`TripListener`].
 pub(crate) struct ListenerBridge {
     app: Box<dyn LiveTripListener>,
-    gps: Mutex<(u32, Option<GpsQuality>)>,
+    gps: Mutex<GpsSeen>,
+}
+
+#[derive(Default)]
+struct GpsSeen {
+    fixes: u32,
+    quality: Option<GpsQuality>,
+    last_h_acc_m: Option<f64>,
+    fusion: plasys_core::learn::LiveFusionStatus,
+}
+
+impl GpsSeen {
+    fn status(&self) -> GpsStatus {
+        GpsStatus {
+            quality: self.quality.unwrap_or(GpsQuality::NoFix),
+            fixes: self.fixes,
+            last_h_acc_m: self.last_h_acc_m,
+            fusion: self.fusion.phase.into(),
+            accepted: self.fusion.counts.accepted,
+            rejected: self.fusion.counts.rejected(),
+            profile_applied: self.fusion.profile_applied,
+        }
+    }
 }
 
 impl ListenerBridge {
     pub(crate) fn new(app: Box<dyn LiveTripListener>) -> Self {
         Self {
             app,
-            gps: Mutex::new((0, None)),
+            gps: Mutex::new(GpsSeen::default()),
         }
+    }
+
+    fn seen(&self) -> std::sync::MutexGuard<'_, GpsSeen> {
+        self.gps
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
     }
 
     pub(crate) fn connecting(&self) {
@@ -110,24 +164,25 @@ impl TripListener for ListenerBridge {
         } else {
             GpsQuality::Poor
         };
-        let (fixes, changed) = {
-            let mut g = self
-                .gps
-                .lock()
-                .unwrap_or_else(std::sync::PoisonError::into_inner);
-            g.0 += 1;
-            let changed = g.1 != Some(quality);
-            g.1 = Some(quality);
-            (g.0, changed)
+        let status = {
+            let mut g = self.seen();
+            g.fixes += 1;
+            g.last_h_acc_m = Some(fix.h_acc_m);
+            let changed = g.quality != Some(quality);
+            g.quality = Some(quality);
+            changed.then(|| g.status())
         };
-        if changed {
-            self.app.on_gps_status(GpsStatus {
-                quality,
-                fixes,
-                last_h_acc_m: Some(fix.h_acc_m),
-                fusion: FusionState::Off,
-            });
+        if let Some(s) = status {
+            self.app.on_gps_status(s);
         }
+    }
+    fn on_fusion_status(&self, status: plasys_core::learn::LiveFusionStatus) {
+        let s = {
+            let mut g = self.seen();
+            g.fusion = status;
+            g.status()
+        };
+        self.app.on_gps_status(s);
     }
 }
 

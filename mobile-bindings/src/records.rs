@@ -126,7 +126,9 @@ impl From<GpsFixRecord> for GpsFix {
 pub struct LivePosition {
     /// Trip time (sample time from the first sample), s.
     pub t_s: f64,
-    /// East of the start, m (the first stride's direction when the trip is not placed).
+    /// East of the start, m (the first stride's direction when the trip is not placed: until
+    /// the live GPS fusion anchors it, east/north are the foot navigation's own frame; from
+    /// then on, true east and north).
     pub east_m: f64,
     /// North of the start, m.
     pub north_m: f64,
@@ -138,9 +140,14 @@ pub struct LivePosition {
     pub sigma_north_m: f64,
     /// 1-sigma uncertainty up, m.
     pub sigma_up_m: f64,
-    /// Distance walked so far, m: the navigator's running distance (the stored distance of
-    /// the trip equals the last one published).
+    /// Distance walked so far, m: the navigator's running distance, or the fused (corrected)
+    /// one once the live GPS fusion is active (a fix arrived or a profile is applied); the
+    /// stored distance of the trip equals the last one published.
     pub distance_m: f64,
+    /// Latitude, degrees (WGS84), once the live GPS fusion has placed the trip on Earth.
+    pub lat_deg: Option<f64>,
+    /// Longitude, degrees (WGS84), once placed.
+    pub lon_deg: Option<f64>,
 }
 
 impl From<crate::PositionUpdate> for LivePosition {
@@ -156,6 +163,8 @@ impl From<crate::PositionUpdate> for LivePosition {
             sigma_north_m,
             sigma_up_m,
             distance_m: u.distance_m,
+            lat_deg: u.geo.map(|g| g.lat_deg),
+            lon_deg: u.geo.map(|g| g.lon_deg),
         }
     }
 }
@@ -381,6 +390,15 @@ pub struct TripSummary {
     pub listener_latency_p50_us: u64,
     /// Notification -> listener latency, 99th percentile, µs.
     pub listener_latency_p99_us: u64,
+    /// True when the stored track and distance are the live GPS fusion's (a fix arrived or
+    /// the module's profile was applied); else the foot navigation's.
+    pub fused: bool,
+    /// GPS fixes the fusion's gate accepted.
+    pub gps_accepted: u32,
+    /// GPS fixes it rejected.
+    pub gps_rejected: u32,
+    /// True when the module's learned profile corrected the trip.
+    pub profile_applied: bool,
 }
 
 impl From<&crate::TripResult> for TripSummary {
@@ -395,6 +413,10 @@ impl From<&crate::TripResult> for TripSummary {
             positions_delivered: r.listener.positions_delivered,
             listener_latency_p50_us: r.listener.latency_p50_us,
             listener_latency_p99_us: r.listener.latency_p99_us,
+            fused: r.fused,
+            gps_accepted: r.fusion.counts.accepted,
+            gps_rejected: r.fusion.counts.rejected(),
+            profile_applied: r.fusion.profile_applied,
         }
     }
 }
@@ -685,6 +707,14 @@ pub struct SimulatedWalk {
     pub feed_gps: bool,
     /// Link faults.
     pub faults: SimulatedFaults,
+    /// Feed the simulated GPS only up to this trip time, s: a GPS outage after it (`None`:
+    /// GPS throughout).
+    #[uniffi(default = None)]
+    pub gps_until_s: Option<f64>,
+    /// The simulated shoe module: the same seed is the same module (its persistent sensor
+    /// errors, its device id, its profile) on every walk.
+    #[uniffi(default = 7)]
+    pub module_seed: u64,
 }
 
 /// Where a live trip's data comes from.

@@ -27,6 +27,10 @@ use crate::error::PlasysError as ApiError;
 use crate::listener::{
     LinkState, LinkStatus, ListenerStats, Outbox, PositionUpdate, Rare, StepUpdate, TripListener,
 };
+use plasys_core::learn::{
+    fused_summary, module_key, LiveFusion, LiveFusionConfig, LiveFusionEvent, LiveFusionStatus,
+    Priors,
+};
 use plasys_core::link::{Link, LinkEvent, ModuleInfo, ReconnectPolicy, Transport};
 use plasys_core::nav::{NavConfig, NavEvent, NavSummary, Navigator};
 use plasys_core::protocol::{Decoder, DecoderStats, DeviceInfo, FrameError, SampleConverter};
@@ -60,6 +64,12 @@ pub struct SessionConfig {
     /// ([`LiveSession::storage_failed`]). Default
     /// [`plasys_storage::writer::DEFAULT_MEMORY_LIMIT_BYTES`] (64 MiB, about 5 hours).
     pub storage_memory_limit_bytes: usize,
+    /// The user whose learned profile for this module the live GPS fusion starts from
+    /// (default [`plasys_storage::profile::DEFAULT_USER`]; `None`, or a user or module with
+    /// no profile: nothing is applied).
+    pub profile_user: Option<String>,
+    /// The live GPS fusion's tuning.
+    pub fusion: LiveFusionConfig,
 }
 
 impl SessionConfig {
@@ -73,6 +83,8 @@ impl SessionConfig {
             pair_module: true,
             time_scale: 1.0,
             storage_memory_limit_bytes: plasys_storage::writer::DEFAULT_MEMORY_LIMIT_BYTES,
+            profile_user: Some(plasys_storage::profile::DEFAULT_USER.to_owned()),
+            fusion: LiveFusionConfig::default(),
         }
     }
 }
@@ -125,6 +137,11 @@ pub struct TripResult {
     pub link: LinkReport,
     /// Listener delivery (including the notification -> listener latency percentiles).
     pub listener: ListenerStats,
+    /// The live GPS fusion at the end (phase, gate counts, whether a profile was applied).
+    pub fusion: LiveFusionStatus,
+    /// True when the stored track and distance are the fused ones (a fix arrived or a
+    /// profile was applied); else they are the navigator's.
+    pub fused: bool,
 }
 
 #[derive(Debug)]
@@ -137,7 +154,7 @@ enum WriterMsg {
     Frame(f64, Vec<u8>),
     Event(DecoderEvent),
     Gps(GpsFix),
-    Finish(Box<NavSummary>, f64),
+    Finish(Box<NavSummary>, f64, Option<serde_json::Value>),
 }
 
 /// A live trip in progress. Created by [`LiveSession::start`]; ends with
@@ -198,8 +215,12 @@ impl LiveSession {
                 });
             }
         };
-        let opened = (|| -> Result<(Database, TripWriter), ApiError> {
+        let opened = (|| -> Result<(Database, TripWriter, Priors), ApiError> {
             let mut db = Database::open(&config.db_path).map_err(ApiError::storage)?;
+            let priors = match &config.profile_user {
+                Some(name) => module_priors(&mut db, name, &device_info)?,
+                None => Priors::default(),
+            };
             if config.pair_module {
                 let name = module.name.clone().unwrap_or_else(|| module.id.clone());
                 db.upsert_device(&device_info, &name, unix_now_s())
@@ -214,9 +235,9 @@ impl LiveSession {
                 })
                 .map_err(ApiError::storage)?;
             writer.set_memory_limit_bytes(config.storage_memory_limit_bytes);
-            Ok((db, writer))
+            Ok((db, writer, priors))
         })();
-        let (db, writer) = match opened {
+        let (db, writer, priors) = match opened {
             Ok(x) => x,
             Err(e) => {
                 link.stop().await;
@@ -224,12 +245,21 @@ impl LiveSession {
             }
         };
         drop(db);
+        let fusion = match LiveFusion::new(config.fusion.clone(), priors) {
+            Ok(f) => f,
+            Err(e) => {
+                link.stop().await;
+                let _ = writer.interrupt();
+                return Err(ApiError::invalid(format!("live GPS fusion: {e}")));
+            }
+        };
         let trip_id = writer.trip_id();
+        let db_path = config.db_path.clone();
         let (writer_tx, writer_rx) = std::sync::mpsc::channel();
         let (failure_tx, failure_rx) = tokio::sync::watch::channel(None);
         let writer_thread = std::thread::Builder::new()
             .name("plasys-trip-writer".to_owned())
-            .spawn(move || run_writer(writer, writer_rx, failure_tx))
+            .spawn(move || run_writer(writer, writer_rx, failure_tx, db_path))
             .map_err(|e| ApiError::Internal {
                 reason: format!("could not start the writer thread: {e}"),
             })?;
@@ -249,6 +279,11 @@ impl LiveSession {
             decoder: Decoder::for_device(&device_info),
             converter,
             nav: Some(nav),
+            fusion: Some(fusion),
+            fusion_events: Vec::with_capacity(8),
+            fused_origin: None,
+            last_fused_geo: None,
+            last_stride_t_s: f64::NEG_INFINITY,
             samples: Vec::with_capacity(64),
             nav_events: Vec::with_capacity(16),
             writer: writer_tx,
@@ -428,10 +463,25 @@ impl GpsFeeder {
     }
 }
 
+/// The priors of the live fusion: the learned profile of `user` for this module (its own, or
+/// the user's profile from before profiles were kept per module), or none.
+fn module_priors(db: &mut Database, user: &str, info: &DeviceInfo) -> Result<Priors, ApiError> {
+    let Some(id) = db.user_id(user).map_err(ApiError::storage)? else {
+        return Ok(Priors::default());
+    };
+    let loaded = db
+        .load_user_model(id, unix_now_s())
+        .map_err(ApiError::storage)?;
+    let (profile, source) = loaded.model.profile_for(&module_key(&info.device_id));
+    tracing::debug!(?source, walks = profile.walks, "live trip profile");
+    Ok(profile.priors())
+}
+
 fn run_writer(
     mut writer: TripWriter,
     rx: std::sync::mpsc::Receiver<WriterMsg>,
     failure: tokio::sync::watch::Sender<Option<String>>,
+    db_path: PathBuf,
 ) -> Result<Option<NavSummary>, ApiError> {
     // The writer holds data through storage failures and reports them itself (once); an error
     // from a push means the recording has to stop (bound reached). Refused single items
@@ -439,15 +489,22 @@ fn run_writer(
     let mut stopped: Option<ApiError> = None;
     while let Ok(msg) = rx.recv() {
         let r = match msg {
-            WriterMsg::Finish(summary, ended) => {
+            WriterMsg::Finish(summary, ended, learning) => {
                 if let Some(e) = stopped {
                     let _ = writer.interrupt();
                     return Err(e);
                 }
-                return writer
-                    .finish(&summary, ended)
-                    .map(|_| Some(*summary))
-                    .map_err(ApiError::storage);
+                let track = writer.finish(&summary, ended).map_err(ApiError::storage)?;
+                if let Some(l) = learning {
+                    // What the live fusion applied, with the track (a failure here loses no
+                    // data: the track is stored).
+                    let r = Database::open(&db_path)
+                        .and_then(|mut db| db.set_track_learning(track, &l));
+                    if let Err(e) = r {
+                        tracing::warn!(error = %e, "could not record what the live fusion applied");
+                    }
+                }
+                return Ok(Some(*summary));
             }
             _ if stopped.is_some() => continue,
             WriterMsg::Frame(t, bytes) => writer.push_frame(t, &bytes),
@@ -477,6 +534,15 @@ struct Pipeline {
     decoder: Decoder,
     converter: SampleConverter,
     nav: Option<Navigator>,
+    /// The live GPS fusion (every stride and fix goes through it; its positions are published
+    /// once it is active).
+    fusion: Option<LiveFusion>,
+    fusion_events: Vec<LiveFusionEvent>,
+    /// The first fused point (the start, in the fusion's current frame).
+    fused_origin: Option<[f64; 2]>,
+    last_fused_geo: Option<plasys_core::geo::GeoPoint>,
+    /// Time of the newest stride given to the fusion, s.
+    last_stride_t_s: f64,
     samples: Vec<ImuSample>,
     nav_events: Vec<NavEvent>,
     writer: std::sync::mpsc::Sender<WriterMsg>,
@@ -542,19 +608,32 @@ impl Pipeline {
         self.publish_status();
         let mut link_open = true;
         loop {
-            // Link events first: whatever arrived before a stop is recorded.
+            // Commands first: GPS fixes are rare and cheap, and a link that is always ready
+            // (a backlog of notifications) must not hold them back (the fusion needs them in
+            // time). A stop first records whatever the link has already delivered.
             tokio::select! {
                 biased;
+                cmd = cmd_rx.recv() => match cmd {
+                    Some(Cmd::Gps(fix)) => self.on_gps(fix),
+                    Some(Cmd::Stop) | None => {
+                        while link_open {
+                            match tokio::time::timeout(
+                                std::time::Duration::ZERO,
+                                link.next_event(),
+                            )
+                            .await
+                            {
+                                Ok(Some(ev)) => self.on_link_event(ev),
+                                Ok(None) => link_open = false,
+                                Err(_) => break,
+                            }
+                        }
+                        break;
+                    }
+                },
                 ev = link.next_event(), if link_open => match ev {
                     Some(ev) => self.on_link_event(ev),
                     None => link_open = false,
-                },
-                cmd = cmd_rx.recv() => match cmd {
-                    Some(Cmd::Gps(fix)) => {
-                        self.write(WriterMsg::Gps(fix));
-                        self.outbox.rare(Rare::Gps(fix));
-                    }
-                    Some(Cmd::Stop) | None => break,
                 },
                 Ok(()) = storage_failure.changed() => {
                     // The writer had to stop (its bound reached): end the trip now; `stop`
@@ -596,6 +675,9 @@ impl Pipeline {
                 return Err(e);
             }
         };
+        // The strides the navigator closed at finish go through the fusion too; with the
+        // fusion active, the stored track and distance are the fused ones.
+        let (summary, learning, fusion_status, fused) = self.finish_fusion(summary);
         // The navigator may close the last stance phase at finish: the listener's last
         // step count and position are the summary's (what is stored).
         if summary.steps != self.last_steps {
@@ -614,6 +696,7 @@ impl Pipeline {
                     position_m: summary.final_position_m,
                     sigma_m: last.sigma_m,
                     distance_m: summary.distance_m,
+                    geo: if fused { self.last_fused_geo } else { None },
                 },
                 std::time::Instant::now(),
             );
@@ -623,7 +706,11 @@ impl Pipeline {
             (Some(a), Some(b)) => b.saturating_duration_since(a).as_secs_f64() * self.time_scale,
             _ => 0.0,
         };
-        self.write(WriterMsg::Finish(Box::new(summary.clone()), ended));
+        self.write(WriterMsg::Finish(
+            Box::new(summary.clone()),
+            ended,
+            learning,
+        ));
         drop(self.writer);
         let stored = tokio::task::spawn_blocking(move || writer_thread.join())
             .await
@@ -656,7 +743,120 @@ impl Pipeline {
             duration_s,
             link: report,
             listener,
+            fusion: fusion_status,
+            fused,
         })
+    }
+
+    /// The data time moved on: strides that waited long enough for a fix are fused.
+    fn advance_fusion(&mut self, arrived: Instant) {
+        let t = self.last_t_s;
+        if let Some(f) = self.fusion.as_mut() {
+            let mut ev = std::mem::take(&mut self.fusion_events);
+            f.advance(t, &mut ev);
+            if !ev.is_empty() {
+                self.publish_fusion(&mut ev, Some(arrived));
+            }
+            self.fusion_events = ev;
+        }
+    }
+
+    /// A fix from the phone: stored, echoed to the listener, fused.
+    fn on_gps(&mut self, fix: GpsFix) {
+        self.write(WriterMsg::Gps(fix));
+        self.outbox.rare(Rare::Gps(fix));
+        if let Some(f) = self.fusion.as_mut() {
+            let mut ev = std::mem::take(&mut self.fusion_events);
+            f.push_fix(&fix, &mut ev);
+            self.publish_fusion(&mut ev, None);
+            self.fusion_events = ev;
+        }
+    }
+
+    /// Hands the fusion's events to the listener: statuses always, positions once the
+    /// fusion is active (until then the navigator's positions are published).
+    fn publish_fusion(&mut self, events: &mut Vec<LiveFusionEvent>, arrived: Option<Instant>) {
+        let (active, origin) = match self.fusion.as_ref() {
+            Some(f) => (f.is_active(), f.start_position_m()),
+            None => (false, None),
+        };
+        self.fused_origin = origin;
+        for ev in events.drain(..) {
+            match ev {
+                LiveFusionEvent::Status(st) => self.outbox.rare(Rare::Fusion(st)),
+                LiveFusionEvent::Position(lp) if active => {
+                    let o = origin.unwrap_or(lp.point.position_m);
+                    self.last_fused_geo = lp.point.geo;
+                    self.outbox.position(
+                        PositionUpdate {
+                            t_s: lp.point.t_s,
+                            position_m: [
+                                lp.point.position_m[0] - o[0],
+                                lp.point.position_m[1] - o[1],
+                                lp.point.up_m,
+                            ],
+                            sigma_m: [lp.point.sigma_m, lp.point.sigma_m, 0.0],
+                            distance_m: lp.distance_m,
+                            geo: lp.point.geo,
+                        },
+                        arrived.map_or_else(std::time::Instant::now, Instant::into_std),
+                    );
+                }
+                LiveFusionEvent::Position(_) => {}
+            }
+        }
+    }
+
+    /// The end of the fusion: the strides the navigator closed at finish go in, what is held
+    /// comes out (published), and with the fusion active the summary to store is the fused
+    /// one. Returns (summary, what was applied, the fusion's status, fused?).
+    fn finish_fusion(
+        &mut self,
+        summary: NavSummary,
+    ) -> (
+        NavSummary,
+        Option<serde_json::Value>,
+        LiveFusionStatus,
+        bool,
+    ) {
+        let Some(mut f) = self.fusion.take() else {
+            return (summary, None, LiveFusionStatus::default(), false);
+        };
+        let mut ev = std::mem::take(&mut self.fusion_events);
+        for s in summary
+            .track
+            .iter()
+            .filter(|s| s.t_s > self.last_stride_t_s)
+        {
+            f.push_stride(s, &mut ev);
+        }
+        let active = f.is_active();
+        let (result, status) = f.finish(&mut ev);
+        for e in ev.drain(..) {
+            match e {
+                LiveFusionEvent::Status(st) => self.outbox.rare(Rare::Fusion(st)),
+                LiveFusionEvent::Position(lp) => {
+                    self.last_fused_geo = lp.point.geo.or(self.last_fused_geo);
+                }
+            }
+        }
+        self.fusion_events = ev;
+        if !active {
+            return (summary, None, status, false);
+        }
+        let fused = fused_summary(&summary, &result);
+        let learning = serde_json::json!({
+            "live_fusion": true,
+            "profile_applied": result.profile_applied,
+            "gate": result.counts,
+            "estimate": result.estimate,
+            "anchored": result.frame.is_some(),
+            "origin": result.frame.map(|fr| fr.origin),
+            "frame": if result.frame.is_some() { "east_north_from_start" } else { "ins_corrected" },
+            "ins_distance_m": summary.distance_m,
+            "gps_distance_m": result.gps_distance_m,
+        });
+        (fused, Some(learning), status, true)
     }
 
     fn on_link_event(&mut self, ev: LinkEvent) {
@@ -756,6 +956,7 @@ impl Pipeline {
                         self.navigate(s, arrived);
                     }
                     self.samples = samples;
+                    self.advance_fusion(arrived);
                 }
                 Err(e) => {
                     status_changed = true;
@@ -796,7 +997,9 @@ impl Pipeline {
             return;
         }
         self.last_t_s = s.t_s;
+        let fusing = self.fusion.as_ref().is_some_and(LiveFusion::is_active);
         let events = std::mem::take(&mut self.nav_events);
+        let mut fev = std::mem::take(&mut self.fusion_events);
         for ev in &events {
             match ev {
                 NavEvent::Position {
@@ -804,27 +1007,35 @@ impl Pipeline {
                     position_m,
                     sigma_m,
                     distance_m,
-                } => self.outbox.position(
+                } if !fusing => self.outbox.position(
                     PositionUpdate {
                         t_s: *t_s,
                         position_m: *position_m,
                         sigma_m: *sigma_m,
                         distance_m: *distance_m,
+                        geo: None,
                     },
                     arrived.into_std(),
                 ),
                 NavEvent::Stride(st) => {
                     if let Some(r) = st.record {
                         self.outbox.rare(Rare::Stride(r));
-                        self.outbox.position(
-                            PositionUpdate {
-                                t_s: r.t_s,
-                                position_m: r.position_m,
-                                sigma_m: r.sigma_m,
-                                distance_m: st.distance_m,
-                            },
-                            arrived.into_std(),
-                        );
+                        if let Some(f) = self.fusion.as_mut() {
+                            f.push_stride(&r, &mut fev);
+                            self.last_stride_t_s = self.last_stride_t_s.max(r.t_s);
+                        }
+                        if !fusing {
+                            self.outbox.position(
+                                PositionUpdate {
+                                    t_s: r.t_s,
+                                    position_m: r.position_m,
+                                    sigma_m: r.sigma_m,
+                                    distance_m: st.distance_m,
+                                    geo: None,
+                                },
+                                arrived.into_std(),
+                            );
+                        }
                     }
                     self.last_steps = st.steps;
                     self.outbox.rare(Rare::Step(StepUpdate {
@@ -835,6 +1046,10 @@ impl Pipeline {
                 _ => {}
             }
         }
+        if !fev.is_empty() {
+            self.publish_fusion(&mut fev, Some(arrived));
+        }
+        self.fusion_events = fev;
         self.nav_events = events;
     }
 }

@@ -35,6 +35,11 @@ pub struct SimulatedTripOptions {
     pub mtu_payload: usize,
     /// Feed the walk's simulated phone GPS fixes into the trip.
     pub feed_gps: bool,
+    /// Feed them only up to this walk time, s (a GPS outage from then on); `None`: all.
+    pub gps_until_s: Option<f64>,
+    /// The simulated shoe module (its persistent errors and its device id, see
+    /// [`plasys_core::sim::WalkSpec::module_seed`]); `None`: a new module from the walk seed.
+    pub module_seed: Option<u64>,
     /// Navigation settings.
     pub nav: NavConfig,
 }
@@ -52,6 +57,8 @@ impl SimulatedTripOptions {
             samples_per_frame: 4,
             mtu_payload: DEFAULT_MTU_PAYLOAD,
             feed_gps: true,
+            gps_until_s: None,
+            module_seed: None,
             nav: NavConfig::default(),
         }
     }
@@ -64,7 +71,8 @@ impl SimulatedTripOptions {
 pub fn simulated_module(
     opts: &SimulatedTripOptions,
 ) -> Result<(SimulatedModule, SimWalk), ApiError> {
-    let spec = WalkSpec::new(opts.scenario, opts.distance_m, opts.gait, opts.seed);
+    let mut spec = WalkSpec::new(opts.scenario, opts.distance_m, opts.gait, opts.seed);
+    spec.module_seed = opts.module_seed;
     let walk = sim::simulate(&spec).map_err(|e| ApiError::InvalidInput {
         reason: format!("the simulator refused the walk: {e}"),
     })?;
@@ -137,7 +145,13 @@ impl SimulatedSession {
         config.time_scale = pace;
         let session = LiveSession::start(Box::new(transport), config, listener).await?;
         let gps_task = opts.feed_gps.then(|| {
-            let fixes: Vec<GpsFix> = walk.gps.clone();
+            let until = opts.gps_until_s.unwrap_or(f64::INFINITY);
+            let fixes: Vec<GpsFix> = walk
+                .gps
+                .iter()
+                .filter(|f| f.t_s <= until)
+                .copied()
+                .collect();
             let cmd = session.gps_feeder();
             let start = Instant::now();
             tokio::spawn(async move {

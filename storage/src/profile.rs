@@ -12,6 +12,14 @@ use crate::model::TrackId;
 use plasys_core::learn::UserModel;
 use rusqlite::{params, OptionalExtension};
 
+/// The user whose profiles the CLI and the phone API use when none is named (one user per
+/// database on a phone).
+pub const DEFAULT_USER: &str = "default";
+
+/// The name the phone API used for its one user before [`DEFAULT_USER`] was shared with the
+/// CLI ([`Database::adopt_legacy_phone_user`] renames it).
+pub const LEGACY_PHONE_USER: &str = "me";
+
 /// A user's model as loaded.
 #[derive(Clone, Debug, PartialEq)]
 pub struct LoadedModel {
@@ -41,6 +49,20 @@ impl Database {
             Ok(tx
                 .query_row("SELECT id FROM users WHERE name = ?1", [name], |r| r.get(0))
                 .optional()?)
+        })?)
+    }
+
+    /// Renames the phone API's old user ([`LEGACY_PHONE_USER`]) to [`DEFAULT_USER`] when there
+    /// is no user of that name yet, so its profile and walks stay the phone's (idempotent).
+    /// True when it renamed.
+    pub fn adopt_legacy_phone_user(&mut self) -> StorageResult<bool> {
+        Ok(self.write(|tx| -> Result<bool> {
+            let n = tx.execute(
+                "UPDATE users SET name = ?2 WHERE name = ?1
+                 AND NOT EXISTS (SELECT 1 FROM users WHERE name = ?2)",
+                params![LEGACY_PHONE_USER, DEFAULT_USER],
+            )?;
+            Ok(n > 0)
         })?)
     }
 
@@ -213,29 +235,7 @@ pub fn reprocess_with_profile(
         true,
     )
     .map_err(|e| Error::Reprocess(e.to_string()))?;
-    if let Some(first) = fused.points.first() {
-        let o = first.position_m;
-        let mut track = Vec::with_capacity(fused.points.len());
-        for (p, s) in fused.points.iter().zip(&summary.track) {
-            track.push(plasys_core::nav::StrideRecord {
-                t_s: p.t_s,
-                position_m: [
-                    p.position_m[0] - o[0],
-                    p.position_m[1] - o[1],
-                    s.position_m[2],
-                ],
-                heading_rad: p.heading_rad,
-                sigma_m: [p.sigma_m, p.sigma_m, s.sigma_m[2]],
-                activity: s.activity,
-                floor: s.floor,
-            });
-        }
-        if let Some(l) = track.last() {
-            summary.final_position_m = l.position_m;
-        }
-        summary.distance_m = fused.distance_m;
-        summary.track = track;
-    }
+    summary = plasys_core::learn::fused_summary(&summary, &fused);
     let track_id = db.add_track(trip, &summary, created_at_unix_s)?;
     let learning = serde_json::json!({
         "profile_applied": !profile.is_empty(),

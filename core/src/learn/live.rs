@@ -75,8 +75,14 @@ impl FusionPhase {
     }
 }
 
+impl Default for FusionPhase {
+    fn default() -> Self {
+        FusionPhase::Off
+    }
+}
+
 /// The fusion's state and the gate's counts.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct LiveFusionStatus {
     /// The phase.
     pub phase: FusionPhase,
@@ -168,6 +174,11 @@ impl LiveFusion {
             fixes_received: self.merge.fixes_seen(),
             profile_applied: self.profile_applied,
         }
+    }
+
+    /// The first fused point's position (the start, in the filter's current frame), m.
+    pub fn start_position_m(&self) -> Option<[f64; 2]> {
+        self.fusion.points().first().map(|p| p.position_m)
     }
 
     /// Time of the newest stride that went into the filter, s.
@@ -275,10 +286,11 @@ impl LiveFusion {
         }
     }
 
-    /// The end of the trip: everything held is fused; the trip's result.
-    pub fn finish(mut self, out: &mut Vec<LiveFusionEvent>) -> FusionResult {
+    /// The end of the trip: everything held is fused; the trip's result and the final status.
+    pub fn finish(mut self, out: &mut Vec<LiveFusionEvent>) -> (FusionResult, LiveFusionStatus) {
         self.run(true, out);
-        self.fusion.finish()
+        let status = self.status();
+        (self.fusion.finish(), status)
     }
 }
 
@@ -383,7 +395,8 @@ mod tests {
             lf.push_stride(s, &mut out);
             lf.advance(s.t_s + 0.3, &mut out);
         }
-        let res = lf.clone().finish(&mut out);
+        let (res, end) = lf.clone().finish(&mut out);
+        assert_eq!(end.counts, res.counts);
         for e in &out {
             if let LiveFusionEvent::Status(st) = e {
                 if phases
