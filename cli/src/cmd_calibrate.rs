@@ -174,8 +174,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         let r = known_distance_calibration(d, args.track_sigma_m, s.distance_m, s.steps, walking_s)
             .context("known-distance calibration")?;
         let mut stored = false;
+        let mut module_used = None;
         if args.profile.given() {
             let mut op = args.profile.open(true)?;
+            module_used = Some(op.module.clone());
             let mut p = op.profile();
             p.learn_known_distance(&r);
             let result = serde_json::to_value(&r)?;
@@ -206,12 +208,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             "gps_used": 0,
             "gps_rejected": 0,
             "profile_stored": stored,
+            "module": module_used,
         });
         return print(&v, args.json);
     }
 
     // GPS walks: recorded or simulated.
-    let (outcome, measured_m) = if args.simulate {
+    let (outcome, measured_m, module) = if args.simulate {
         let mut spec = sim::WalkSpec::new(args.scenario, args.distance_m, args.gait, args.seed);
         spec.module_seed = Some(args.module_seed);
         spec.gps_outages = false;
@@ -240,6 +243,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         (
             run_walk(strides.into_iter(), &w.gps, !args.json)?,
             summary.distance_m,
+            Some(plasys_core::learn::module_key(&w.device_info.device_id)),
         )
     } else {
         let path = args.file.as_ref().context("a recording FILE is needed")?;
@@ -257,6 +261,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         (
             run_walk(s.track.iter().copied(), &fixes, false)?,
             s.distance_m,
+            None,
         )
     };
     let (accepted, reason, fusion, converged_after_s) = match &outcome {
@@ -267,8 +272,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     };
     let mut stored = false;
     let mut profile_after: Option<Profile> = None;
+    let mut module_used = None;
     if accepted && args.profile.given() {
-        let mut op = args.profile.open(true)?;
+        let mut op = args.profile.open_for(true, module)?;
+        module_used = Some(op.module.clone());
         let mut p = op.profile();
         p.learn(&fusion);
         let result = json!({
@@ -303,6 +310,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         "measured_distance_m": measured_m,
         "profile_stored": stored,
         "profile_walks": profile_after.map(|p| p.walks),
+        "module": module_used,
     });
     print(&v, args.json)
 }
@@ -342,7 +350,10 @@ fn print(v: &serde_json::Value, json: bool) -> anyhow::Result<()> {
         v["gps_used"], v["gps_rejected"]
     );
     if v["profile_stored"].as_bool() == Some(true) {
-        println!("  stored in the profile");
+        println!(
+            "  stored in the profile of module {}",
+            v["module"].as_str().unwrap_or("?")
+        );
     }
     Ok(())
 }

@@ -1,6 +1,6 @@
 //! `plasys profile show|reset`: the learned profile of a user.
 
-use plasys_core::learn::{Profile, UserModel};
+use plasys_core::learn::{Profile, ProfileSource};
 
 use crate::learn_args::ProfileArgs;
 
@@ -38,16 +38,19 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         Command::Show { profile, json } => {
             let op = profile.open(false)?;
             let p = op.profile();
+            let source = op.source();
             if json {
                 let v = serde_json::json!({
                     "user": op.user_name,
-                    "module": UserModel::DEFAULT_MODULE,
+                    "module": op.module,
+                    "source": source,
                     "profile": p,
+                    "modules": op.loaded.model.profiles.keys().collect::<Vec<_>>(),
                     "warning": op.loaded.warning,
                 });
                 println!("{}", serde_json::to_string_pretty(&v)?);
             } else {
-                print_profile(&op.user_name, &p);
+                print_profile(&op.user_name, &op.module, source, &p);
             }
         }
         Command::Reset { profile, json } => {
@@ -56,20 +59,27 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             if json {
                 println!(
                     "{}",
-                    serde_json::json!({"user": op.user_name, "reset": true})
+                    serde_json::json!({"user": op.user_name, "module": op.module, "reset": true})
                 );
             } else {
-                println!("profile of {} reset", op.user_name);
+                println!(
+                    "profile of {} with module {} reset",
+                    op.user_name, op.module
+                );
             }
         }
     }
     Ok(())
 }
 
-fn print_profile(user: &str, p: &Profile) {
+fn print_profile(user: &str, module: &str, source: ProfileSource, p: &Profile) {
     println!(
-        "profile of {user} (module {}): {} walks, {:.0} m taught, {} walks refused",
-        UserModel::DEFAULT_MODULE,
+        "profile of {user} with module {module}{}: {} walks, {:.0} m taught, {} walks refused",
+        if source == ProfileSource::Default {
+            " (its own is not learned yet: the user's earlier profile, \"default\")"
+        } else {
+            ""
+        },
         p.walks,
         p.metres,
         p.walks_refused

@@ -431,9 +431,11 @@ fn run_to(args: Args, out: &mut dyn Write) -> anyhow::Result<()> {
                     if let Some(w) = &loaded.warning {
                         eprintln!("warning: {w}");
                     }
-                    let profile = loaded
-                        .model
-                        .profile(plasys_core::learn::UserModel::DEFAULT_MODULE);
+                    // The trip's module's profile (or the user's earlier one).
+                    let module = db.trip_row(id)?.device_id.unwrap_or_else(|| {
+                        plasys_core::learn::UserModel::DEFAULT_MODULE.to_owned()
+                    });
+                    let profile = loaded.model.profile_for(&module).0;
                     writeln!(
                         out,
                         "applying the profile of {name} ({} walks)",

@@ -3,7 +3,7 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::Context;
-use plasys_core::learn::{gps_csv, FusionResult, Profile, UserModel};
+use plasys_core::learn::{gps_csv, FusionResult, Profile, ProfileSource, UserModel};
 use plasys_core::GpsFix;
 use plasys_storage::profile::LoadedModel;
 use plasys_storage::Database;
@@ -26,9 +26,14 @@ pub struct ProfileArgs {
     /// Trip database (default: the platform's data directory).
     #[arg(long)]
     pub db: Option<PathBuf>,
-    /// User whose profile is used (default: "default").
+    /// User whose profile is used (default: "default", the phone's user too).
     #[arg(long)]
     pub user: Option<String>,
+    /// The shoe module whose profile is used: its device id, 16 hex digits (default: the
+    /// recording's or the simulated module's when known, else the paired module, else
+    /// "default", the profile of recordings whose module is not known).
+    #[arg(long)]
+    pub module: Option<String>,
 }
 
 /// Unix time now, s (the CLI is the clock; core never is).
@@ -47,35 +52,60 @@ pub struct OpenProfile {
     pub loaded: LoadedModel,
     /// The user's name.
     pub user_name: String,
+    /// The module whose profile this is (16 hex digits, or "default").
+    pub module: String,
 }
 
 impl OpenProfile {
-    /// The profile of the recordings' module.
+    /// The module's profile: its own, or the user's profile from before profiles were kept
+    /// per module (which it starts from), or an empty one.
     pub fn profile(&self) -> Profile {
-        self.loaded.model.profile(UserModel::DEFAULT_MODULE)
+        self.loaded.model.profile_for(&self.module).0
     }
 
-    /// Replaces the profile and stores the model.
+    /// Where [`Self::profile`] came from.
+    pub fn source(&self) -> ProfileSource {
+        self.loaded.model.profile_for(&self.module).1
+    }
+
+    /// Replaces the module's profile and stores the model (other modules' are kept).
     pub fn save(&mut self, p: Profile) -> anyhow::Result<()> {
-        self.loaded
-            .model
-            .profiles
-            .insert(UserModel::DEFAULT_MODULE.to_owned(), p);
+        self.loaded.model.set_profile(&self.module, p);
         self.db
             .save_user_model(self.loaded.user, &self.loaded.model)
             .context("storing the profile")
     }
 }
 
+/// A module id as typed: 16 hex digits (any case) or "default".
+pub fn parse_module(m: &str) -> anyhow::Result<String> {
+    let m = m.trim().to_ascii_lowercase();
+    if m == UserModel::DEFAULT_MODULE || (m.len() == 16 && m.chars().all(|c| c.is_ascii_hexdigit()))
+    {
+        Ok(m)
+    } else {
+        anyhow::bail!(
+            "--module takes a module's device id, 16 hex digits (or \"default\"), got {m:?}"
+        )
+    }
+}
+
 impl ProfileArgs {
-    /// True when a database or user was named.
+    /// True when a database, user or module was named.
     pub fn given(&self) -> bool {
-        self.db.is_some() || self.user.is_some()
+        self.db.is_some() || self.user.is_some() || self.module.is_some()
     }
 
     /// Opens the database and the user's model; `create`: add the user if new (else an
-    /// unknown user is an error). A corrupt profile is reset with a warning on stderr.
+    /// unknown user is an error). A corrupt profile is reset with a warning on stderr. The
+    /// module: `--module`, else the paired one, else "default".
     pub fn open(&self, create: bool) -> anyhow::Result<OpenProfile> {
+        self.open_for(create, None)
+    }
+
+    /// As [`Self::open`], with the module of the data at hand (`known`: a recording's or the
+    /// simulated module's device id), used when `--module` is not given.
+    pub fn open_for(&self, create: bool, known: Option<String>) -> anyhow::Result<OpenProfile> {
         let path = match &self.db {
             Some(p) => p.clone(),
             None => crate::cmd_trips::default_db_path()?,
@@ -86,7 +116,19 @@ impl ProfileArgs {
         }
         let mut db = Database::open(&path)
             .with_context(|| format!("opening trip database {}", path.display()))?;
-        let name = self.user.clone().unwrap_or_else(|| "default".to_owned());
+        let name = self
+            .user
+            .clone()
+            .unwrap_or_else(|| plasys_storage::profile::DEFAULT_USER.to_owned());
+        let module = match (&self.module, known) {
+            (Some(m), _) => parse_module(m)?,
+            (None, Some(k)) => k,
+            (None, None) => db
+                .devices()?
+                .into_iter()
+                .next()
+                .map_or_else(|| UserModel::DEFAULT_MODULE.to_owned(), |d| d.device_id),
+        };
         let user = if create {
             db.ensure_user(&name, now_unix_s())?
         } else {
@@ -102,6 +144,7 @@ impl ProfileArgs {
             db,
             loaded,
             user_name: name,
+            module,
         })
     }
 }

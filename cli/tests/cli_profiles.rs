@@ -1,0 +1,99 @@
+//! Profiles belong to the shoe module (issue 8): `plasys calibrate` stores a walk under the
+//! module's device id (the simulated module's own for `--simulate`, `--module ID` when named),
+//! the profile learned before profiles were kept per module ("default") is kept and is what a
+//! module without its own profile starts from, and `plasys profile` shows a module's profile.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn plasys(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_plasys"))
+        .args(args)
+        .output()
+        .expect("plasys runs")
+}
+
+fn json(o: &Output) -> serde_json::Value {
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    serde_json::from_slice(&o.stdout).expect("JSON output")
+}
+
+fn db_arg(dir: &Path) -> String {
+    dir.join("p.db").display().to_string()
+}
+
+#[test]
+fn calibration_walks_teach_the_profile_of_their_module_and_the_default_profile_is_kept() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let db = db_arg(dir.path());
+    // A profile under the old key, as the CLI stored them before.
+    let v = json(&plasys(&[
+        "calibrate",
+        "--simulate",
+        "--distance-m",
+        "500",
+        "--db",
+        &db,
+        "--module",
+        "default",
+        "--json",
+    ]));
+    assert_eq!(v["accepted"], true, "{v}");
+    assert_eq!(v["module"], "default");
+    // A walk on the simulated module (module seed 7) goes under its device id and starts from
+    // the default profile (one walk behind it already).
+    let v = json(&plasys(&[
+        "calibrate",
+        "--simulate",
+        "--distance-m",
+        "500",
+        "--seed",
+        "2",
+        "--db",
+        &db,
+        "--json",
+    ]));
+    assert_eq!(v["accepted"], true, "{v}");
+    let module = v["module"].as_str().expect("module").to_owned();
+    assert_eq!(module.len(), 16, "{module}");
+    assert!(module.chars().all(|c| c.is_ascii_hexdigit()));
+    assert_eq!(v["profile_walks"], 2);
+    let own = json(&plasys(&[
+        "profile", "show", "--db", &db, "--module", &module, "--json",
+    ]));
+    assert_eq!(own["module"], module.as_str());
+    assert_eq!(own["source"], "module");
+    assert_eq!(own["profile"]["walks"], 2);
+    let old = json(&plasys(&[
+        "profile", "show", "--db", &db, "--module", "default", "--json",
+    ]));
+    assert_eq!(old["profile"]["walks"], 1, "the default profile is kept");
+    // A module never calibrated starts from the default profile.
+    let other = json(&plasys(&[
+        "profile",
+        "show",
+        "--db",
+        &db,
+        "--module",
+        "00112233AABBCCDD",
+        "--json",
+    ]));
+    assert_eq!(other["module"], "00112233aabbccdd");
+    assert_eq!(other["source"], "default");
+    // Resetting one module's profile leaves the others.
+    json(&plasys(&[
+        "profile", "reset", "--db", &db, "--module", &module, "--json",
+    ]));
+    let own = json(&plasys(&[
+        "profile", "show", "--db", &db, "--module", &module, "--json",
+    ]));
+    assert_eq!(own["profile"]["walks"], 0);
+    let old = json(&plasys(&[
+        "profile", "show", "--db", &db, "--module", "default", "--json",
+    ]));
+    assert_eq!(old["profile"]["walks"], 1);
+    // A module id that is not one is refused with what was expected.
+    let bad = plasys(&["profile", "show", "--db", &db, "--module", "shoe", "--json"]);
+    assert!(!bad.status.success());
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("16 hex digits"));
+}
