@@ -8,14 +8,15 @@ import pytest
 import plasys_mobile as pm
 
 
-def simulated(distance_m, pace, seed=1):
+def simulated(distance_m, pace, seed=1, feed_gps=True, gps_until_s=None):
     return pm.ModuleSource.SIMULATED(
         pm.SimulatedWalk(
             distance_m=distance_m,
             seed=seed,
             pace=pace,
-            feed_gps=True,
+            feed_gps=feed_gps,
             faults=pm.SimulatedFaults(loss_pct=0.0, disconnect_at_s=[], disconnect_for_s=[]),
+            gps_until_s=gps_until_s,
         )
     )
 
@@ -193,12 +194,50 @@ def test_calibration_walks_on_the_simulated_module_produce_a_profile(tmp_path):
         with pytest.raises(pm.PlasysError.InvalidInput):
             p.calibrate_known_distance(s.trip_id, 5.0, 0.1)
         progress = Progress()
-        walk = p.start_calibration_walk(simulated(300.0, 60.0, seed=7), progress)
+        # The guided walk on the same simulated module: accepted, it teaches that module.
+        walk = p.start_calibration_walk(simulated(400.0, 40.0, seed=7), progress)
         assert walk.wait_walk_finished(120.0)
         outcome = walk.finish()
-        if outcome.is_calibrated():
-            assert outcome.profile.walks == 2
-        else:
-            assert outcome.reason and p.profile().walks_refused == 1
+        assert outcome.is_calibrated(), outcome
+        assert outcome.profile.walks == 2
+        assert outcome.profile.module == s.device_id == p.profile().module
+        assert p.profile(s.device_id).walks == 2
+        assert not p.profile("0011223344556677").calibrated
         assert progress.n > 50
         assert not p.reset_profile().calibrated
+
+
+def test_a_calibration_walk_without_gps_is_refused_with_its_reason(tmp_path):
+    with pm.open(str(tmp_path)) as p:
+        walk = p.start_calibration_walk(simulated(60.0, 50.0, seed=3, feed_gps=False), Progress())
+        assert walk.wait_walk_finished(60.0)
+        outcome = walk.finish()
+        assert outcome.is_refused()
+        assert outcome.reason == "no usable GPS fix"
+        assert p.profile().walks_refused == 1 and not p.profile().calibrated
+
+
+def _kind(fusion):
+    for name in ("off", "waiting", "fusing", "coasting"):
+        if getattr(fusion, "is_" + name)():
+            return name
+    raise AssertionError(fusion)
+
+
+def test_live_gps_fusion_changes_state_and_places_the_trip(tmp_path):
+    with pm.open(str(tmp_path)) as p:
+        listener = Recorder()
+        # Good simulated GPS for 150 s, then an outage to the end of the 500 m walk.
+        trip = p.start_live_trip(simulated(500.0, 40.0, seed=11, gps_until_s=150.0), listener)
+        assert trip.wait_walk_finished(120.0)
+        summary = trip.stop()
+        kinds = []
+        for st in listener.of("gps_status"):
+            k = _kind(st.fusion)
+            if not kinds or kinds[-1] != k:
+                kinds.append(k)
+        assert kinds == ["off", "waiting", "fusing", "coasting"]
+        assert summary.fused and summary.gps_accepted > 100
+        last = listener.of("position")[-1]
+        assert last.lat_deg is not None and last.lon_deg is not None
+        assert last.distance_m == summary.nav.distance_m == p.list_trips(0, 1)[0].distance_m

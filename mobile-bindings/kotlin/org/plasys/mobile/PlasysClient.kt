@@ -12,6 +12,10 @@ import kotlinx.coroutines.flow.Flow
 import kotlinx.coroutines.flow.buffer
 import kotlinx.coroutines.flow.callbackFlow
 import kotlinx.coroutines.withContext
+import org.plasys.mobile.ffi.CalibrationListener
+import org.plasys.mobile.ffi.CalibrationOutcome
+import org.plasys.mobile.ffi.CalibrationProgress
+import org.plasys.mobile.ffi.CalibrationWalkSession
 import org.plasys.mobile.ffi.ExportFormat
 import org.plasys.mobile.ffi.ExportOptions
 import org.plasys.mobile.ffi.FoundModuleRecord
@@ -28,6 +32,7 @@ import org.plasys.mobile.ffi.NavMethod
 import org.plasys.mobile.ffi.PairedModule
 import org.plasys.mobile.ffi.Plasys
 import org.plasys.mobile.ffi.PlasysException
+import org.plasys.mobile.ffi.Profile
 import org.plasys.mobile.ffi.TrackSummary
 import org.plasys.mobile.ffi.TripDetails
 import org.plasys.mobile.ffi.TripListItem
@@ -92,6 +97,40 @@ class LiveTripControl internal constructor(
             val summary = trip.stop()
             onStopped(summary)
             summary
+        }
+}
+
+/** One update of a guided calibration walk, as a [Flow] element. */
+sealed interface CalibrationEvent {
+    /** The walk is recording; finish it through [control]. Always the first event. */
+    data class Started(val control: CalibrationWalkControl) : CalibrationEvent
+
+    /** Progress: phase, metres with good GPS, sigmas, messages for the walker. */
+    data class Progress(val progress: CalibrationProgress) : CalibrationEvent
+
+    /** The walk ended: the profile was taught, or why the walk does not count. Last event. */
+    data class Finished(val outcome: CalibrationOutcome) : CalibrationEvent
+}
+
+/** Controls a guided calibration walk started by [PlasysClient.calibrationWalk]. */
+class CalibrationWalkControl internal constructor(
+    /** The generated object, for calls this layer does not wrap. */
+    val session: CalibrationWalkSession,
+    private val io: CoroutineDispatcher,
+    private val onFinished: (CalibrationOutcome) -> Unit,
+) {
+    /** The walk's trip id. */
+    val tripId: Long get() = session.tripId()
+
+    /** Simulated module only: waits until its walk has been delivered (true) or [timeoutS] passed. */
+    suspend fun awaitWalkFinished(timeoutS: Double): Boolean = withContext(io) { session.waitWalkFinished(timeoutS) }
+
+    /** Ends the walk (stops its trip); teaches the profile when it counts. The flow then completes. */
+    suspend fun finish(): CalibrationOutcome =
+        withContext(io) {
+            val outcome = session.finish()
+            onFinished(outcome)
+            outcome
         }
 }
 
@@ -260,4 +299,63 @@ class PlasysClient private constructor(
         tripId: Long,
         method: NavMethod? = null,
     ): TrackSummary = withContext(io) { checked { ffi.reprocessTrip(tripId, method) } }
+
+    // ---- calibration and profiles
+
+    /**
+     * Starts a guided calibration walk when collected: [CalibrationEvent.Started], progress
+     * updates, then [CalibrationEvent.Finished] after [CalibrationWalkControl.finish].
+     * Cancelling the collection before that ends the walk (its outcome is stored).
+     */
+    fun calibrationWalk(source: ModuleSource): Flow<CalibrationEvent> =
+        callbackFlow {
+            val lock = Any()
+            val early = ArrayList<CalibrationEvent>()
+            var started = false
+            val listener =
+                object : CalibrationListener {
+                    override fun onProgress(progress: CalibrationProgress) {
+                        synchronized(lock) {
+                            val ev = CalibrationEvent.Progress(progress)
+                            if (started) trySend(ev) else early.add(ev)
+                        }
+                    }
+                }
+            val session = withContext(io) { checked { ffi.startCalibrationWalk(source, listener) } }
+            val finished = AtomicBoolean(false)
+            val control =
+                CalibrationWalkControl(session, io) { outcome ->
+                    finished.set(true)
+                    trySend(CalibrationEvent.Finished(outcome))
+                    channel.close()
+                }
+            synchronized(lock) {
+                trySend(CalibrationEvent.Started(control))
+                early.forEach { trySend(it) }
+                early.clear()
+                started = true
+            }
+            awaitClose {
+                try {
+                    if (!finished.get()) session.finish()
+                } catch (e: PlasysException) {
+                    // Finished elsewhere, or the store failed.
+                } finally {
+                    session.close()
+                }
+            }
+        }.buffer(Channel.UNLIMITED)
+
+    /** A module's profile ([module]: its device id; null: the paired module's). */
+    suspend fun profile(module: String? = null): Profile = withContext(io) { checked { ffi.profile(module) } }
+
+    /** Forgets what a module's profile learned ([module] as in [profile]). */
+    suspend fun resetProfile(module: String? = null): Profile = withContext(io) { checked { ffi.resetProfile(module) } }
+
+    /** A stored trip walked on a track of known length teaches its module's distance scale. */
+    suspend fun calibrateKnownDistance(
+        tripId: Long,
+        trueDistanceM: Double,
+        trackSigmaM: Double = 0.1,
+    ): Profile = withContext(io) { checked { ffi.calibrateKnownDistance(tripId, trueDistanceM, trackSigmaM) } }
 }

@@ -21,6 +21,7 @@ import org.plasys.mobile.ffi.CalibrationOutcome
 import org.plasys.mobile.ffi.CalibrationProgress
 import org.plasys.mobile.ffi.ExportFormat
 import org.plasys.mobile.ffi.ExportOptions
+import org.plasys.mobile.ffi.FusionState
 import org.plasys.mobile.ffi.GpsFixRecord
 import org.plasys.mobile.ffi.GpsStatus
 import org.plasys.mobile.ffi.LinkPhase
@@ -247,11 +248,11 @@ class BindingsTest {
             } catch (e: PlasysException.InvalidInput) {
                 assertTrue(e.message!!, e.message!!.contains("true_distance_m"))
             }
-            // Guided walk: progress arrives; the outcome is stored (taught or refused).
+            // Guided walk on the same simulated module: accepted, it teaches that module's profile.
             val updates = AtomicInteger()
             val walk =
                 p.startCalibrationWalk(
-                    simulated(300.0, 60.0, 7UL),
+                    simulated(400.0, 40.0, 7UL),
                     object : CalibrationListener {
                         override fun onProgress(progress: CalibrationProgress) {
                             updates.incrementAndGet()
@@ -259,13 +260,14 @@ class BindingsTest {
                     },
                 )
             assertTrue(walk.waitWalkFinished(120.0))
-            when (val outcome = walk.finish()) {
-                is CalibrationOutcome.Calibrated -> assertEquals(2u, outcome.profile.walks)
-                is CalibrationOutcome.Refused -> {
-                    assertTrue(outcome.reason.isNotEmpty())
-                    assertEquals(1u, p.profile().walksRefused)
-                }
-            }
+            val outcome = walk.finish()
+            assertTrue("the walk was refused: $outcome", outcome is CalibrationOutcome.Calibrated)
+            val taught = (outcome as CalibrationOutcome.Calibrated).profile
+            assertEquals(2u, taught.walks)
+            assertEquals(s.deviceId, taught.module)
+            assertEquals(s.deviceId, p.profile().module)
+            assertEquals(2u, p.profile(s.deviceId).walks)
+            assertFalse(p.profile("0011223344556677").calibrated)
             assertTrue("progress updates ${updates.get()}", updates.get() > 50)
             assertFalse(p.resetProfile().calibrated)
             assertFalse(p.profile().calibrated)
@@ -273,6 +275,70 @@ class BindingsTest {
             trip.close()
         }
     }
+
+    @Test fun aCalibrationWalkWithoutGpsIsRefusedWithItsReason() =
+        runBlocking {
+            PlasysClient.open(dir.path).use { client ->
+                val source = ModuleSource.Simulated(SimulatedWalk(60.0, 3UL, 50.0, false, SimulatedFaults()))
+                val events = mutableListOf<CalibrationEvent>()
+                client.calibrationWalk(source).collect { ev ->
+                    events += ev
+                    if (ev is CalibrationEvent.Started) {
+                        launch {
+                            assertTrue(ev.control.awaitWalkFinished(60.0))
+                            ev.control.finish()
+                        }
+                    }
+                }
+                val last = events.last()
+                assertTrue("last is Finished: $last", last is CalibrationEvent.Finished)
+                val outcome = (last as CalibrationEvent.Finished).outcome
+                assertTrue("refused: $outcome", outcome is CalibrationOutcome.Refused)
+                assertEquals("no usable GPS fix", (outcome as CalibrationOutcome.Refused).reason)
+                assertEquals(1u, client.profile().walksRefused)
+                assertFalse(client.profile().calibrated)
+            }
+        }
+
+    @Test fun liveGpsFusionChangesStateAndPlacesTheTrip() =
+        runBlocking {
+            PlasysClient.open(dir.path).use { client ->
+                // Good simulated GPS for 150 s, then an outage to the end of the 500 m walk.
+                val source =
+                    ModuleSource.Simulated(
+                        SimulatedWalk(500.0, 11UL, 40.0, true, SimulatedFaults(), gpsUntilS = 150.0),
+                    )
+                val events = mutableListOf<LiveEvent>()
+                client.liveTrip(source).collect { ev ->
+                    events += ev
+                    if (ev is LiveEvent.Started) {
+                        launch {
+                            assertTrue(ev.control.awaitWalkFinished(120.0))
+                            ev.control.stop()
+                        }
+                    }
+                }
+                val kinds = mutableListOf<String>()
+                events.filterIsInstance<LiveEvent.GpsState>().forEach {
+                    val k =
+                        when (it.status.fusion) {
+                            is FusionState.Off -> "off"
+                            is FusionState.Waiting -> "waiting"
+                            is FusionState.Fusing -> "fusing"
+                            is FusionState.Coasting -> "coasting"
+                        }
+                    if (kinds.lastOrNull() != k) kinds += k
+                }
+                assertEquals(listOf("off", "waiting", "fusing", "coasting"), kinds)
+                val summary = (events.last() as LiveEvent.Stopped).summary
+                assertTrue(summary.fused)
+                assertTrue("accepted ${summary.gpsAccepted}", summary.gpsAccepted > 100u)
+                val last = events.filterIsInstance<LiveEvent.Position>().last().position
+                assertNotNull("placed on Earth", last.latDeg)
+                assertEquals(summary.nav.distanceM, last.distanceM, 0.0)
+                assertEquals(summary.nav.distanceM, client.listTrips(0, 1).first().distanceM!!, 0.0)
+            }
+        }
 
     @Test fun objectsClosedTwiceOrUsedAfterCloseFailCleanly() {
         val client = PlasysClient.openBlocking(dir.path)
