@@ -284,6 +284,9 @@ impl LiveSession {
             fused_origin: None,
             last_fused_geo: None,
             last_stride_t_s: f64::NEG_INFINITY,
+            last_sigma_up_m: 0.0,
+            last_position_t_s: f64::NEG_INFINITY,
+            last_distance_m: 0.0,
             samples: Vec::with_capacity(64),
             nav_events: Vec::with_capacity(16),
             writer: writer_tx,
@@ -543,6 +546,12 @@ struct Pipeline {
     last_fused_geo: Option<plasys_core::geo::GeoPoint>,
     /// Time of the newest stride given to the fusion, s.
     last_stride_t_s: f64,
+    /// The navigator's vertical 1-sigma at that stride, m (the fusion is horizontal).
+    last_sigma_up_m: f64,
+    /// Time of the newest position published, s.
+    last_position_t_s: f64,
+    /// Distance of the newest position published, m.
+    last_distance_m: f64,
     samples: Vec<ImuSample>,
     nav_events: Vec<NavEvent>,
     writer: std::sync::mpsc::Sender<WriterMsg>,
@@ -690,9 +699,10 @@ impl Pipeline {
             }));
         }
         if let Some(last) = summary.track.last() {
-            self.outbox.position(
+            self.publish_final_position(
                 PositionUpdate {
-                    t_s: last.t_s.max(self.last_t_s),
+                    // Never skipped: the stored values are the last the listener sees.
+                    t_s: last.t_s.max(self.last_t_s).max(self.last_position_t_s),
                     position_m: summary.final_position_m,
                     sigma_m: last.sigma_m,
                     distance_m: summary.distance_m,
@@ -748,6 +758,63 @@ impl Pipeline {
         })
     }
 
+    /// The navigator's position at `t_s` on the fused track (see
+    /// [`LiveFusion::project`]), published.
+    fn publish_projected(
+        &mut self,
+        t_s: f64,
+        ins_position_m: [f64; 3],
+        sigma_up_m: f64,
+        arrived: Instant,
+    ) {
+        let Some((lp, origin)) = self
+            .fusion
+            .as_ref()
+            .and_then(|f| Some((f.project(t_s, ins_position_m)?, f.start_position_m())))
+        else {
+            return;
+        };
+        self.fused_origin = origin;
+        let o = origin.unwrap_or(lp.point.position_m);
+        self.last_fused_geo = lp.point.geo.or(self.last_fused_geo);
+        self.publish_position(
+            PositionUpdate {
+                t_s,
+                position_m: [
+                    lp.point.position_m[0] - o[0],
+                    lp.point.position_m[1] - o[1],
+                    lp.point.up_m,
+                ],
+                sigma_m: [lp.point.sigma_m, lp.point.sigma_m, sigma_up_m],
+                distance_m: lp.distance_m,
+                geo: lp.point.geo,
+            },
+            arrived.into_std(),
+        );
+    }
+
+    /// A position for the listener; never one older than the last published (at the switch
+    /// to fused positions, the strides the fusion still held are older than the navigator's
+    /// last position).
+    /// While the trip goes on the distance shown never decreases (a fused stride may end a
+    /// little short of the projection before it); the final update is the stored distance.
+    fn publish_position(&mut self, mut u: PositionUpdate, arrived: std::time::Instant) {
+        if u.t_s < self.last_position_t_s {
+            return;
+        }
+        u.distance_m = u.distance_m.max(self.last_distance_m);
+        self.last_position_t_s = u.t_s;
+        self.last_distance_m = u.distance_m;
+        self.outbox.position(u, arrived);
+    }
+
+    /// The final position: the stored values exactly.
+    fn publish_final_position(&mut self, u: PositionUpdate, arrived: std::time::Instant) {
+        self.last_position_t_s = self.last_position_t_s.max(u.t_s);
+        self.last_distance_m = u.distance_m;
+        self.outbox.position(u, arrived);
+    }
+
     /// The data time moved on: strides that waited long enough for a fix are fused.
     fn advance_fusion(&mut self, arrived: Instant) {
         let t = self.last_t_s;
@@ -787,7 +854,7 @@ impl Pipeline {
                 LiveFusionEvent::Position(lp) if active => {
                     let o = origin.unwrap_or(lp.point.position_m);
                     self.last_fused_geo = lp.point.geo;
-                    self.outbox.position(
+                    self.publish_position(
                         PositionUpdate {
                             t_s: lp.point.t_s,
                             position_m: [
@@ -795,7 +862,7 @@ impl Pipeline {
                                 lp.point.position_m[1] - o[1],
                                 lp.point.up_m,
                             ],
-                            sigma_m: [lp.point.sigma_m, lp.point.sigma_m, 0.0],
+                            sigma_m: [lp.point.sigma_m, lp.point.sigma_m, self.last_sigma_up_m],
                             distance_m: lp.distance_m,
                             geo: lp.point.geo,
                         },
@@ -1007,25 +1074,36 @@ impl Pipeline {
                     position_m,
                     sigma_m,
                     distance_m,
-                } if !fusing => self.outbox.position(
-                    PositionUpdate {
-                        t_s: *t_s,
-                        position_m: *position_m,
-                        sigma_m: *sigma_m,
-                        distance_m: *distance_m,
-                        geo: None,
-                    },
-                    arrived.into_std(),
-                ),
+                } => {
+                    if fusing {
+                        // Between fused strides: the navigator's motion carried onto the
+                        // fused track (core's projection), at the navigator's rate.
+                        self.publish_projected(*t_s, *position_m, sigma_m[2], arrived);
+                    } else {
+                        self.publish_position(
+                            PositionUpdate {
+                                t_s: *t_s,
+                                position_m: *position_m,
+                                sigma_m: *sigma_m,
+                                distance_m: *distance_m,
+                                geo: None,
+                            },
+                            arrived.into_std(),
+                        );
+                    }
+                }
                 NavEvent::Stride(st) => {
                     if let Some(r) = st.record {
                         self.outbox.rare(Rare::Stride(r));
                         if let Some(f) = self.fusion.as_mut() {
                             f.push_stride(&r, &mut fev);
                             self.last_stride_t_s = self.last_stride_t_s.max(r.t_s);
+                            self.last_sigma_up_m = r.sigma_m[2];
                         }
-                        if !fusing {
-                            self.outbox.position(
+                        if fusing {
+                            self.publish_projected(r.t_s, r.position_m, r.sigma_m[2], arrived);
+                        } else {
+                            self.publish_position(
                                 PositionUpdate {
                                     t_s: r.t_s,
                                     position_m: r.position_m,

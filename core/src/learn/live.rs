@@ -124,6 +124,9 @@ pub struct LiveFusion {
     last_accepted_t_s: Option<f64>,
     last_stride_t_s: f64,
     pushed_strides: u64,
+    /// The newest stride through the filter: its navigator record, its fused point and the
+    /// distance then (what [`LiveFusion::project`] starts from).
+    last_fused: Option<(StrideRecord, LivePoint)>,
 }
 
 impl LiveFusion {
@@ -152,6 +155,7 @@ impl LiveFusion {
             last_accepted_t_s: None,
             last_stride_t_s: f64::NEG_INFINITY,
             pushed_strides: 0,
+            last_fused: None,
         })
     }
 
@@ -174,6 +178,39 @@ impl LiveFusion {
             fixes_received: self.merge.fixes_seen(),
             profile_applied: self.profile_applied,
         }
+    }
+
+    /// The navigator's position `ins_position_m` (its frame, at `t_s`, e.g. a sample's or a
+    /// stride's that is still waiting for its fix) carried onto the fused track: from the
+    /// newest fused stride, the navigator's displacement since it rotated by the filter's
+    /// heading correction and scaled by its distance scale; the distance grows by the scaled
+    /// horizontal displacement. `None` before the first fused stride. This is what a map shows
+    /// between fused strides, at the navigator's rate.
+    pub fn project(&self, t_s: f64, ins_position_m: [f64; 3]) -> Option<LivePoint> {
+        let (ins, lp) = self.last_fused.as_ref()?;
+        let k = 1.0 + self.fusion.estimate().scale.value;
+        let rot = lp.point.heading_rad - ins.heading_rad;
+        let d = [
+            ins_position_m[0] - ins.position_m[0],
+            ins_position_m[1] - ins.position_m[1],
+        ];
+        let (sn, cs) = rot.sin_cos();
+        let de = k * (cs * d[0] - sn * d[1]);
+        let dn = k * (sn * d[0] + cs * d[1]);
+        let mut point = lp.point;
+        point.t_s = t_s;
+        point.position_m = [point.position_m[0] + de, point.position_m[1] + dn];
+        point.up_m += ins_position_m[2] - ins.position_m[2];
+        point.heading_rad = lp.point.heading_rad;
+        point.geo = self
+            .fusion
+            .frame()
+            .filter(|_| self.fusion.is_anchored())
+            .map(|f| f.to_geo([point.position_m[0], point.position_m[1], point.up_m]));
+        Some(LivePoint {
+            point,
+            distance_m: lp.distance_m + de.hypot(dn),
+        })
     }
 
     /// The first fused point's position (the start, in the filter's current frame), m.
@@ -226,10 +263,12 @@ impl LiveFusion {
                         self.last_accepted_t_s = Some(self.last_stride_t_s);
                     }
                     if let Some(p) = pts.last() {
-                        out.push(LiveFusionEvent::Position(LivePoint {
+                        let lp = LivePoint {
                             point: *p,
                             distance_m: self.fusion.distance_m(),
-                        }));
+                        };
+                        self.last_fused = Some((s, lp));
+                        out.push(LiveFusionEvent::Position(lp));
                     }
                 }
             }
@@ -456,6 +495,23 @@ mod tests {
             published.last().map(|p| p.distance_m),
             Some(stored.distance_m)
         );
+    }
+
+    #[test]
+    fn positions_between_fused_strides_are_carried_onto_the_fused_track() {
+        let mut lf =
+            LiveFusion::new(LiveFusionConfig::default(), Priors::default()).expect("test value");
+        let mut out = Vec::new();
+        assert!(lf.project(1.0, [0.0; 3]).is_none());
+        let w = walk(3);
+        for s in &w {
+            lf.push_stride(s, &mut out);
+        }
+        // Not anchored, no profile: the fused track is the navigator's own; half a stride on.
+        let p = lf.project(7.5, [2.8 + 0.7, 0.0, 0.0]).expect("test value");
+        assert!((p.point.position_m[0] - 3.5).abs() < 1e-9, "{p:?}");
+        assert!((p.distance_m - 3.5).abs() < 1e-9, "{p:?}");
+        assert!(p.point.geo.is_none());
     }
 
     #[test]
