@@ -183,9 +183,10 @@ impl LiveFusion {
     /// The navigator's position `ins_position_m` (its frame, at `t_s`, e.g. a sample's or a
     /// stride's that is still waiting for its fix) carried onto the fused track: from the
     /// newest fused stride, the navigator's displacement since it rotated by the filter's
-    /// heading correction and scaled by its distance scale; the distance grows by the scaled
-    /// horizontal displacement. `None` before the first fused stride. This is what a map shows
-    /// between fused strides, at the navigator's rate.
+    /// heading correction and scaled by its distance scale. The distance stays the newest fused
+    /// stride's (it grows stride by stride, so it never runs ahead of the trip's final, stored
+    /// distance). `None` before the first fused stride. This is what a map shows between fused
+    /// strides, at the navigator's rate.
     pub fn project(&self, t_s: f64, ins_position_m: [f64; 3]) -> Option<LivePoint> {
         let (ins, lp) = self.last_fused.as_ref()?;
         let k = 1.0 + self.fusion.estimate().scale.value;
@@ -209,7 +210,7 @@ impl LiveFusion {
             .map(|f| f.to_geo([point.position_m[0], point.position_m[1], point.up_m]));
         Some(LivePoint {
             point,
-            distance_m: lp.distance_m + de.hypot(dn),
+            distance_m: lp.distance_m,
         })
     }
 
@@ -510,7 +511,7 @@ mod tests {
         // Not anchored, no profile: the fused track is the navigator's own; half a stride on.
         let p = lf.project(7.5, [2.8 + 0.7, 0.0, 0.0]).expect("test value");
         assert!((p.point.position_m[0] - 3.5).abs() < 1e-9, "{p:?}");
-        assert!((p.distance_m - 3.5).abs() < 1e-9, "{p:?}");
+        assert!((p.distance_m - 2.8).abs() < 1e-9, "{p:?}");
         assert!(p.point.geo.is_none());
     }
 
