@@ -50,10 +50,11 @@ impl Default for LiveFusionConfig {
 }
 
 /// What the fusion is doing.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case", tag = "phase")]
 pub enum FusionPhase {
     /// No GPS fix received yet: foot navigation (with the profile's corrections if applied).
+    #[default]
     Off,
     /// Fixes arrive but the track is not laid on them yet (walk on with good GPS).
     Waiting,
@@ -72,12 +73,6 @@ pub enum FusionPhase {
 impl FusionPhase {
     fn same_kind(&self, o: &FusionPhase) -> bool {
         std::mem::discriminant(self) == std::mem::discriminant(o)
-    }
-}
-
-impl Default for FusionPhase {
-    fn default() -> Self {
-        FusionPhase::Off
     }
 }
 
