@@ -59,12 +59,11 @@ fn parse_outage(s: &str) -> Result<(f64, f64), String> {
 mod live {
     use super::Args;
     use anyhow::Context;
-    use plasys_core::link::ble::{BleTimeouts, BleTransport};
     use plasys_core::link::simulated::{Faults, Outage};
     use plasys_core::GpsFix;
     use plasys_mobile::{
-        GpsFeeder, LinkState, LinkStatus, LiveSession, PositionUpdate, SessionConfig,
-        SimulatedSession, SimulatedTripOptions, StepUpdate, TripListener, TripResult,
+        LinkState, LinkStatus, ModuleChoice, PlasysError, PositionUpdate, Recorder,
+        SimulatedTripOptions, StepUpdate, TripListener, TripResult,
     };
     use std::path::{Path, PathBuf};
     use std::sync::atomic::{AtomicU32, AtomicU64, Ordering};
@@ -133,21 +132,7 @@ mod live {
             let fix = rec.with_context(|| format!("{}: record {}", path.display(), i + 1))?;
             out.push(fix);
         }
-        out.sort_by(|a, b| a.t_s.total_cmp(&b.t_s));
         Ok(out)
-    }
-
-    fn feed_gps(feeder: GpsFeeder, fixes: Vec<GpsFix>, pace: f64) -> tokio::task::JoinHandle<()> {
-        let start = tokio::time::Instant::now();
-        tokio::spawn(async move {
-            for fix in fixes {
-                let at = start + plasys_core::link::wait_duration(fix.t_s / pace);
-                tokio::time::sleep_until(at).await;
-                if !feeder.push(fix) {
-                    return;
-                }
-            }
-        })
     }
 
     fn print_result(r: &TripResult, json: bool) -> anyhow::Result<()> {
@@ -176,22 +161,45 @@ mod live {
         Ok(())
     }
 
-    /// Waits for the trip to be finalised; a second Ctrl-C ends the process at once (the
-    /// database keeps every committed batch, and the trip shows as `interrupted` at the next
-    /// open: the writer's lock dies with the process).
-    async fn stop_or_second_ctrl_c(
-        stop: impl std::future::Future<Output = Result<TripResult, plasys_mobile::ApiError>>,
-        trip: i64,
-    ) -> anyhow::Result<TripResult> {
-        tokio::select! {
-            r = stop => Ok(r?),
-            _ = tokio::signal::ctrl_c() => {
-                eprintln!(
-                    "stopped without finishing: trip {trip} keeps what was stored and shows as \
-                     interrupted"
-                );
-                std::process::exit(130);
-            }
+    fn start(args: &Args, db: &Path, listener: Arc<Console>) -> anyhow::Result<Recorder> {
+        if args.simulate {
+            let mut opts = SimulatedTripOptions::new(args.distance_m, args.seed);
+            opts.pace = args.pace;
+            opts.feed_gps = args.gps.is_none();
+            opts.faults = Faults {
+                loss_pct: args.loss_pct,
+                outages: args
+                    .disconnect
+                    .iter()
+                    .map(|&(at_s, for_s)| Outage { at_s, for_s })
+                    .collect(),
+                seed: args.seed,
+                ..Faults::default()
+            };
+            let r = Recorder::start_simulated(db, &opts, listener)?;
+            eprintln!(
+                "recording trip {} from the simulated module ({:.0} m walk, pace {}x) into {}; Ctrl-C to stop",
+                r.trip_id(),
+                args.distance_m,
+                args.pace,
+                db.display()
+            );
+            Ok(r)
+        } else {
+            let choice = match &args.device {
+                Some(id) => ModuleChoice::Device(id.clone()),
+                None => ModuleChoice::Paired {
+                    scan_timeout_s: args.scan_timeout_s,
+                },
+            };
+            let r = Recorder::start_device(db, choice, listener)?;
+            eprintln!(
+                "recording trip {} from {} into {}; Ctrl-C to stop",
+                r.trip_id(),
+                r.module().id,
+                db.display()
+            );
+            Ok(r)
         }
     }
 
@@ -202,83 +210,52 @@ mod live {
             None => crate::cmd_trips::default_db_path_for_writing()?,
         };
         let gps = args.gps.as_deref().map(read_gps).transpose()?;
-        let rt = tokio::runtime::Builder::new_multi_thread()
-            .worker_threads(2)
-            .enable_all()
-            .build()?;
         let listener = Arc::new(Console {
             last_print: Mutex::new(None),
             last_state: Mutex::new(None),
             steps: AtomicU32::new(0),
             lost_samples: AtomicU64::new(0),
         });
-        let result = rt.block_on(async {
-            if args.simulate {
-                let mut opts = SimulatedTripOptions::new(args.distance_m, args.seed);
-                opts.pace = args.pace;
-                opts.feed_gps = gps.is_none();
-                opts.faults = Faults {
-                    loss_pct: args.loss_pct,
-                    outages: args
-                        .disconnect
-                        .iter()
-                        .map(|&(at_s, for_s)| Outage { at_s, for_s })
-                        .collect(),
-                    seed: args.seed,
-                    ..Faults::default()
-                };
-                let mut s = SimulatedSession::start(&db, &opts, listener).await?;
-                eprintln!(
-                    "recording trip {} from the simulated module ({:.0} m walk, pace {}x) into {}; Ctrl-C to stop",
-                    s.session.trip_id(),
-                    args.distance_m,
-                    args.pace,
-                    db.display()
-                );
-                let feeder = gps.map(|g| feed_gps(s.session.gps_feeder(), g, args.pace));
-                let storage_failed = s.session.storage_failed();
-                tokio::select! {
-                    r = tokio::signal::ctrl_c() => { r?; eprintln!("stopping..."); }
-                    () = s.walk_finished() => eprintln!("the simulated walk is over; finishing"),
-                    _ = storage_failed => {}
+        let recorder = Arc::new(start(&args, &db, listener)?);
+        if let Some(fixes) = gps {
+            recorder.feed_gps(fixes);
+        }
+        // The recorder runs on its own threads; this runtime only waits for Ctrl-C.
+        let signals = tokio::runtime::Builder::new_current_thread()
+            .enable_all()
+            .build()?;
+        let result = signals.block_on(async {
+            tokio::select! {
+                r = tokio::signal::ctrl_c() => { r?; eprintln!("stopping..."); }
+                () = recorder.walk_finished() => eprintln!("the simulated walk is over; finishing"),
+                _ = recorder.storage_failed() => {}
+            }
+            let (tx, rx) = tokio::sync::oneshot::channel();
+            let stopper = Arc::clone(&recorder);
+            std::thread::Builder::new()
+                .name("plasys-stop".to_owned())
+                .spawn(move || {
+                    let _ = tx.send(stopper.stop());
+                })?;
+            tokio::select! {
+                r = rx => r.map_err(|_| anyhow::anyhow!("the stop thread ended without a result")),
+                _ = tokio::signal::ctrl_c() => {
+                    // A second Ctrl-C: do not wait for the finish.
+                    recorder.abort();
+                    Ok(Err(PlasysError::Aborted { trip_id: recorder.trip_id() }))
                 }
-                if let Some(f) = feeder {
-                    f.abort();
-                }
-                let trip = s.session.trip_id();
-                Ok::<_, anyhow::Error>(stop_or_second_ctrl_c(s.stop(), trip).await?)
-            } else {
-                let timeouts = BleTimeouts::default();
-                let (transport, pair) = match &args.device {
-                    Some(id) => (BleTransport::new(id.clone(), timeouts), true),
-                    None => (
-                        plasys_mobile::paired_transport(&db, args.scan_timeout_s, timeouts)
-                            .await?,
-                        false,
-                    ),
-                };
-                let mut config = SessionConfig::new(&db);
-                config.pair_module = pair;
-                let session = LiveSession::start(Box::new(transport), config, listener).await?;
-                eprintln!(
-                    "recording trip {} from {} into {}; Ctrl-C to stop",
-                    session.trip_id(),
-                    session.module().id,
-                    db.display()
-                );
-                let feeder = gps.map(|g| feed_gps(session.gps_feeder(), g, 1.0));
-                tokio::select! {
-                    r = tokio::signal::ctrl_c() => { r?; eprintln!("stopping..."); }
-                    _ = session.storage_failed() => {}
-                }
-                if let Some(f) = feeder {
-                    f.abort();
-                }
-                let trip = session.trip_id();
-                Ok(stop_or_second_ctrl_c(session.stop(), trip).await?)
             }
         })?;
-        print_result(&result, args.json)
+        match result {
+            Ok(r) => print_result(&r, args.json),
+            Err(e @ PlasysError::Aborted { .. }) => {
+                eprintln!("{e}");
+                // Not waiting for the writer: every committed batch is in the database, and
+                // the trip shows as interrupted at the next open (the lock dies with us).
+                std::process::exit(130);
+            }
+            Err(e) => Err(e.into()),
+        }
     }
 }
 

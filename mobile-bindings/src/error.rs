@@ -149,6 +149,16 @@ pub enum PlasysError {
         /// "PLASYS" or "live trip".
         what: String,
     },
+    /// Finishing a live trip was given up ([`crate::Recorder::abort`], e.g. a second Ctrl-C):
+    /// what was stored is kept, and the trip shows as `interrupted` unless its finish still
+    /// completes in the background.
+    #[error(
+        "trip {trip_id} was stopped without finishing: what was stored is kept and it shows as interrupted"
+    )]
+    Aborted {
+        /// The live trip's id.
+        trip_id: i64,
+    },
     /// An internal failure (a bug; details in the log). Recorded data is kept.
     #[error("internal error: {reason}")]
     Internal {

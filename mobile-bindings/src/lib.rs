@@ -46,14 +46,15 @@ pub mod simulated;
 
 pub use app::Plasys;
 pub use devices::{
-    paired_modules, paired_transport, scan_modules, scan_modules_blocking, PairedModule,
+    paired_modules, paired_transport, scan_modules, scan_modules_blocking, scan_modules_each,
+    start_scan, ModuleSeen, PairedModule, ScanEnd, ScanHandle, ScanListener,
 };
 pub use error::{ApiError, PlasysError};
 pub use listener::{
     LinkState, LinkStatus, ListenerStats, NoListener, PositionUpdate, StepUpdate, TripListener,
 };
 pub use live::{FusionState, GpsStatus, LiveTrip, LiveTripListener};
-pub use recorder::{ModuleChoice, Recorder};
+pub use recorder::{ModuleChoice, Recorder, RecordingEnd};
 pub use replay::{recording_presets, replay_recording};
 pub use session::{GpsFeeder, LinkReport, LiveSession, SessionClock, SessionConfig, TripResult};
 pub use simulated::{

@@ -182,40 +182,180 @@ fn matches_id(p: &Peripheral, id: &str) -> bool {
 /// # Errors
 /// The adapter errors of [`open_adapter`]; a failed scan start.
 pub async fn scan(timeout: Duration) -> Result<Vec<FoundModule>, LinkError> {
-    let adapter = open_adapter().await?;
-    scan_on(&adapter, timeout).await
+    let scan = Scan::start().await?;
+    Ok(scan
+        .run(timeout, std::future::pending(), |_| {})
+        .await
+        .modules)
 }
 
-async fn scan_on(adapter: &Adapter, timeout: Duration) -> Result<Vec<FoundModule>, LinkError> {
-    let filter = ScanFilter {
-        services: vec![ids::service_uuid()],
-    };
-    adapter
-        .start_scan(filter)
-        .await
-        .map_err(|e| map_btleplug_error("start scanning", "", e))?;
-    tokio::time::sleep(timeout).await;
-    let peripherals = adapter.peripherals().await;
-    if let Err(e) = adapter.stop_scan().await {
-        tracing::debug!(error = %e, "stop_scan failed");
+/// A scan that reports modules as they are found: [`Scan::start`] opens the adapter and
+/// starts scanning (the errors a UI acts on come from here: Bluetooth off, permission, no
+/// adapter), [`Scan::run`] reports each PLASYS module once, when it is first seen.
+pub struct Scan {
+    adapter: Adapter,
+    events: std::pin::Pin<Box<dyn futures::Stream<Item = CentralEvent> + Send>>,
+    started: Instant,
+}
+
+impl std::fmt::Debug for Scan {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Scan")
+            .field("started", &self.started)
+            .finish_non_exhaustive()
     }
-    let peripherals = peripherals.map_err(|e| map_btleplug_error("list devices", "", e))?;
-    let mut found = Vec::new();
-    for p in peripherals {
-        let Ok(Some(props)) = p.properties().await else {
-            continue;
-        };
-        if !props.services.contains(&ids::service_uuid()) {
-            continue;
+}
+
+/// A module found by a streaming scan, when it was first seen.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ModuleSeen {
+    /// The module (name and signal strength as first seen).
+    pub module: FoundModule,
+    /// Time from the scan's start to this report, s.
+    pub after_s: f64,
+}
+
+/// How a [`Scan::run`] ended.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ScanOutcome {
+    /// Every module found, with its latest name and signal strength, strongest first.
+    pub modules: Vec<FoundModule>,
+    /// True when the scan was stopped before its timeout.
+    pub stopped_early: bool,
+    /// The platform's event stream failed before the end (the modules found so far are still
+    /// listed); for people.
+    pub failure: Option<String>,
+}
+
+impl Scan {
+    /// Opens the first adapter, checks it is powered and starts scanning for the PLASYS
+    /// service.
+    ///
+    /// # Errors
+    /// The adapter errors of [`open_adapter`]; a failed scan start.
+    pub async fn start() -> Result<Self, LinkError> {
+        let adapter = open_adapter().await?;
+        // The event stream first: btleplug synthesises a discovery for every device the
+        // platform already knows, so none is missed between the two calls.
+        let events = adapter
+            .events()
+            .await
+            .map_err(|e| map_btleplug_error("watch for devices", "", e))?;
+        adapter
+            .start_scan(ScanFilter {
+                services: vec![ids::service_uuid()],
+            })
+            .await
+            .map_err(|e| map_btleplug_error("start scanning", "", e))?;
+        Ok(Self {
+            adapter,
+            events,
+            started: Instant::now(),
+        })
+    }
+
+    /// Runs the scan until `timeout` (from [`Scan::start`]) or until `stop` resolves; calls
+    /// `on_found` once per PLASYS module, as soon as it is seen (devices without the PLASYS
+    /// service are never reported). Stops scanning before it returns.
+    pub async fn run(
+        mut self,
+        timeout: Duration,
+        stop: impl Future<Output = ()>,
+        mut on_found: impl FnMut(&ModuleSeen),
+    ) -> ScanOutcome {
+        let deadline = self.started + timeout;
+        let mut found: Vec<FoundModule> = Vec::new();
+        let mut stopped_early = false;
+        let mut failure = None;
+        let stop = stop.fuse();
+        futures::pin_mut!(stop);
+        loop {
+            let id = tokio::select! {
+                () = tokio::time::sleep_until(deadline) => break,
+                () = &mut stop => {
+                    stopped_early = true;
+                    break;
+                }
+                ev = self.events.next() => match ev {
+                    Some(
+                        CentralEvent::DeviceDiscovered(id)
+                        | CentralEvent::DeviceUpdated(id)
+                        | CentralEvent::ServicesAdvertisement { id, .. },
+                    ) => id,
+                    Some(_) => continue,
+                    None => {
+                        failure = Some("the platform stopped reporting devices".to_owned());
+                        break;
+                    }
+                },
+            };
+            let Ok(p) = self.adapter.peripheral(&id).await else {
+                continue;
+            };
+            if let Some(m) = plasys_module(&p).await {
+                self.note(&mut found, m, &mut on_found);
+            }
         }
-        found.push(FoundModule {
-            id: module_id(&p),
-            name: props.local_name.or(props.advertisement_name),
-            rssi_dbm: props.rssi,
-        });
+        // Anything the platform lists that no event announced (some platforms coalesce).
+        match self.adapter.peripherals().await {
+            Ok(all) => {
+                for p in all {
+                    if let Some(m) = plasys_module(&p).await {
+                        self.note(&mut found, m, &mut on_found);
+                    }
+                }
+            }
+            Err(e) if failure.is_none() => {
+                failure = Some(map_btleplug_error("list devices", "", e).to_string());
+            }
+            Err(_) => {}
+        }
+        if let Err(e) = self.adapter.stop_scan().await {
+            tracing::debug!(error = %e, "stop_scan failed");
+        }
+        found.sort_by(|a, b| b.rssi_dbm.cmp(&a.rssi_dbm).then(a.id.cmp(&b.id)));
+        ScanOutcome {
+            modules: found,
+            stopped_early,
+            failure,
+        }
     }
-    found.sort_by(|a, b| b.rssi_dbm.cmp(&a.rssi_dbm).then(a.id.cmp(&b.id)));
-    Ok(found)
+
+    /// Reports `m` when it is new; keeps its latest name and signal strength.
+    fn note(
+        &self,
+        found: &mut Vec<FoundModule>,
+        m: FoundModule,
+        on_found: &mut impl FnMut(&ModuleSeen),
+    ) {
+        if let Some(known) = found.iter_mut().find(|k| k.id == m.id) {
+            if m.rssi_dbm.is_some() {
+                known.rssi_dbm = m.rssi_dbm;
+            }
+            if m.name.is_some() {
+                known.name = m.name;
+            }
+            return;
+        }
+        on_found(&ModuleSeen {
+            module: m.clone(),
+            after_s: self.started.elapsed().as_secs_f64(),
+        });
+        found.push(m);
+    }
+}
+
+/// The peripheral as a found module, when it advertises the PLASYS service.
+async fn plasys_module(p: &Peripheral) -> Option<FoundModule> {
+    let props = p.properties().await.ok().flatten()?;
+    if !props.services.contains(&ids::service_uuid()) {
+        return None;
+    }
+    Some(FoundModule {
+        id: module_id(p),
+        name: props.local_name.or(props.advertisement_name),
+        rssi_dbm: props.rssi,
+    })
 }
 
 struct Active {
