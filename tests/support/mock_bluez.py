@@ -19,6 +19,8 @@ one command per line from stdin and answers `ok [...]` or `err <reason>` per com
   drop ADDR                         the module goes away: Connected=false, ServicesResolved=false
   refuse ADDR on|off                further Connect calls fail with org.bluez.Error.Failed
   rssi ADDR DBM                     set the advertised signal strength
+  deny-scan NAME                    the adapter's StartDiscovery fails with
+                                    org.bluez.Error.NotAuthorized (permission missing)
   connected ADDR                    answers `ok true` or `ok false`
   quit
 
@@ -251,6 +253,16 @@ class Harness:
     def cmd_rssi(self, addr, dbm):
         self.mock(self.devices[addr]["path"]).UpdateProperties(
             DEVICE, {"RSSI": dbus.Int16(int(dbm), variant_level=1)}
+        )
+        return ""
+
+    def cmd_deny_scan(self, name):
+        self.mock(self.adapters[name]).AddMethod(
+            ADAPTER,
+            "StartDiscovery",
+            "",
+            "",
+            "raise dbus.exceptions.DBusException('Not authorized', name='org.bluez.Error.NotAuthorized')",
         )
         return ""
 
