@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use plasys_core::nav::{Method, NavConfig, Navigator, StanceKind};
 use serde_json::json;
 
-use crate::import_args::{check_recording, fixed, ImportArgs, SampleStream};
+use crate::import_args::{check_recording, fixed, open_stream, ImportArgs};
 use crate::learn_args::{fused_json, load_gps, ProfileArgs};
 use plasys_core::learn::{fuse_trip, FusionConfig, Priors};
 
@@ -78,7 +78,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     };
     cfg.filter.hdr = args.hdr;
     // Pass 2 (streaming): navigate.
-    let mut stream = SampleStream::open(&args.file, &args.import)?;
+    let mut stream = open_stream(&args.file, &args.import)?;
     let mut nav = Navigator::new(cfg.clone())?;
     let mut events = Vec::with_capacity(64);
     let mut samples = 0usize;

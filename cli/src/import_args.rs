@@ -1,17 +1,18 @@
 //! Import flags shared by every command that reads a recording, and the loader behind them.
+//! The flags mean what `plasys_core::recording::ImportChoice` says (the phone API's replay
+//! options use the same code); this file only opens the file.
 
 use std::path::Path;
 
 use anyhow::Context;
-use std::io::Read;
 
-use plasys_core::protocol::framelog::FRAMELOG_MAGIC;
 use plasys_core::recording::{
-    unit_problems, AccelUnit, ColumnMap, CsvSamples, DecodedLog, FrameLogSamples, GyroUnit,
-    ImportOptions, ImportReport, InspectReport, Inspector, Preset, TimeUnit, UnitProblem,
-    UnitSource,
+    check_stream, AccelUnit, ColumnMap, GyroUnit, ImportChoice, ImportOptions, Preset,
+    RecordingStream, TimeUnit,
 };
 use plasys_core::types::ImuSample;
+
+pub use plasys_core::recording::Checked;
 
 /// How to read a recording file (CSV of any IMU).
 #[derive(clap::Args, Debug, Clone, Default)]
@@ -20,15 +21,15 @@ pub struct ImportArgs {
     /// sensorconnect-estimated, gaitmap-left, gaitmap-right.
     #[arg(long, value_name = "NAME", conflicts_with_all = ["accel_unit", "gyro_unit", "time_unit", "rate_hz", "columns"])]
     pub preset: Option<Preset>,
-    /// Accelerometer unit of the file: g or mps2.
-    #[arg(long, value_name = "g|mps2", default_value = "mps2")]
-    pub accel_unit: AccelUnit,
-    /// Gyroscope unit of the file: dps or rads.
-    #[arg(long, value_name = "dps|rads", default_value = "rads")]
-    pub gyro_unit: GyroUnit,
-    /// Time unit of the time column: s, ms or us.
-    #[arg(long, value_name = "s|ms|us", default_value = "s")]
-    pub time_unit: TimeUnit,
+    /// Accelerometer unit of the file: g or mps2 (default mps2).
+    #[arg(long, value_name = "g|mps2")]
+    pub accel_unit: Option<AccelUnit>,
+    /// Gyroscope unit of the file: dps or rads (default rads).
+    #[arg(long, value_name = "dps|rads")]
+    pub gyro_unit: Option<GyroUnit>,
+    /// Time unit of the time column: s, ms or us (default s).
+    #[arg(long, value_name = "s|ms|us")]
+    pub time_unit: Option<TimeUnit>,
     /// Sample rate for files with no time column (sample i at i / R seconds), Hz.
     #[arg(long, value_name = "R")]
     pub rate_hz: Option<f64>,
@@ -40,160 +41,52 @@ pub struct ImportArgs {
 }
 
 impl ImportArgs {
-    /// The importer options these flags mean.
-    pub fn options(&self) -> ImportOptions {
-        if let Some(p) = self.preset {
-            return p.options();
-        }
-        ImportOptions {
+    /// The import choice these flags make (checked: a bad rate, a preset with explicit flags).
+    ///
+    /// # Errors
+    /// The choice's error, naming the flag.
+    pub fn choice(&self) -> anyhow::Result<ImportChoice> {
+        let c = ImportChoice {
+            preset: self.preset,
             accel_unit: self.accel_unit,
             gyro_unit: self.gyro_unit,
             time_unit: self.time_unit,
             rate_hz: self.rate_hz,
             columns: self.columns.clone(),
-        }
-    }
-}
-
-/// A recording file read one sample at a time (memory bounded whatever its size): a frame log
-/// or a CSV, chosen as [`load_recording`] does.
-pub enum SampleStream {
-    /// A CSV read with the import flags.
-    Csv {
-        /// The reader.
-        rows: Box<CsvSamples<std::io::BufReader<std::fs::File>>>,
-        /// The options it was read with.
-        opts: Box<ImportOptions>,
-    },
-    /// A raw frame log.
-    Log(Box<FrameLogSamples<std::io::BufReader<std::fs::File>>>),
-}
-
-/// What a [`SampleStream`] found, once read to its end.
-pub struct StreamEnd {
-    /// The CSV import report (rows counted for a frame log).
-    pub report: ImportReport,
-    /// What decoding the frame log found (`samples` empty).
-    pub log: Option<DecodedLog>,
-}
-
-impl SampleStream {
-    /// Opens `path` (a frame log is recognised by its magic bytes).
-    pub fn open(path: &Path, args: &ImportArgs) -> anyhow::Result<Self> {
-        let open = || {
-            std::fs::File::open(path)
-                .map(std::io::BufReader::new)
-                .with_context(|| format!("cannot open recording {}", path.display()))
         };
-        let mut magic = [0u8; FRAMELOG_MAGIC.len()];
-        let is_log = {
-            let mut f = open()?;
-            f.read_exact(&mut magic).is_ok() && magic == FRAMELOG_MAGIC
-        };
-        let name = path.display().to_string();
-        if is_log {
-            let log = FrameLogSamples::new(open()?)
-                .with_context(|| format!("{name}: cannot read the frame log"))?;
-            return Ok(SampleStream::Log(Box::new(log)));
-        }
-        let opts = args.options();
-        let rows = CsvSamples::new(open()?, &name, &opts)?;
-        Ok(SampleStream::Csv {
-            rows: Box::new(rows),
-            opts: Box::new(opts),
-        })
+        c.check()?;
+        Ok(c)
     }
 
-    /// The next sample, `None` at the end.
-    pub fn next_sample(&mut self) -> anyhow::Result<Option<ImuSample>> {
-        Ok(match self {
-            SampleStream::Csv { rows, .. } => rows.next_sample()?,
-            SampleStream::Log(log) => log.next_sample()?,
-        })
-    }
-
-    /// Where its units came from, for [`unit_problems`].
-    pub fn unit_source(&self) -> UnitSource<'_> {
-        match self {
-            SampleStream::Csv { rows, opts } => UnitSource::Csv {
-                opts,
-                time_column: rows.has_time_column(),
-            },
-            SampleStream::Log(_) => UnitSource::FrameLog,
-        }
-    }
-
-    /// What the reading found (call after the last sample).
-    pub fn finish(self, samples: usize, has_force_sensors: bool) -> StreamEnd {
-        match self {
-            SampleStream::Csv { rows, .. } => StreamEnd {
-                report: rows.report().clone(),
-                log: None,
-            },
-            SampleStream::Log(log) => {
-                let log = log.finish();
-                StreamEnd {
-                    report: ImportReport {
-                        rows: samples,
-                        has_force_sensors,
-                        ..ImportReport::default()
-                    },
-                    log: Some(log),
-                }
-            }
-        }
+    /// The importer options these flags mean.
+    ///
+    /// # Errors
+    /// See [`Self::choice`].
+    pub fn options(&self) -> anyhow::Result<ImportOptions> {
+        Ok(self.choice()?.options())
     }
 }
 
-/// One streaming pass over a recording: its inspection and the unit problems found.
-pub struct Checked {
-    /// The inspection.
-    pub report: InspectReport,
-    /// Units that are probably wrong, with the advice for each.
-    pub problems: Vec<(UnitProblem, String)>,
-    /// What the reading found.
-    pub end: StreamEnd,
+/// A recording file read one sample at a time (memory bounded whatever its size).
+pub type SampleStream = RecordingStream<std::io::BufReader<std::fs::File>>;
+
+/// Opens `path` for streaming: a frame log (recognised by its magic bytes) or a CSV read with
+/// the import flags.
+pub fn open_stream(path: &Path, args: &ImportArgs) -> anyhow::Result<SampleStream> {
+    let opts = args.options()?;
+    let file = std::fs::File::open(path)
+        .map(std::io::BufReader::new)
+        .with_context(|| format!("cannot open recording {}", path.display()))?;
+    Ok(RecordingStream::new(file, &path.display().to_string(), &opts)?)
 }
 
 /// Reads `path` once, streaming, and inspects it.
 pub fn check_recording(path: &Path, args: &ImportArgs) -> anyhow::Result<Checked> {
-    let mut stream = SampleStream::open(path, args)?;
-    let mut ins = Inspector::new();
-    let mut n = 0usize;
-    let mut fsr = false;
-    while let Some(s) = stream.next_sample()? {
-        n += 1;
-        fsr |= s.fsr_heel.is_some() || s.fsr_toe.is_some();
-        ins.push(&s);
-    }
-    let (dropped_t, dropped_nan, dropped_imp) = match &stream {
-        SampleStream::Csv { rows, .. } => {
-            let r = rows.report();
-            (
-                r.dropped_timestamps,
-                r.dropped_non_finite,
-                r.dropped_impossible,
-            )
-        }
-        SampleStream::Log(_) => (0, 0, 0),
-    };
-    let report = ins.finish(dropped_t, dropped_nan, dropped_imp);
-    let problems = unit_problems(&report, stream.unit_source())
-        .into_iter()
-        .map(|p| {
-            let advice = p.advice(stream.unit_source());
-            (p, advice)
-        })
-        .collect();
-    let end = stream.finish(n, fsr);
-    if let Some(t) = end.log.as_ref().and_then(|l| l.truncated.as_ref()) {
+    let checked = check_stream(open_stream(path, args)?)?;
+    if let Some(t) = checked.end.log.as_ref().and_then(|l| l.truncated.as_ref()) {
         tracing::warn!("{}: {t}; decoded everything before it", path.display());
     }
-    Ok(Checked {
-        report,
-        problems,
-        end,
-    })
+    Ok(checked)
 }
 
 /// `v` with `decimals` decimals, or in scientific notation when that would print more than 7
@@ -217,7 +110,7 @@ pub fn load_samples(path: &Path, args: &ImportArgs) -> anyhow::Result<Vec<ImuSam
             path.display()
         );
     }
-    let mut stream = SampleStream::open(path, args)?;
+    let mut stream = open_stream(path, args)?;
     let mut samples = Vec::new();
     while let Some(s) = stream.next_sample()? {
         samples.push(s);

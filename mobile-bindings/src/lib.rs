@@ -55,7 +55,7 @@ pub use listener::{
 };
 pub use live::{FusionState, GpsStatus, LiveTrip, LiveTripListener};
 pub use recorder::{ModuleChoice, Recorder, RecordingEnd};
-pub use replay::{recording_presets, replay_recording};
+pub use replay::{recording_presets, replay_recording, replay_recording_with, ReplayOptions};
 pub use session::{GpsFeeder, LinkReport, LiveSession, SessionClock, SessionConfig, TripResult};
 pub use simulated::{
     run_simulated_trip, run_simulated_trip_async, SimulatedSession, SimulatedTripOptions,

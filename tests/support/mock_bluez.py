@@ -36,10 +36,11 @@ import time
 
 import dbus
 
-SERVICE_UUID = os.environ.get("PLASYS_SERVICE_UUID", "")
-DATA_UUID = os.environ.get("PLASYS_DATA_UUID", "")
-INFO_UUID = os.environ.get("PLASYS_INFO_UUID", "")
-CONTROL_UUID = os.environ.get("PLASYS_CONTROL_UUID", "")
+# The PLASYS GATT UUIDs (docs/protocol.md; core/src/protocol/mod.rs) unless the caller sets them.
+SERVICE_UUID = os.environ.get("PLASYS_SERVICE_UUID", "2d460001-50f7-427a-b066-c9d14ba5cecb")
+DATA_UUID = os.environ.get("PLASYS_DATA_UUID", "2d460002-50f7-427a-b066-c9d14ba5cecb")
+INFO_UUID = os.environ.get("PLASYS_INFO_UUID", "2d460003-50f7-427a-b066-c9d14ba5cecb")
+CONTROL_UUID = os.environ.get("PLASYS_CONTROL_UUID", "2d460004-50f7-427a-b066-c9d14ba5cecb")
 
 MOCK = "org.freedesktop.DBus.Mock"
 DEVICE = "org.bluez.Device1"

@@ -2,7 +2,8 @@
 //! before it is trusted ([`inspect`]).
 //!
 //! Importers stream ([`CsvSamples`], [`FrameLogSamples`]: one sample at a time, memory
-//! bounded whatever the file size); [`sanity`] names unit mistakes.
+//! bounded whatever the file size); [`sanity`] names unit mistakes; [`source`] is how every
+//! front end chooses the import options and reads a recording (frame log or CSV).
 //!
 //! Parsing works on any [`std::io::Read`] handed in; this module opens no files itself.
 
@@ -11,6 +12,7 @@ pub mod framelog_import;
 pub mod inspect;
 pub mod presets;
 pub mod sanity;
+pub mod source;
 
 pub use csv_import::{
     import_csv, AccelUnit, ColumnMap, CsvSamples, GyroUnit, ImportError, ImportOptions,
@@ -20,3 +22,7 @@ pub use framelog_import::{decode_frame_log, DecodedLog, FrameLogSamples, LogEven
 pub use inspect::{inspect, InspectReport, Inspector};
 pub use presets::Preset;
 pub use sanity::{unit_problems, UnitProblem, UnitSource};
+pub use source::{
+    check_stream, is_frame_log, Checked, ChoiceError, ImportChoice, ImportChoiceText, RecordingStream,
+    SourceError, StreamEnd,
+};

@@ -13,8 +13,66 @@ Errors are ``pm.PlasysError.<Variant>`` exceptions whose ``str()`` is the messag
 The generated module (``plasys_mobile.plasys``) and the native library sit beside this file.
 """
 
+import queue as _queue
+
 from .plasys import *  # noqa: F401,F403  (the generated API)
-from .plasys import Plasys, PlasysError
+from .plasys import Plasys, PlasysError, ScanEnd, ScanListener
+
+
+class _ScanQueue(ScanListener):
+    """Puts a streaming scan's results on a queue (called from the Rust scan thread)."""
+
+    def __init__(self, q):
+        self._q = q
+
+    def on_module_found(self, module):
+        self._q.put(module)
+
+    def on_scan_finished(self, end):
+        self._q.put(end)
+
+
+class Scan:
+    """A streaming scan: iterating yields each ``ModuleSeen`` as soon as the module is seen
+    (once per module) and ends with the scan; then ``end`` is the ``ScanEnd`` (every module,
+    strongest first; ``stopped_early``; ``failure``). ``stop()`` ends it before its timeout;
+    leaving a ``with`` block stops it too. Bluetooth off, a missing permission or no Bluetooth
+    raise ``PlasysError.BluetoothOff`` / ``PermissionDenied`` / ``BluetoothUnavailable`` when
+    the scan is started.
+    """
+
+    def __init__(self, ffi: Plasys, timeout_s: float):
+        self._q = _queue.Queue()
+        self.end = None
+        self._handle = ffi.start_scan(timeout_s, _ScanQueue(self._q))
+
+    def __iter__(self) -> "Scan":
+        return self
+
+    def __next__(self):
+        if self.end is not None:
+            raise StopIteration
+        item = self._q.get()
+        if isinstance(item, ScanEnd):
+            self.end = item
+            raise StopIteration
+        return item
+
+    def stop(self) -> bool:
+        """Ends the scan early (never blocks); False when it had already ended."""
+        return self._handle.stop()
+
+    def finish(self):
+        """Reads the scan to its end and returns its ``ScanEnd``."""
+        for _ in self:
+            pass
+        return self.end
+
+    def __enter__(self) -> "Scan":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.stop()
 
 
 class Client:
@@ -36,6 +94,10 @@ class Client:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+    def scan_each(self, timeout_s: float = 5.0) -> Scan:
+        """Starts a streaming scan (see :class:`Scan`): ``for m in p.scan_each(5.0): ...``."""
+        return Scan(self._ffi, timeout_s)
 
     def __getattr__(self, name):
         return getattr(self._ffi, name)

@@ -11,6 +11,8 @@ import kotlinx.coroutines.channels.awaitClose
 import kotlinx.coroutines.flow.Flow
 import kotlinx.coroutines.flow.buffer
 import kotlinx.coroutines.flow.callbackFlow
+import kotlinx.coroutines.flow.filterIsInstance
+import kotlinx.coroutines.flow.map
 import kotlinx.coroutines.withContext
 import org.plasys.mobile.ffi.ExportFormat
 import org.plasys.mobile.ffi.ExportOptions
@@ -23,11 +25,14 @@ import org.plasys.mobile.ffi.LivePosition
 import org.plasys.mobile.ffi.LiveStep
 import org.plasys.mobile.ffi.LiveTrip
 import org.plasys.mobile.ffi.LiveTripListener
+import org.plasys.mobile.ffi.ModuleSeen
 import org.plasys.mobile.ffi.ModuleSource
 import org.plasys.mobile.ffi.NavMethod
 import org.plasys.mobile.ffi.PairedModule
 import org.plasys.mobile.ffi.Plasys
 import org.plasys.mobile.ffi.PlasysException
+import org.plasys.mobile.ffi.ScanEnd
+import org.plasys.mobile.ffi.ScanListener
 import org.plasys.mobile.ffi.TrackSummary
 import org.plasys.mobile.ffi.TripDetails
 import org.plasys.mobile.ffi.TripListItem
@@ -35,6 +40,15 @@ import org.plasys.mobile.ffi.TripSummary
 import org.plasys.mobile.ffi.TripTrack
 import java.io.Closeable
 import java.util.concurrent.atomic.AtomicBoolean
+
+/** One result of a streaming scan ([PlasysClient.scanEvents]), as a [Flow] element. */
+sealed interface ScanEvent {
+    /** A PLASYS module was seen for the first time in this scan. */
+    data class Found(val module: ModuleSeen) : ScanEvent
+
+    /** The scan ended (its timeout, or a platform failure in [ScanEnd.failure]); the last element. */
+    data class Finished(val end: ScanEnd) : ScanEvent
+}
 
 /** One update of a live trip, as a [Flow] element. */
 sealed interface LiveEvent {
@@ -137,6 +151,38 @@ class PlasysClient private constructor(
 
     /** Scans for modules for [timeoutS] seconds, strongest first. */
     suspend fun scan(timeoutS: Double = 5.0): List<FoundModuleRecord> = withContext(io) { checked { ffi.scan(timeoutS) } }
+
+    /**
+     * Scans for at most [timeoutS] seconds when collected: [ScanEvent.Found] for each module as
+     * soon as it is seen (once per module), then [ScanEvent.Finished] with every module found
+     * (strongest first), and completes. Cancelling the collection stops the scan at once.
+     * Bluetooth off, a missing permission or no Bluetooth fail the flow with
+     * [PlasysException.BluetoothOff], [PlasysException.PermissionDenied],
+     * [PlasysException.BluetoothUnavailable] before anything is emitted.
+     */
+    fun scanEvents(timeoutS: Double = 5.0): Flow<ScanEvent> =
+        callbackFlow {
+            val listener =
+                object : ScanListener {
+                    override fun onModuleFound(module: ModuleSeen) {
+                        trySend(ScanEvent.Found(module))
+                    }
+
+                    override fun onScanFinished(end: ScanEnd) {
+                        trySend(ScanEvent.Finished(end))
+                        channel.close()
+                    }
+                }
+            val handle = withContext(io) { checked { ffi.startScan(timeoutS, listener) } }
+            awaitClose {
+                handle.stop()
+                handle.close()
+            }
+        }.buffer(Channel.UNLIMITED)
+
+    /** The modules of [scanEvents] alone, each as it is found; completes at the scan's end. */
+    fun modulesFound(timeoutS: Double = 5.0): Flow<ModuleSeen> =
+        scanEvents(timeoutS).filterIsInstance<ScanEvent.Found>().map { it.module }
 
     /** The paired modules. */
     suspend fun pairedModules(): List<PairedModule> = withContext(io) { checked { ffi.pairedModules() } }

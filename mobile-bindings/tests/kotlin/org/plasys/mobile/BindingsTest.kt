@@ -349,7 +349,7 @@ fun main() {
             }
         },
     )
-    val result = core.run(BindingsTest::class.java)
+    val result = core.run(BindingsTest::class.java, ScanTest::class.java)
     val failed = result.failureCount
     println("kotlin: ${result.runCount - failed} passed, $failed failed")
     System.exit(if (failed == 0) 0 else 1)
