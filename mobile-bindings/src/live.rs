@@ -277,6 +277,22 @@ impl LiveTrip {
         self.recorder.wait_walk_finished(timeout_s)
     }
 
+    /// Set when the recording stopped itself because the database refused writes until the
+    /// data held in memory reached its bound (disk full): the reason, for people. Then call
+    /// [`Self::stop`] (it returns the storage error; the trip is kept as interrupted).
+    pub fn storage_failure(&self) -> Option<String> {
+        self.recorder.storage_failure()
+    }
+
+    /// Gives up the trip's finish and returns at once (the app must quit now): a
+    /// [`Self::stop`] blocked in another thread returns [`PlasysError::Aborted`]. What was
+    /// stored is kept; the trip shows as `interrupted`. False when there was nothing to abort.
+    pub fn abort(&self) -> bool {
+        let r = self.recorder.abort();
+        self.release_slot();
+        r
+    }
+
     /// Blocking: stops recording, navigates what is buffered, stores the summary and track
     /// (one transaction) and waits until the listener had its last update. The stored
     /// distance equals the last distance the listener saw.

@@ -172,6 +172,22 @@ impl Default for ColumnMap {
     }
 }
 
+impl ColumnMap {
+    /// The layout of PLASYS's sample export (`plasys trips export --format csv-samples`, the
+    /// phone API's `CSV_SAMPLES`): `t_s, accel_{x,y,z}_mps2, gyro_{x,y,z}_rad_s, fsr_heel,
+    /// fsr_toe`, SI units. Read without options when the default layout's names are absent,
+    /// so an export replays as it is.
+    pub fn sample_export() -> Self {
+        Self {
+            t: Some("t_s".to_owned()),
+            accel: ["accel_x_mps2", "accel_y_mps2", "accel_z_mps2"].map(str::to_owned),
+            gyro: ["gyro_x_rad_s", "gyro_y_rad_s", "gyro_z_rad_s"].map(str::to_owned),
+            fsr_heel: Some("fsr_heel".to_owned()),
+            fsr_toe: Some("fsr_toe".to_owned()),
+        }
+    }
+}
+
 /// A `--columns` specification that could not be read.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum ColumnSpecError {
@@ -704,8 +720,17 @@ impl<R: Read> CsvSamples<R> {
                     .join("/")
             })
             .collect();
-        let map = opts.columns.clone().unwrap_or_default();
-        let cols = resolve(&names, &map, source_name, opts.rate_hz.is_some())?;
+        let has_rate = opts.rate_hz.is_some();
+        let cols = match &opts.columns {
+            Some(map) => resolve(&names, map, source_name, has_rate)?,
+            // PLASYS's own layouts: the import's (`t_s,ax,...`), else the sample export's (in
+            // SI units too); the error names the import's.
+            None => match resolve(&names, &ColumnMap::default(), source_name, has_rate) {
+                Ok(c) => c,
+                Err(e) => resolve(&names, &ColumnMap::sample_export(), source_name, has_rate)
+                    .map_err(|_| e)?,
+            },
+        };
 
         let mut report = ImportReport {
             header_rows: header_rows.len(),
@@ -867,8 +892,17 @@ impl<R: Read> CsvSamples<R> {
             cell(self.cols.gyro[1])? * g_scale,
             cell(self.cols.gyro[2])? * g_scale,
         ];
-        let fsr_heel = self.cols.fsr_heel.map(cell).transpose()?;
-        let fsr_toe = self.cols.fsr_toe.map(cell).transpose()?;
+        // A force-sensor cell left empty (or a row cut short before it) is "no reading" (the
+        // sample export writes sensors a module lacks that way); text is still an error.
+        let optional = |c: usize| -> Result<Option<f64>, ImportError> {
+            match record.get(c) {
+                None => Ok(None),
+                Some(raw) if raw.is_empty() => Ok(None),
+                Some(_) => cell(c).map(Some),
+            }
+        };
+        let fsr_heel = self.cols.fsr_heel.map(optional).transpose()?.flatten();
+        let fsr_toe = self.cols.fsr_toe.map(optional).transpose()?.flatten();
         let raw = ImuSample {
             t_s: t_raw,
             accel_mps2: accel,
@@ -972,6 +1006,23 @@ mod tests {
 
     fn import(text: &str, opts: &ImportOptions) -> Result<Recording, ImportError> {
         import_csv(text.as_bytes(), "mem.csv", opts)
+    }
+
+    #[test]
+    fn the_sample_export_layout_reads_without_options() {
+        let text = "t_s,accel_x_mps2,accel_y_mps2,accel_z_mps2,gyro_x_rad_s,gyro_y_rad_s,gyro_z_rad_s,fsr_heel,fsr_toe\n\
+                    0.000000,0.1,0,9.8,0.5,0,0,512,\n\
+                    0.010000,0.2,0,9.8,0.25,0,0,500,\n";
+        let rec = import(text, &ImportOptions::default()).expect("imports");
+        assert_eq!(rec.samples.len(), 2);
+        assert_eq!(rec.samples[1].accel_mps2[0], 0.2);
+        assert_eq!(rec.samples[0].gyro_rad_s[0], 0.5);
+        assert_eq!(rec.samples[0].fsr_heel, Some(512.0));
+        assert_eq!(rec.samples[0].fsr_toe, None, "an empty cell is no reading");
+        // Neither layout: the error names the import's own column names.
+        let e = import("t_s,a,b,c,d,e,f\n0,0,0,9.8,0,0,0\n", &ImportOptions::default())
+            .expect_err("unknown layout");
+        assert!(e.to_string().contains("\"ax\""), "{e}");
     }
 
     #[test]
