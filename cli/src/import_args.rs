@@ -77,7 +77,11 @@ pub fn open_stream(path: &Path, args: &ImportArgs) -> anyhow::Result<SampleStrea
     let file = std::fs::File::open(path)
         .map(std::io::BufReader::new)
         .with_context(|| format!("cannot open recording {}", path.display()))?;
-    Ok(RecordingStream::new(file, &path.display().to_string(), &opts)?)
+    Ok(RecordingStream::new(
+        file,
+        &path.display().to_string(),
+        &opts,
+    )?)
 }
 
 /// Reads `path` once, streaming, and inspects it.

@@ -465,7 +465,11 @@ mod tests {
             .iter()
             .map(|f| f.t_s)
             .collect();
-        assert_eq!(stored, vec![1.0, 2.0, 4.0], "in time order, the late one not fed");
+        assert_eq!(
+            stored,
+            vec![1.0, 2.0, 4.0],
+            "in time order, the late one not fed"
+        );
     }
 
     /// Polls the trip's stored state until it is no longer `recording` (the writer thread
@@ -508,7 +512,11 @@ mod tests {
         let t0 = Instant::now();
         assert!(r.abort());
         let res = stopper.join().expect("stop thread");
-        assert!(t0.elapsed() < Duration::from_millis(300), "{:?}", t0.elapsed());
+        assert!(
+            t0.elapsed() < Duration::from_millis(300),
+            "{:?}",
+            t0.elapsed()
+        );
         assert_eq!(res.err(), Some(PlasysError::Aborted { trip_id: id }));
         assert!(!r.is_recording());
         assert!(matches!(r.stop(), Err(PlasysError::Aborted { .. })));
@@ -540,7 +548,11 @@ mod tests {
         std::thread::sleep(Duration::from_millis(500));
         let t0 = Instant::now();
         assert!(r.abort());
-        assert!(t0.elapsed() < Duration::from_millis(100), "{:?}", t0.elapsed());
+        assert!(
+            t0.elapsed() < Duration::from_millis(100),
+            "{:?}",
+            t0.elapsed()
+        );
         assert!(!r.is_recording());
         assert_eq!(r.stop().err(), Some(PlasysError::Aborted { trip_id: id }));
         drop(r);

@@ -243,9 +243,13 @@ mod tests {
         // Times left in s: refused, and the message names the option.
         let mut wrong = foreign_options();
         wrong.time_unit = None;
-        let e = replay_recording_with(p.clone(), NavMethod::Ekf, wrong.clone()).unwrap_err();
+        let e =
+            replay_recording_with(p.clone(), NavMethod::Ekf, wrong.clone()).expect_err("refused");
         assert!(matches!(e, PlasysError::InvalidInput { .. }), "{e:?}");
-        assert!(e.to_string().contains("ms") && e.to_string().contains("force"), "{e}");
+        assert!(
+            e.to_string().contains("ms") && e.to_string().contains("force"),
+            "{e}"
+        );
         // force: navigated anyway.
         wrong.force = true;
         assert!(replay_recording_with(p.clone(), NavMethod::Ekf, wrong).is_ok());
@@ -253,7 +257,7 @@ mod tests {
         // Bad options name themselves.
         let mut bad = foreign_options();
         bad.gyro_unit = Some("rpm".into());
-        let e = replay_recording_with(p.clone(), NavMethod::Ekf, bad).unwrap_err();
+        let e = replay_recording_with(p.clone(), NavMethod::Ekf, bad).expect_err("refused");
         assert!(e.to_string().contains("\"rpm\""), "{e}");
         let e = replay_recording_with(
             p.clone(),
@@ -264,14 +268,14 @@ mod tests {
                 ..ReplayOptions::default()
             },
         )
-        .unwrap_err();
+        .expect_err("refused");
         assert!(e.to_string().contains("time_unit"), "{e}");
         let e = replay_recording(
             dir.path().join("missing.csv").display().to_string(),
             NavMethod::Ekf,
             None,
         )
-        .unwrap_err();
+        .expect_err("refused");
         assert!(
             matches!(&e, PlasysError::Io { path: Some(p), .. } if p.ends_with("missing.csv")),
             "{e:?}"

@@ -122,7 +122,12 @@ fn streaming_scan_reports_modules_as_they_appear_and_stops_early() {
     assert!(end.stopped_early);
     assert_eq!(end.failure, None);
     let ids: Vec<&str> = end.modules.iter().map(|m| m.id.as_str()).collect();
-    assert_eq!(ids, vec![LATER, FIRST], "strongest first: {:?}", end.modules);
+    assert_eq!(
+        ids,
+        vec![LATER, FIRST],
+        "strongest first: {:?}",
+        end.modules
+    );
     assert_eq!(end.modules[1].rssi_dbm, Some(-70));
     assert!(scan.wait(5.0));
     assert!(!scan.is_running());
@@ -155,9 +160,7 @@ fn streaming_scan_reports_modules_as_they_appear_and_stops_early() {
     // Bluetooth switched off: typed.
     mock.cmd("power hci0 off").expect("power off");
     let (tx, _rx) = mpsc::channel();
-    let err = app
-        .start_scan(1.0, Box::new(Collect(tx)))
-        .expect_err("off");
+    let err = app.start_scan(1.0, Box::new(Collect(tx))).expect_err("off");
     assert_eq!(err, PlasysError::BluetoothOff);
     app.shutdown().expect("shutdown");
 }

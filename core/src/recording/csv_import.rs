@@ -897,7 +897,7 @@ impl<R: Read> CsvSamples<R> {
         let optional = |c: usize| -> Result<Option<f64>, ImportError> {
             match record.get(c) {
                 None => Ok(None),
-                Some(raw) if raw.is_empty() => Ok(None),
+                Some("") => Ok(None),
                 Some(_) => cell(c).map(Some),
             }
         };
@@ -1020,8 +1020,11 @@ mod tests {
         assert_eq!(rec.samples[0].fsr_heel, Some(512.0));
         assert_eq!(rec.samples[0].fsr_toe, None, "an empty cell is no reading");
         // Neither layout: the error names the import's own column names.
-        let e = import("t_s,a,b,c,d,e,f\n0,0,0,9.8,0,0,0\n", &ImportOptions::default())
-            .expect_err("unknown layout");
+        let e = import(
+            "t_s,a,b,c,d,e,f\n0,0,0,9.8,0,0,0\n",
+            &ImportOptions::default(),
+        )
+        .expect_err("unknown layout");
         assert!(e.to_string().contains("\"ax\""), "{e}");
     }
 

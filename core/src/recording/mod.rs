@@ -23,6 +23,6 @@ pub use inspect::{inspect, InspectReport, Inspector};
 pub use presets::Preset;
 pub use sanity::{unit_problems, UnitProblem, UnitSource};
 pub use source::{
-    check_stream, is_frame_log, Checked, ChoiceError, ImportChoice, ImportChoiceText, RecordingStream,
-    SourceError, StreamEnd,
+    check_stream, is_frame_log, Checked, ChoiceError, ImportChoice, ImportChoiceText,
+    RecordingStream, SourceError, StreamEnd,
 };

@@ -238,12 +238,10 @@ impl<R: BufRead> RecordingStream<R> {
     pub fn next_sample(&mut self) -> Result<Option<ImuSample>, SourceError> {
         Ok(match self {
             Self::Csv { rows, .. } => rows.next_sample()?,
-            Self::Log(log) => log
-                .next_sample()
-                .map_err(|source| SourceError::FrameLog {
-                    name: "frame log".to_owned(),
-                    source,
-                })?,
+            Self::Log(log) => log.next_sample().map_err(|source| SourceError::FrameLog {
+                name: "frame log".to_owned(),
+                source,
+            })?,
         })
     }
 
@@ -383,15 +381,16 @@ mod tests {
             p
         );
 
-        let e = ImportChoice::parse(&text(|t| t.accel_unit = Some("furlongs"))).unwrap_err();
+        let e =
+            ImportChoice::parse(&text(|t| t.accel_unit = Some("furlongs"))).expect_err("refused");
         assert!(e.to_string().contains("\"furlongs\"") && e.to_string().contains("g, mps2"));
-        let e = ImportChoice::parse(&text(|t| t.preset = Some("nope"))).unwrap_err();
+        let e = ImportChoice::parse(&text(|t| t.preset = Some("nope"))).expect_err("refused");
         assert!(e.to_string().contains("ngimu"), "{e}");
         let e = ImportChoice::parse(&text(|t| {
             t.preset = Some("ngimu");
             t.time_unit = Some("ms");
         }))
-        .unwrap_err();
+        .expect_err("refused");
         assert_eq!(
             e,
             ChoiceError::PresetConflict {
@@ -400,7 +399,7 @@ mod tests {
             }
         );
         for r in [0.0, -5.0, f64::NAN] {
-            let e = ImportChoice::parse(&text(|t| t.rate_hz = Some(r))).unwrap_err();
+            let e = ImportChoice::parse(&text(|t| t.rate_hz = Some(r))).expect_err("refused");
             assert!(matches!(e, ChoiceError::Rate { .. }), "{e}");
         }
         assert!(ImportChoice::parse(&text(|t| t.columns = Some("ax"))).is_err());
@@ -417,9 +416,8 @@ mod tests {
     #[test]
     fn a_stream_reads_csv_and_the_check_names_the_wrong_unit() {
         let good = csv(800, 0.01, 9.81);
-        let stream =
-            RecordingStream::new(good.as_bytes(), "good.csv", &ImportOptions::default())
-                .expect("opens");
+        let stream = RecordingStream::new(good.as_bytes(), "good.csv", &ImportOptions::default())
+            .expect("opens");
         assert!(matches!(stream, RecordingStream::Csv { .. }));
         let checked = check_stream(stream).expect("reads");
         assert_eq!(checked.report.samples, 800);
