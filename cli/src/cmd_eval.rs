@@ -46,6 +46,14 @@ pub struct Args {
     /// Module seed of `--learning`.
     #[arg(long, default_value_t = 7)]
     pub module_seed: u64,
+    /// The heading experiment instead (docs/navigation-log.md): yaw error growth on 5 km
+    /// simulated loops with the gyroscope's errors switched on one at a time, for the
+    /// configuration given (`--config`).
+    #[arg(long)]
+    pub heading: bool,
+    /// Loops of `--heading` (1-4).
+    #[arg(long, default_value_t = 4)]
+    pub heading_walks: usize,
 }
 
 fn parse_parts(s: &str) -> Result<Parts, String> {
@@ -96,6 +104,20 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         stance: args.stance,
         ..base
     };
+    if args.heading {
+        let quiet = args.json;
+        let r = plasys_eval::heading::evaluate(&cfg, args.heading_walks, |m| {
+            if !quiet {
+                eprintln!("{m}");
+            }
+        })?;
+        if args.json {
+            println!("{}", serde_json::to_string_pretty(&r)?);
+        } else {
+            plasys_eval::heading::print(&r);
+        }
+        return Ok(());
+    }
     let opts = EvalOptions {
         parts: args.only,
         ekf_only: args.ekf_only,

@@ -6,6 +6,7 @@
 //! handed in. Progress is reported through a callback, printing is the caller's.
 
 pub mod error;
+pub mod heading;
 pub mod learning;
 pub mod real;
 pub mod sim;

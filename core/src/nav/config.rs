@@ -70,6 +70,20 @@ impl FromStr for StanceKind {
     }
 }
 
+/// Which part of the gyroscope bias the zero-velocity updates may correct.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum ZuptGyroBias {
+    /// All of it (through its correlation with the tilt and hence the velocity).
+    #[default]
+    All,
+    /// Only the part about the horizontal axes of the stance: the bias about the vertical (the
+    /// heading's drift) is a consider state of the zero-velocity update, learnt from ZARU only.
+    Horizontal,
+    /// None: the gyroscope bias is a consider state of the zero-velocity update.
+    None,
+}
+
 /// Set-up calibration parameters (still period detection).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
@@ -204,8 +218,15 @@ pub struct EkfParams {
     /// zero-velocity update (its uncertainty counted, the yaw not corrected). Off by default:
     /// what they "observe" of the yaw is mostly the foot's own roll and twist in stance.
     pub zupt_corrects_yaw: bool,
+    /// Which part of the gyroscope bias the zero-velocity updates correct.
+    pub zupt_gyro_bias: ZuptGyroBias,
     /// Zero-angular-rate pseudo-measurement noise, rad/s (1 sigma).
     pub zaru_sigma_rad_s: f64,
+    /// Take the ZARU noise from the gyroscope noise measured in the still period (per axis,
+    /// at least `zaru_sigma_min_rad_s`) instead of `zaru_sigma_rad_s`.
+    pub zaru_sigma_from_still: bool,
+    /// Lower bound of the ZARU noise measured in the still period, rad/s.
+    pub zaru_sigma_min_rad_s: f64,
     /// ZARU is applied only while the bias-corrected rate is below this many times the gyro's
     /// noise measured in the still period (norm of the per-axis standard deviations).
     pub zaru_gate_sigmas: f64,
@@ -267,7 +288,10 @@ impl Default for EkfParams {
             zupt_lever_m: 0.05,
             zupt_contact_height_m: 0.05,
             zupt_corrects_yaw: false,
+            zupt_gyro_bias: ZuptGyroBias::All,
             zaru_sigma_rad_s: 0.02,
+            zaru_sigma_from_still: false,
+            zaru_sigma_min_rad_s: 0.001,
             zaru_gate_sigmas: 3.0,
             zaru_gate_min_rad_s: 0.005,
             zaru_rate_weight: 0.0,
@@ -372,6 +396,7 @@ impl NavConfig {
         positive("filter.gyro_bias_rw", f.gyro_bias_rw)?;
         positive("filter.zupt_sigma_m_s", f.zupt_sigma_m_s)?;
         positive("filter.zaru_sigma_rad_s", f.zaru_sigma_rad_s)?;
+        positive("filter.zaru_sigma_min_rad_s", f.zaru_sigma_min_rad_s)?;
         positive("filter.zupt_lever_m", f.zupt_lever_m)?;
         if !(f.zupt_contact_height_m.is_finite() && f.zupt_contact_height_m.abs() <= 0.5) {
             return Err(NavError::InvalidConfig {

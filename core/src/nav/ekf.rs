@@ -11,7 +11,7 @@
 //! `VEL<-BA`, `ATT<-BG`), so `F P F^T` costs a handful of 3x3 by 3x15 products instead of two
 //! dense 15x15 products. Updates use the Joseph form, written out for selection matrices.
 
-use super::config::EkfParams;
+use super::config::{EkfParams, ZuptGyroBias};
 use super::error::NavError;
 use nalgebra::{Matrix3, SMatrix, SVector, UnitQuaternion, Vector3};
 
@@ -168,6 +168,22 @@ pub struct Ekf {
     still_accel: Option<Vector3<f64>>,
     /// Zero-velocity updates may correct the yaw (see `EkfParams::zupt_corrects_yaw`).
     zupt_corrects_yaw: bool,
+    /// What of the gyro bias the zero-velocity updates correct.
+    zupt_gyro_bias: ZuptGyroBias,
+    /// ZARU noise variance per sensor axis, rad^2/s^2.
+    r_zaru_axes: Vector3<f64>,
+}
+
+/// How a measurement's gain is restricted (Schmidt "consider" parts: not corrected, their
+/// uncertainty still counted; the Joseph form is exact for any gain).
+#[derive(Clone, Copy, Debug, Default)]
+struct GainMask {
+    /// This state's gain row is zeroed.
+    frozen: Option<usize>,
+    /// The gyro bias correction is kept orthogonal to this unit vector (sensor frame).
+    bg_orthogonal_to: Option<Vector3<f64>>,
+    /// The gyro bias is not corrected at all.
+    bg_frozen: bool,
 }
 
 impl Ekf {
@@ -216,7 +232,15 @@ impl Ekf {
             zupt_corrects_yaw: params.zupt_corrects_yaw,
             zaru_gate_rad_s: f64::INFINITY,
             zaru_rate_weight: params.zaru_rate_weight,
+            zupt_gyro_bias: params.zupt_gyro_bias,
+            r_zaru_axes: Vector3::repeat(params.zaru_sigma_rad_s.powi(2)),
         }
+    }
+
+    /// Sets the ZARU noise per sensor axis, rad/s (1 sigma).
+    pub fn set_zaru_sigma(&mut self, sigma_rad_s: Vector3<f64>) {
+        self.r_zaru_axes = sigma_rad_s.map(|s| s * s);
+        self.r_zaru = self.r_zaru_axes.max();
     }
 
     /// Strapdown mechanisation and covariance propagation over `dt_s` with one sample.
@@ -283,20 +307,27 @@ impl Ekf {
         &mut self,
         off: usize,
         r: Vector3<f64>,
-        var: f64,
-        frozen: Option<usize>,
+        var: Vector3<f64>,
+        mask: GainMask,
         stage: &'static str,
         t_s: f64,
     ) -> Result<(), NavError> {
         let ph: SMatrix<f64, N, 3> = self.p.fixed_columns::<3>(off).into_owned();
-        let s = ph.fixed_rows::<3>(off).into_owned() + Matrix3::identity() * var;
+        let s = ph.fixed_rows::<3>(off).into_owned() + Matrix3::from_diagonal(&var);
         let s_inv = s
             .cholesky()
             .map(|c| c.inverse())
             .ok_or(NavError::Numerical { stage, t_s })?;
         let mut k = ph * s_inv;
-        if let Some(i) = frozen {
+        if let Some(i) = mask.frozen {
             k.row_mut(i).fill(0.0);
+        }
+        if mask.bg_frozen {
+            k.fixed_rows_mut::<3>(BG).fill(0.0);
+        } else if let Some(u) = mask.bg_orthogonal_to {
+            let proj = Matrix3::identity() - u * u.transpose();
+            let kb = proj * k.fixed_rows::<3>(BG);
+            k.fixed_rows_mut::<3>(BG).copy_from(&kb);
         }
         let dx = k * r;
         if !dx.iter().all(|v| v.is_finite()) {
@@ -417,8 +448,13 @@ impl Ekf {
         let r = v_contact - self.x.vel_m_s;
         let w = wb.norm();
         let var = self.r_zupt + (self.zupt_lever_m * w).powi(2);
-        let frozen = (!self.zupt_corrects_yaw).then_some(ATT + 2);
-        self.update3(VEL, r, var, frozen, "zero-velocity update", t_s)
+        let mask = GainMask {
+            frozen: (!self.zupt_corrects_yaw).then_some(ATT + 2),
+            bg_orthogonal_to: (self.zupt_gyro_bias == ZuptGyroBias::Horizontal)
+                .then(|| self.x.att.inverse() * Vector3::z()),
+            bg_frozen: self.zupt_gyro_bias == ZuptGyroBias::None,
+        };
+        self.update3(VEL, r, Vector3::repeat(var), mask, "zero-velocity update", t_s)
     }
 
     /// Zero-angular-rate pseudo-measurement (ZARU): the gyro reads its bias. Gated: it is only
@@ -437,8 +473,16 @@ impl Ekf {
         if r.norm_squared() / s_diag > CHI2_3DOF_999 {
             return Ok(false);
         }
-        let var = self.r_zaru + (self.zaru_rate_weight * r.norm()).powi(2);
-        self.update3(BG, r, var, None, "zero-angular-rate update", t_s)?;
+        let extra = (self.zaru_rate_weight * r.norm()).powi(2);
+        let var = self.r_zaru_axes.map(|v| v + extra);
+        self.update3(
+            BG,
+            r,
+            var,
+            GainMask::default(),
+            "zero-angular-rate update",
+            t_s,
+        )?;
         Ok(true)
     }
 
@@ -601,6 +645,10 @@ mod tests {
         let r = Vector3::new(0.03, -0.02, 0.01);
         let var = 1e-4;
         for frozen in [None, Some(ATT + 2)] {
+            let mask = GainMask {
+                frozen,
+                ..GainMask::default()
+            };
             let mut ekf = Ekf::new(
                 &EkfParams::default(),
                 UnitQuaternion::identity(),
@@ -608,7 +656,7 @@ mod tests {
                 9.81,
             );
             ekf.p = p0;
-            ekf.update3(VEL, r, var, frozen, "test", 0.0)
+            ekf.update3(VEL, r, Vector3::repeat(var), mask, "test", 0.0)
                 .expect("update");
             let mut h = SMatrix::<f64, 3, N>::zeros();
             h.fixed_view_mut::<3, 3>(0, VEL).fill_with_identity();

@@ -20,7 +20,7 @@ pub mod smoother;
 pub mod stance;
 
 pub use activity::{Activity, ActivityCounts};
-pub use config::{NavConfig, StanceKind};
+pub use config::{NavConfig, StanceKind, ZuptGyroBias};
 pub use error::NavError;
 pub use navigator::{navigate, Navigator};
 pub use output::{Method, NavEvent, NavSummary, StrideEvent, StrideRecord};

@@ -223,6 +223,13 @@ impl Navigator {
         self.run.as_ref().map(|r| &r.ekf.x)
     }
 
+    /// Time of the last sample the filter integrated, s, once calibrated (the stance detector
+    /// looks ahead, so this lags the last sample pushed). For diagnostics, with
+    /// [`Navigator::filter_state`].
+    pub fn filter_t_s(&self) -> Option<f64> {
+        self.run.as_ref().map(|r| r.last_t)
+    }
+
     /// The set-up calibration, once measured.
     pub fn calibration(&self) -> Option<&SetupCalibration> {
         self.run.as_ref().map(|r| &r.calib)
@@ -265,6 +272,10 @@ impl Navigator {
         ekf.set_zaru_gate(
             (self.cfg.filter.zaru_gate_sigmas * sd_norm).max(self.cfg.filter.zaru_gate_min_rad_s),
         );
+        if self.cfg.filter.zaru_sigma_from_still {
+            let min = self.cfg.filter.zaru_sigma_min_rad_s;
+            ekf.set_zaru_sigma(Vector3::from(sd).map(|v| v.max(min)));
+        }
         let det = StanceDetector::new(self.cfg.stance, &self.cfg.stance_params, &calib);
         let nominal_dt = if calib.period_s() > 0.0 {
             calib.period_s()

@@ -34,7 +34,7 @@ use crate::types::{GpsFix, ImuSample};
 pub use force::{ForceBehaviour, ForceModel, LoadProfile};
 pub use gait::{STAIR_RISER_M, STAIR_TREAD_M};
 use motion::{rot_zyx_t, FootGeometry, Motion, StrideMotion};
-pub use sensors::{ForceSensor, SensorErrors};
+pub use sensors::{ForceSensor, GyroErrorSources, SensorErrors};
 
 /// Rate of [`Truth::path_m`], Hz.
 pub const TRUTH_PATH_RATE_HZ: f64 = 10.0;
@@ -255,6 +255,9 @@ pub struct WalkSpec {
     /// The GPS's quality (sigma, correlation, outliers, outages, urban canyon).
     #[serde(default)]
     pub gps_quality: gps::GpsQuality,
+    /// Which gyroscope errors are on (all by default; only with `sensor_errors`).
+    #[serde(default)]
+    pub gyro_errors: GyroErrorSources,
 }
 
 impl WalkSpec {
@@ -279,6 +282,7 @@ impl WalkSpec {
             impact_scale: 1.0,
             module_seed: None,
             gps_quality: gps::GpsQuality::default(),
+            gyro_errors: GyroErrorSources::ALL,
         }
     }
 
@@ -574,7 +578,7 @@ pub fn simulate(spec: &WalkSpec) -> Result<SimWalk, SimError> {
     };
 
     let mut sensor_params_rng = rng_stream(spec.seed, stream::SENSOR_PARAMS);
-    let errors = match spec.module_seed {
+    let mut errors = match spec.module_seed {
         None => SensorErrors::draw(&mut sensor_params_rng, spec.rate_hz),
         Some(m) => SensorErrors::draw_for_module(
             &mut rng_stream(m, stream::MODULE),
@@ -582,6 +586,7 @@ pub fn simulate(spec: &WalkSpec) -> Result<SimWalk, SimError> {
             spec.rate_hz,
         ),
     };
+    spec.gyro_errors.apply(&mut errors);
     let fsr = [
         ForceSensor::draw(&mut sensor_params_rng, adc_bits, spec.sensor_errors),
         ForceSensor::draw(&mut sensor_params_rng, adc_bits, spec.sensor_errors),

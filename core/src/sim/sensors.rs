@@ -4,7 +4,7 @@
 use rand::Rng;
 use rand_chacha::ChaCha20Rng;
 use rand_distr::{Distribution, StandardNormal};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use super::force::ChannelBehaviour;
 use crate::types::STANDARD_GRAVITY_MPS2;
@@ -117,6 +117,63 @@ impl SensorErrors {
             gyro_scale_error: module.gyro_scale_error,
             gyro_misalignment: module.gyro_misalignment,
             gyro_noise_rad_s: walk.gyro_noise_rad_s,
+        }
+    }
+}
+
+/// Which of the gyroscope's error sources a simulated walk has (all by default). For
+/// experiments that separate what each error does to the heading (`plasys eval --heading`);
+/// switching one off zeroes it after the draw, so every other error and every random stream
+/// stays bit-identical.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct GyroErrorSources {
+    /// White rate noise.
+    pub noise: bool,
+    /// The turn-on (constant) zero-rate offset.
+    pub bias: bool,
+    /// The bias random walk.
+    pub bias_walk: bool,
+    /// Scale-factor errors and axis misalignment.
+    pub scale_misalignment: bool,
+}
+
+impl Default for GyroErrorSources {
+    fn default() -> Self {
+        Self::ALL
+    }
+}
+
+impl GyroErrorSources {
+    /// Every error source (the default).
+    pub const ALL: Self = Self {
+        noise: true,
+        bias: true,
+        bias_walk: true,
+        scale_misalignment: true,
+    };
+    /// No gyroscope error (a perfect gyroscope; the accelerometer keeps its errors).
+    pub const NONE: Self = Self {
+        noise: false,
+        bias: false,
+        bias_walk: false,
+        scale_misalignment: false,
+    };
+
+    /// Zeroes the sources that are off.
+    pub(crate) fn apply(&self, e: &mut SensorErrors) {
+        if !self.noise {
+            e.gyro_noise_rad_s = 0.0;
+        }
+        if !self.bias {
+            e.gyro_bias_rad_s = [0.0; 3];
+        }
+        if !self.bias_walk {
+            e.gyro_bias_walk_rad_s_per_sqrt_s = 0.0;
+        }
+        if !self.scale_misalignment {
+            e.gyro_scale_error = [0.0; 3];
+            e.gyro_misalignment = [[0.0; 3]; 3];
         }
     }
 }
