@@ -690,3 +690,43 @@ fn golden_default_walk_is_unchanged() {
 const GOLDEN_SAMPLES: usize = 1347;
 /// [`raw_digest`] of the golden walk.
 const GOLDEN_DIGEST: u64 = 0x676c_f89d_fe33_7e51;
+
+// ---------------------------------------------------------------- gyro error sources
+
+/// Switching gyroscope errors off (the heading experiment) leaves every other signal as it
+/// was, and a perfect gyroscope without impacts reads the true rate to within a count.
+#[test]
+fn gyro_error_sources_switch_only_the_gyro() {
+    use plasys_core::sim::GyroErrorSources;
+    let spec = short(Scenario::Turns, 12.0, Gait::Normal, 7);
+    let all = walk(&spec);
+    let mut perfect = spec.clone();
+    perfect.gyro_errors = GyroErrorSources::NONE;
+    perfect.impact_scale = 0.0;
+    let mut no_impacts = spec.clone();
+    no_impacts.impact_scale = 0.0;
+    let p = walk(&perfect);
+    let n = walk(&no_impacts);
+    // The accelerometer and the force sensors do not notice the gyro switch.
+    for (a, b) in n.samples.iter().zip(&p.samples) {
+        assert_eq!(a.accel_mps2, b.accel_mps2);
+        assert_eq!((a.fsr_heel, a.fsr_toe), (b.fsr_heel, b.fsr_toe));
+    }
+    let lsb = f64::from(all.device_info.gyro_scale_dps_per_lsb).to_radians();
+    let worst = p
+        .samples
+        .iter()
+        .zip(&p.ideal)
+        .flat_map(|(m, i)| (0..3).map(move |k| (m.gyro_rad_s[k] - i.gyro_rad_s[k]).abs()))
+        .fold(0.0, f64::max);
+    assert!(
+        worst <= 0.5 * lsb + 1e-12,
+        "perfect gyro off by {worst} rad/s"
+    );
+    let errs = p.truth.sensor_errors.expect("errors on");
+    assert_eq!(errs.gyro_bias_rad_s, [0.0; 3]);
+    assert_eq!(errs.gyro_noise_rad_s, 0.0);
+    // With every source on, the gyro reads its bias at rest.
+    let e = all.truth.sensor_errors.expect("errors on");
+    assert!(e.gyro_bias_rad_s.iter().any(|b| b.abs() > lsb));
+}

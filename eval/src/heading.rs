@@ -267,7 +267,10 @@ pub fn print(r: &HeadingReport) {
     for h in &r.horizons_s {
         print!(" {:>9}", format!("{:.0} s", h));
     }
-    println!(" {:>11} {:>10}  closure % per walk", "q rad/rs", "drift d/h");
+    println!(
+        " {:>11} {:>10}  closure % per walk",
+        "q rad/rs", "drift d/h"
+    );
     for row in &r.rows {
         print!("  {:<24}", row.gyro);
         for v in &row.rms_yaw_error_rad {

@@ -218,15 +218,13 @@ pub struct EkfParams {
     /// zero-velocity update (its uncertainty counted, the yaw not corrected). Off by default:
     /// what they "observe" of the yaw is mostly the foot's own roll and twist in stance.
     pub zupt_corrects_yaw: bool,
-    /// Which part of the gyroscope bias the zero-velocity updates correct.
+    /// Which part of the gyroscope bias the zero-velocity updates correct (`all` by default;
+    /// `horizontal` keeps the bias about the stance's vertical, the heading's drift, out of
+    /// them: better heading on every long walk measured, longer strides on the footprint
+    /// walks; see docs/navigation-log.md, 2026-12-15 "Heading drift").
     pub zupt_gyro_bias: ZuptGyroBias,
     /// Zero-angular-rate pseudo-measurement noise, rad/s (1 sigma).
     pub zaru_sigma_rad_s: f64,
-    /// Take the ZARU noise from the gyroscope noise measured in the still period (per axis,
-    /// at least `zaru_sigma_min_rad_s`) instead of `zaru_sigma_rad_s`.
-    pub zaru_sigma_from_still: bool,
-    /// Lower bound of the ZARU noise measured in the still period, rad/s.
-    pub zaru_sigma_min_rad_s: f64,
     /// ZARU is applied only while the bias-corrected rate is below this many times the gyro's
     /// noise measured in the still period (norm of the per-axis standard deviations).
     pub zaru_gate_sigmas: f64,
@@ -290,8 +288,6 @@ impl Default for EkfParams {
             zupt_corrects_yaw: false,
             zupt_gyro_bias: ZuptGyroBias::All,
             zaru_sigma_rad_s: 0.02,
-            zaru_sigma_from_still: false,
-            zaru_sigma_min_rad_s: 0.001,
             zaru_gate_sigmas: 3.0,
             zaru_gate_min_rad_s: 0.005,
             zaru_rate_weight: 0.0,
@@ -396,7 +392,6 @@ impl NavConfig {
         positive("filter.gyro_bias_rw", f.gyro_bias_rw)?;
         positive("filter.zupt_sigma_m_s", f.zupt_sigma_m_s)?;
         positive("filter.zaru_sigma_rad_s", f.zaru_sigma_rad_s)?;
-        positive("filter.zaru_sigma_min_rad_s", f.zaru_sigma_min_rad_s)?;
         positive("filter.zupt_lever_m", f.zupt_lever_m)?;
         if !(f.zupt_contact_height_m.is_finite() && f.zupt_contact_height_m.abs() <= 0.5) {
             return Err(NavError::InvalidConfig {

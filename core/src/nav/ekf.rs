@@ -170,8 +170,6 @@ pub struct Ekf {
     zupt_corrects_yaw: bool,
     /// What of the gyro bias the zero-velocity updates correct.
     zupt_gyro_bias: ZuptGyroBias,
-    /// ZARU noise variance per sensor axis, rad^2/s^2.
-    r_zaru_axes: Vector3<f64>,
 }
 
 /// How a measurement's gain is restricted (Schmidt "consider" parts: not corrected, their
@@ -233,14 +231,7 @@ impl Ekf {
             zaru_gate_rad_s: f64::INFINITY,
             zaru_rate_weight: params.zaru_rate_weight,
             zupt_gyro_bias: params.zupt_gyro_bias,
-            r_zaru_axes: Vector3::repeat(params.zaru_sigma_rad_s.powi(2)),
         }
-    }
-
-    /// Sets the ZARU noise per sensor axis, rad/s (1 sigma).
-    pub fn set_zaru_sigma(&mut self, sigma_rad_s: Vector3<f64>) {
-        self.r_zaru_axes = sigma_rad_s.map(|s| s * s);
-        self.r_zaru = self.r_zaru_axes.max();
     }
 
     /// Strapdown mechanisation and covariance propagation over `dt_s` with one sample.
@@ -454,7 +445,14 @@ impl Ekf {
                 .then(|| self.x.att.inverse() * Vector3::z()),
             bg_frozen: self.zupt_gyro_bias == ZuptGyroBias::None,
         };
-        self.update3(VEL, r, Vector3::repeat(var), mask, "zero-velocity update", t_s)
+        self.update3(
+            VEL,
+            r,
+            Vector3::repeat(var),
+            mask,
+            "zero-velocity update",
+            t_s,
+        )
     }
 
     /// Zero-angular-rate pseudo-measurement (ZARU): the gyro reads its bias. Gated: it is only
@@ -474,7 +472,7 @@ impl Ekf {
             return Ok(false);
         }
         let extra = (self.zaru_rate_weight * r.norm()).powi(2);
-        let var = self.r_zaru_axes.map(|v| v + extra);
+        let var = Vector3::repeat(self.r_zaru + extra);
         self.update3(
             BG,
             r,
@@ -670,6 +668,45 @@ mod tests {
             let err = (dense - ekf.p).abs().max();
             assert!(err < 1e-12, "{frozen:?}: max difference {err}");
         }
+    }
+
+    /// With `ZuptGyroBias::Horizontal` a zero-velocity update leaves the gyro bias about the
+    /// stance's vertical (the heading's drift) alone, and corrects the rest as `All` does.
+    #[test]
+    fn horizontal_zupt_leaves_the_vertical_gyro_bias_alone() {
+        let att = UnitQuaternion::from_euler_angles(0.2, -0.4, 0.7);
+        let up_sensor = att.inverse() * Vector3::z();
+        let run = |mode: ZuptGyroBias| {
+            let params = EkfParams {
+                zupt_gyro_bias: mode,
+                zupt_contact_height_m: 0.0,
+                ..EkfParams::default()
+            };
+            let mut ekf = Ekf::new(&params, att, Vector3::zeros(), 9.81);
+            // A swing's worth of propagation correlates velocity, attitude and gyro bias.
+            let f = att.inverse() * Vector3::new(0.5, -0.3, 9.81);
+            for _ in 0..60 {
+                ekf.propagate(&f, &Vector3::new(0.3, -2.0, 0.4), 0.01);
+            }
+            let b0 = ekf.x.gyro_bias_rad_s;
+            // The sensor's vertical when the update is made.
+            let u = ekf.x.att.inverse() * Vector3::z();
+            ekf.zupt(&Vector3::zeros(), 1.0).expect("update");
+            (ekf.x.gyro_bias_rad_s - b0, u)
+        };
+        let (db_all, _) = run(ZuptGyroBias::All);
+        let (db_hor, u) = run(ZuptGyroBias::Horizontal);
+        let (db_none, _) = run(ZuptGyroBias::None);
+        assert!(db_all.dot(&up_sensor).abs() > 1e-9, "all: {db_all}");
+        assert!(
+            db_hor.dot(&u).abs() < 1e-12,
+            "horizontal: {db_hor} along {u}"
+        );
+        assert!(
+            db_hor.norm() > 1e-9,
+            "horizontal corrects the rest: {db_hor}"
+        );
+        assert!(db_none.norm() == 0.0, "none: {db_none}");
     }
 
     #[test]

@@ -272,10 +272,7 @@ impl Navigator {
         ekf.set_zaru_gate(
             (self.cfg.filter.zaru_gate_sigmas * sd_norm).max(self.cfg.filter.zaru_gate_min_rad_s),
         );
-        if self.cfg.filter.zaru_sigma_from_still {
-            let min = self.cfg.filter.zaru_sigma_min_rad_s;
-            ekf.set_zaru_sigma(Vector3::from(sd).map(|v| v.max(min)));
-        }
+
         let det = StanceDetector::new(self.cfg.stance, &self.cfg.stance_params, &calib);
         let nominal_dt = if calib.period_s() > 0.0 {
             calib.period_s()
