@@ -70,6 +70,20 @@ impl FromStr for StanceKind {
     }
 }
 
+/// Which part of the gyroscope bias the zero-velocity updates may correct.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum ZuptGyroBias {
+    /// All of it (through its correlation with the tilt and hence the velocity).
+    #[default]
+    All,
+    /// Only the part about the horizontal axes of the stance: the bias about the vertical (the
+    /// heading's drift) is a consider state of the zero-velocity update, learnt from ZARU only.
+    Horizontal,
+    /// None: the gyroscope bias is a consider state of the zero-velocity update.
+    None,
+}
+
 /// Set-up calibration parameters (still period detection).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
@@ -204,6 +218,11 @@ pub struct EkfParams {
     /// zero-velocity update (its uncertainty counted, the yaw not corrected). Off by default:
     /// what they "observe" of the yaw is mostly the foot's own roll and twist in stance.
     pub zupt_corrects_yaw: bool,
+    /// Which part of the gyroscope bias the zero-velocity updates correct (`all` by default;
+    /// `horizontal` keeps the bias about the stance's vertical, the heading's drift, out of
+    /// them: better heading on every long walk measured, longer strides on the footprint
+    /// walks; see docs/navigation-log.md, 2026-12-15 "Heading drift").
+    pub zupt_gyro_bias: ZuptGyroBias,
     /// Zero-angular-rate pseudo-measurement noise, rad/s (1 sigma).
     pub zaru_sigma_rad_s: f64,
     /// ZARU is applied only while the bias-corrected rate is below this many times the gyro's
@@ -267,6 +286,7 @@ impl Default for EkfParams {
             zupt_lever_m: 0.05,
             zupt_contact_height_m: 0.05,
             zupt_corrects_yaw: false,
+            zupt_gyro_bias: ZuptGyroBias::All,
             zaru_sigma_rad_s: 0.02,
             zaru_gate_sigmas: 3.0,
             zaru_gate_min_rad_s: 0.005,

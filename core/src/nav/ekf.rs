@@ -11,7 +11,7 @@
 //! `VEL<-BA`, `ATT<-BG`), so `F P F^T` costs a handful of 3x3 by 3x15 products instead of two
 //! dense 15x15 products. Updates use the Joseph form, written out for selection matrices.
 
-use super::config::EkfParams;
+use super::config::{EkfParams, ZuptGyroBias};
 use super::error::NavError;
 use nalgebra::{Matrix3, SMatrix, SVector, UnitQuaternion, Vector3};
 
@@ -168,6 +168,20 @@ pub struct Ekf {
     still_accel: Option<Vector3<f64>>,
     /// Zero-velocity updates may correct the yaw (see `EkfParams::zupt_corrects_yaw`).
     zupt_corrects_yaw: bool,
+    /// What of the gyro bias the zero-velocity updates correct.
+    zupt_gyro_bias: ZuptGyroBias,
+}
+
+/// How a measurement's gain is restricted (Schmidt "consider" parts: not corrected, their
+/// uncertainty still counted; the Joseph form is exact for any gain).
+#[derive(Clone, Copy, Debug, Default)]
+struct GainMask {
+    /// This state's gain row is zeroed.
+    frozen: Option<usize>,
+    /// The gyro bias correction is kept orthogonal to this unit vector (sensor frame).
+    bg_orthogonal_to: Option<Vector3<f64>>,
+    /// The gyro bias is not corrected at all.
+    bg_frozen: bool,
 }
 
 impl Ekf {
@@ -216,6 +230,7 @@ impl Ekf {
             zupt_corrects_yaw: params.zupt_corrects_yaw,
             zaru_gate_rad_s: f64::INFINITY,
             zaru_rate_weight: params.zaru_rate_weight,
+            zupt_gyro_bias: params.zupt_gyro_bias,
         }
     }
 
@@ -283,20 +298,27 @@ impl Ekf {
         &mut self,
         off: usize,
         r: Vector3<f64>,
-        var: f64,
-        frozen: Option<usize>,
+        var: Vector3<f64>,
+        mask: GainMask,
         stage: &'static str,
         t_s: f64,
     ) -> Result<(), NavError> {
         let ph: SMatrix<f64, N, 3> = self.p.fixed_columns::<3>(off).into_owned();
-        let s = ph.fixed_rows::<3>(off).into_owned() + Matrix3::identity() * var;
+        let s = ph.fixed_rows::<3>(off).into_owned() + Matrix3::from_diagonal(&var);
         let s_inv = s
             .cholesky()
             .map(|c| c.inverse())
             .ok_or(NavError::Numerical { stage, t_s })?;
         let mut k = ph * s_inv;
-        if let Some(i) = frozen {
+        if let Some(i) = mask.frozen {
             k.row_mut(i).fill(0.0);
+        }
+        if mask.bg_frozen {
+            k.fixed_rows_mut::<3>(BG).fill(0.0);
+        } else if let Some(u) = mask.bg_orthogonal_to {
+            let proj = Matrix3::identity() - u * u.transpose();
+            let kb = proj * k.fixed_rows::<3>(BG);
+            k.fixed_rows_mut::<3>(BG).copy_from(&kb);
         }
         let dx = k * r;
         if !dx.iter().all(|v| v.is_finite()) {
@@ -417,8 +439,20 @@ impl Ekf {
         let r = v_contact - self.x.vel_m_s;
         let w = wb.norm();
         let var = self.r_zupt + (self.zupt_lever_m * w).powi(2);
-        let frozen = (!self.zupt_corrects_yaw).then_some(ATT + 2);
-        self.update3(VEL, r, var, frozen, "zero-velocity update", t_s)
+        let mask = GainMask {
+            frozen: (!self.zupt_corrects_yaw).then_some(ATT + 2),
+            bg_orthogonal_to: (self.zupt_gyro_bias == ZuptGyroBias::Horizontal)
+                .then(|| self.x.att.inverse() * Vector3::z()),
+            bg_frozen: self.zupt_gyro_bias == ZuptGyroBias::None,
+        };
+        self.update3(
+            VEL,
+            r,
+            Vector3::repeat(var),
+            mask,
+            "zero-velocity update",
+            t_s,
+        )
     }
 
     /// Zero-angular-rate pseudo-measurement (ZARU): the gyro reads its bias. Gated: it is only
@@ -437,8 +471,16 @@ impl Ekf {
         if r.norm_squared() / s_diag > CHI2_3DOF_999 {
             return Ok(false);
         }
-        let var = self.r_zaru + (self.zaru_rate_weight * r.norm()).powi(2);
-        self.update3(BG, r, var, None, "zero-angular-rate update", t_s)?;
+        let extra = (self.zaru_rate_weight * r.norm()).powi(2);
+        let var = Vector3::repeat(self.r_zaru + extra);
+        self.update3(
+            BG,
+            r,
+            var,
+            GainMask::default(),
+            "zero-angular-rate update",
+            t_s,
+        )?;
         Ok(true)
     }
 
@@ -601,6 +643,10 @@ mod tests {
         let r = Vector3::new(0.03, -0.02, 0.01);
         let var = 1e-4;
         for frozen in [None, Some(ATT + 2)] {
+            let mask = GainMask {
+                frozen,
+                ..GainMask::default()
+            };
             let mut ekf = Ekf::new(
                 &EkfParams::default(),
                 UnitQuaternion::identity(),
@@ -608,7 +654,7 @@ mod tests {
                 9.81,
             );
             ekf.p = p0;
-            ekf.update3(VEL, r, var, frozen, "test", 0.0)
+            ekf.update3(VEL, r, Vector3::repeat(var), mask, "test", 0.0)
                 .expect("update");
             let mut h = SMatrix::<f64, 3, N>::zeros();
             h.fixed_view_mut::<3, 3>(0, VEL).fill_with_identity();
@@ -622,6 +668,45 @@ mod tests {
             let err = (dense - ekf.p).abs().max();
             assert!(err < 1e-12, "{frozen:?}: max difference {err}");
         }
+    }
+
+    /// With `ZuptGyroBias::Horizontal` a zero-velocity update leaves the gyro bias about the
+    /// stance's vertical (the heading's drift) alone, and corrects the rest as `All` does.
+    #[test]
+    fn horizontal_zupt_leaves_the_vertical_gyro_bias_alone() {
+        let att = UnitQuaternion::from_euler_angles(0.2, -0.4, 0.7);
+        let up_sensor = att.inverse() * Vector3::z();
+        let run = |mode: ZuptGyroBias| {
+            let params = EkfParams {
+                zupt_gyro_bias: mode,
+                zupt_contact_height_m: 0.0,
+                ..EkfParams::default()
+            };
+            let mut ekf = Ekf::new(&params, att, Vector3::zeros(), 9.81);
+            // A swing's worth of propagation correlates velocity, attitude and gyro bias.
+            let f = att.inverse() * Vector3::new(0.5, -0.3, 9.81);
+            for _ in 0..60 {
+                ekf.propagate(&f, &Vector3::new(0.3, -2.0, 0.4), 0.01);
+            }
+            let b0 = ekf.x.gyro_bias_rad_s;
+            // The sensor's vertical when the update is made.
+            let u = ekf.x.att.inverse() * Vector3::z();
+            ekf.zupt(&Vector3::zeros(), 1.0).expect("update");
+            (ekf.x.gyro_bias_rad_s - b0, u)
+        };
+        let (db_all, _) = run(ZuptGyroBias::All);
+        let (db_hor, u) = run(ZuptGyroBias::Horizontal);
+        let (db_none, _) = run(ZuptGyroBias::None);
+        assert!(db_all.dot(&up_sensor).abs() > 1e-9, "all: {db_all}");
+        assert!(
+            db_hor.dot(&u).abs() < 1e-12,
+            "horizontal: {db_hor} along {u}"
+        );
+        assert!(
+            db_hor.norm() > 1e-9,
+            "horizontal corrects the rest: {db_hor}"
+        );
+        assert!(db_none.norm() == 0.0, "none: {db_none}");
     }
 
     #[test]
