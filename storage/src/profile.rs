@@ -299,4 +299,35 @@ mod tests {
         let again = db.load_user_model(u, 6.0).expect("test value");
         assert!(again.warning.is_none());
     }
+
+    #[test]
+    fn the_phone_apis_old_user_and_bare_profile_become_the_default_users_default_profile() {
+        let dir = tempfile::tempdir().expect("test value");
+        let mut db = Database::open(dir.path().join("p.db")).expect("test value");
+        // What the phone API stored before: user "me" with a bare profile.
+        let me = db.ensure_user(LEGACY_PHONE_USER, 1.0).expect("test value");
+        let mut p = Profile::new();
+        p.walks = 2;
+        db.write(|tx| {
+            tx.execute(
+                "UPDATE users SET model_json = ?2 WHERE id = ?1",
+                params![me, p.to_json()],
+            )
+        })
+        .expect("test value");
+        assert!(db.adopt_legacy_phone_user().expect("test value"));
+        assert!(
+            !db.adopt_legacy_phone_user().expect("test value"),
+            "idempotent"
+        );
+        assert_eq!(db.user_id(DEFAULT_USER).expect("test value"), Some(me));
+        let l = db.load_user_model(me, 2.0).expect("test value");
+        assert!(l.warning.is_none(), "{:?}", l.warning);
+        assert_eq!(l.model.profiles[UserModel::DEFAULT_MODULE].walks, 2);
+        // With a "default" user already there, nothing is renamed.
+        let other = db.ensure_user(LEGACY_PHONE_USER, 3.0).expect("test value");
+        assert!(!db.adopt_legacy_phone_user().expect("test value"));
+        assert_ne!(db.user_id(LEGACY_PHONE_USER).expect("test value"), None);
+        assert_ne!(other, me);
+    }
 }
