@@ -309,6 +309,26 @@ fn live_gps_fusion_places_the_trip_coasts_through_an_outage_and_beats_foot_navig
     });
     let fused_err = (enu[0] - end[1]).hypot(enu[1] - end[2]);
 
+    // While GPS is good, the live positions stay within the GPS's own error of the truth.
+    let path = &truth.truth.path_m;
+    let mut worst_with_gps: f64 = 0.0;
+    for q in positions.iter().filter(|q| q.t_s <= 150.0) {
+        if let (Some(lat_deg), Some(lon_deg)) = (q.lat_deg, q.lon_deg) {
+            let e = frame.to_enu(plasys_core::geo::GeoPoint {
+                lat_deg,
+                lon_deg,
+                alt_m: truth.gps_origin[2],
+            });
+            let i = path.partition_point(|r| r[0] < q.t_s).min(path.len() - 1);
+            worst_with_gps = worst_with_gps.max((e[0] - path[i][1]).hypot(e[1] - path[i][2]));
+        }
+    }
+    assert!(
+        worst_with_gps > 0.0 && worst_with_gps < 10.0,
+        "live error with GPS up to {worst_with_gps:.2} m (GPS sigma {:.2} m)",
+        truth.truth.gps_sigma_m
+    );
+
     // Foot navigation alone: the same walk without GPS, from the true start.
     let mut alone = walk;
     alone.feed_gps = false;
