@@ -69,7 +69,10 @@ class LiveTripControl internal constructor(
     val trip: LiveTrip,
     private val io: CoroutineDispatcher,
     private val onStopped: (TripSummary) -> Unit,
+    private val onStopFailed: (Exception) -> Unit,
 ) {
+    private val stopCalled = AtomicBoolean(false)
+
     /** The stored trip's id. */
     val tripId: Long get() = trip.tripId()
 
@@ -86,10 +89,25 @@ class LiveTripControl internal constructor(
     /** Simulated module only: waits until its walk has been delivered (true) or [timeoutS] passed. */
     suspend fun awaitWalkFinished(timeoutS: Double): Boolean = withContext(io) { trip.waitWalkFinished(timeoutS) }
 
-    /** Stops and stores the trip; the flow then emits [LiveEvent.Stopped] and completes. */
+    /**
+     * Stops and stores the trip; the flow then emits [LiveEvent.Stopped] and completes. When
+     * the stop fails (e.g. [PlasysException.Unprocessable] for a trip stopped before the
+     * foot's still start, or a storage error: the trip is then kept as interrupted), the
+     * recording has ended all the same: this throws, and the flow fails with the same
+     * exception instead of waiting for a [LiveEvent.Stopped] that will not come.
+     */
     suspend fun stop(): TripSummary =
         withContext(io) {
-            val summary = trip.stop()
+            // Only the first stop ends the flow: a second one (Closed) must not end it before
+            // the first one's Stopped is sent.
+            val first = stopCalled.compareAndSet(false, true)
+            val summary =
+                try {
+                    trip.stop()
+                } catch (e: Exception) {
+                    if (first) onStopFailed(e)
+                    throw e
+                }
             onStopped(summary)
             summary
         }
@@ -152,8 +170,9 @@ class PlasysClient private constructor(
     /**
      * Starts a live trip when collected: first [LiveEvent.Started] (with the control to push
      * GPS and stop), then the updates in order, then [LiveEvent.Stopped] after
-     * [LiveTripControl.stop]. Cancelling the collection stops and stores the trip. A second
-     * live trip while one records fails the flow with [PlasysException.AlreadyRecording].
+     * [LiveTripControl.stop]; when the stop fails, the flow fails with the stop's exception.
+     * Cancelling the collection stops and stores the trip. A second live trip while one
+     * records fails the flow with [PlasysException.AlreadyRecording].
      */
     fun liveTrip(source: ModuleSource): Flow<LiveEvent> =
         callbackFlow {
@@ -181,10 +200,17 @@ class PlasysClient private constructor(
                 }
             val trip = withContext(io) { checked { ffi.startLiveTrip(source, listener) } }
             val control =
-                LiveTripControl(trip, io) { summary ->
-                    trySend(LiveEvent.Stopped(summary))
-                    channel.close()
-                }
+                LiveTripControl(
+                    trip,
+                    io,
+                    onStopped = { summary ->
+                        trySend(LiveEvent.Stopped(summary))
+                        channel.close()
+                    },
+                    // A stop that failed ends the flow with its error, so collectors do not
+                    // wait forever for Stopped.
+                    onStopFailed = { e -> channel.close(e) },
+                )
             synchronized(lock) {
                 trySend(LiveEvent.Started(control))
                 early.forEach { trySend(it) }

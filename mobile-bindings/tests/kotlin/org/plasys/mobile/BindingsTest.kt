@@ -205,6 +205,54 @@ class BindingsTest {
         }
     }
 
+    // A stop that fails must end the flow with its error: collectors (an app's live screen)
+    // used to wait forever for a Stopped that never came. Stopping at once, before the foot's
+    // still start (0.5 s) was recorded, is a stop the library cannot navigate.
+    @Test(timeout = 120_000)
+    fun aStopThatFailsEndsTheFlowWithTheStopsError() =
+        runBlocking {
+            PlasysClient.open(dir.path).use { client ->
+                var stopError: Exception? = null
+                var tripId = -1L
+                val seen = mutableListOf<LiveEvent>()
+                val flowError =
+                    try {
+                        client.liveTrip(simulated(30.0, 1.0)).collect { ev ->
+                            seen += ev
+                            if (ev is LiveEvent.Started) {
+                                tripId = ev.control.tripId
+                                launch {
+                                    try {
+                                        ev.control.stop()
+                                    } catch (e: PlasysException) {
+                                        stopError = e
+                                    }
+                                }
+                            }
+                        }
+                        null
+                    } catch (e: PlasysException) {
+                        e
+                    }
+                val err = stopError ?: throw AssertionError("the stop right after the start did not fail; events: $seen")
+                assertTrue("stop failed with ${err.javaClass.name}: ${err.message}", err is PlasysException.Unprocessable)
+                assertTrue("the flow ended with the stop's error, got $flowError", flowError === err)
+                assertTrue("no Stopped after a failed stop", seen.none { it is LiveEvent.Stopped })
+                // Nothing recorded is lost, and the next trip can start.
+                val kept = client.trip(tripId)
+                assertEquals(TripStatus.INTERRUPTED, kept.trip.status)
+                client.liveTrip(simulated(5.0, 50.0)).collect { ev ->
+                    if (ev is LiveEvent.Started) {
+                        launch {
+                            assertTrue(ev.control.awaitWalkFinished(60.0))
+                            ev.control.stop()
+                        }
+                    }
+                }
+                assertEquals(2L, client.tripCount())
+            }
+        }
+
     @Test fun aThousandListenerCallsWhileTheTestThreadCallsTheApi() {
         Plasys.open(dir.path).use { p ->
             val counting = Counting()

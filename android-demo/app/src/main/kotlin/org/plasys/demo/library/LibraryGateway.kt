@@ -13,10 +13,12 @@ import kotlinx.coroutines.launch
 import kotlinx.coroutines.withContext
 import org.plasys.demo.state.AppError
 import org.plasys.demo.state.CalibrationOutcome
+import org.plasys.demo.state.CalibrationPhase
 import org.plasys.demo.state.CalibrationProgress
 import org.plasys.demo.state.CalibrationWalk
 import org.plasys.demo.state.ExportFormat
 import org.plasys.demo.state.ExportedTrip
+import org.plasys.demo.state.Format
 import org.plasys.demo.state.FoundModule
 import org.plasys.demo.state.GpsQuality
 import org.plasys.demo.state.LinkPhase
@@ -34,6 +36,7 @@ import org.plasys.demo.state.TripState
 import org.plasys.demo.state.TripSummary
 import org.plasys.mobile.LiveTripControl
 import org.plasys.mobile.PlasysClient
+import org.plasys.mobile.ffi.CalibrationListener
 import org.plasys.mobile.ffi.GpsFixRecord
 import org.plasys.mobile.ffi.LinkEventKind
 import org.plasys.mobile.ffi.ModuleSource
@@ -44,10 +47,13 @@ import org.plasys.mobile.ffi.SimulatedWalk
 import org.plasys.mobile.ffi.TripStatus
 import org.plasys.mobile.LiveEvent as FfiEvent
 import org.plasys.mobile.ffi.CalibrationOutcome as FfiOutcome
+import org.plasys.mobile.ffi.CalibrationPhase as FfiPhase
+import org.plasys.mobile.ffi.CalibrationProgress as FfiProgress
 import org.plasys.mobile.ffi.ExportFormat as FfiFormat
 import org.plasys.mobile.ffi.GpsQuality as FfiGpsQuality
 import org.plasys.mobile.ffi.LinkPhase as FfiLinkPhase
 import org.plasys.mobile.ffi.Profile as FfiProfile
+import java.util.concurrent.atomic.AtomicBoolean
 
 /**
  * [PlasysGateway] over the library's Kotlin bindings (`org.plasys.mobile`: the idiomatic
@@ -122,6 +128,10 @@ class LibraryGateway private constructor(private val client: PlasysClient) : Pla
                 control.stop()
                 stopped.await()
             }
+
+            override suspend fun awaitSimulatedWalkEnd(timeoutS: Double): Boolean = mapped {
+                control.awaitWalkFinished(timeoutS)
+            }
         }
     }
 
@@ -148,15 +158,125 @@ class LibraryGateway private constructor(private val client: PlasysClient) : Pla
         detail(id)
     }
 
-    override suspend fun startCalibrationWalk(source: TripSource): CalibrationWalk =
-        throw AppError.Other("calibration walks are not in the library's API yet")
+    override suspend fun startCalibrationWalk(source: TripSource): CalibrationWalk {
+        val updates = Channel<CalibrationProgress>(Channel.UNLIMITED)
+        val listener = object : CalibrationListener {
+            // Called from the library's thread: hand over and return at once.
+            override fun onProgress(progress: FfiProgress) {
+                updates.trySend(guidedProgress(progress))
+            }
+        }
+        val session = mapped { client.ffi.startCalibrationWalk(moduleSource(source), listener) }
+        val trip = session.trip()
+        val ended = AtomicBoolean(false)
+        fun end() {
+            if (ended.compareAndSet(false, true)) {
+                updates.close()
+                trip.close()
+                session.close()
+            }
+        }
+        return object : CalibrationWalk {
+            override val progress: Flow<CalibrationProgress> = updates.receiveAsFlow()
 
-    override suspend fun startKnownDistanceWalk(source: TripSource, distanceM: Double): CalibrationWalk =
-        throw AppError.Other("calibration walks are not in the library's API yet")
+            override fun pushGps(fix: PhoneFix, ageS: Double) {
+                if (ended.get()) return
+                try {
+                    val tS = (trip.elapsedS() - ageS).coerceAtLeast(0.0)
+                    trip.pushGps(GpsFixRecord(tS, fix.latDeg, fix.lonDeg, fix.altM, fix.hAccM))
+                } catch (e: PlasysException) {
+                    // A fix the library refuses (out of range) or after the end: not for the user.
+                }
+            }
 
-    override suspend fun profile(): Profile = throw AppError.Other("profiles are not in the library's API yet")
+            override suspend fun finish(): CalibrationOutcome = mapped {
+                try {
+                    outcome(session.finish())
+                } catch (e: PlasysException.Unprocessable) {
+                    // The walk's trip could not be navigated (kept as interrupted): it teaches nothing.
+                    CalibrationOutcome.Refused(listOf(sentence("the walk could not be measured: ${e.message}")))
+                } finally {
+                    end()
+                }
+            }
 
-    override suspend fun resetProfile(): Profile = throw AppError.Other("profiles are not in the library's API yet")
+            override suspend fun awaitSimulatedWalkEnd(timeoutS: Double): Boolean = mapped {
+                !ended.get() && session.waitWalkFinished(timeoutS)
+            }
+
+            override suspend fun cancel() = mapped {
+                try {
+                    trip.stop() // the trip is kept; the walk is never finished, so nothing is learned
+                } catch (e: PlasysException) {
+                    // Already stopped, or too short to navigate: nothing to keep either way.
+                } finally {
+                    end()
+                }
+                Unit
+            }
+        }
+    }
+
+    override suspend fun startKnownDistanceWalk(source: TripSource, distanceM: Double): CalibrationWalk {
+        val live = startTrip(source)
+        return object : CalibrationWalk {
+            override val progress: Flow<CalibrationProgress> = flow {
+                var steps = 0
+                var tS = 0.0
+                var walkedM = 0.0
+                live.events.collect { e ->
+                    when (e) {
+                        is LiveEvent.Position -> {
+                            tS = maxOf(tS, e.tS)
+                            walkedM = e.distanceM
+                        }
+                        is LiveEvent.Step -> {
+                            tS = maxOf(tS, e.tS)
+                            steps = e.steps
+                        }
+                        else -> return@collect
+                    }
+                    emit(knownDistanceProgress(distanceM, tS, walkedM, steps))
+                }
+            }
+
+            override fun pushGps(fix: PhoneFix, ageS: Double) = live.pushGps(fix, ageS)
+
+            override suspend fun awaitSimulatedWalkEnd(timeoutS: Double): Boolean = live.awaitSimulatedWalkEnd(timeoutS)
+
+            override suspend fun finish(): CalibrationOutcome {
+                val summary = try {
+                    live.stop()
+                } catch (e: AppError.Unprocessable) {
+                    return CalibrationOutcome.Refused(listOf(sentence("the walk could not be measured: ${e.message}")))
+                }
+                return try {
+                    val p = mapped { client.ffi.calibrateKnownDistance(summary.tripId, distanceM, KNOWN_TRACK_SIGMA_M) }
+                    val profile = profile(p)
+                    CalibrationOutcome.Accepted(
+                        profile,
+                        "Trip ${summary.tripId}: ${Format.metres(summary.distanceM)} measured on a " +
+                            "${Format.metres(distanceM)} walk taught your profile.",
+                    )
+                } catch (e: AppError.InvalidInput) {
+                    // The library says why the walk does not fit (too few steps, not the known distance...).
+                    CalibrationOutcome.Refused(listOf(sentence(e.message)))
+                }
+            }
+
+            override suspend fun cancel() {
+                try {
+                    live.stop() // kept as a trip; no calibration is stored
+                } catch (e: AppError) {
+                    // Too short to navigate: kept as interrupted.
+                }
+            }
+        }
+    }
+
+    override suspend fun profile(): Profile = mapped { profile(client.ffi.profile()) }
+
+    override suspend fun resetProfile(): Profile = mapped { profile(client.ffi.resetProfile()) }
 
     /** Stops a live trip if one records and closes the library. */
     override fun close() = client.close()
@@ -197,7 +317,7 @@ class LibraryGateway private constructor(private val client: PlasysClient) : Pla
                 distanceM = s.distanceM,
                 seed = s.seed.toULong(),
                 pace = s.pace,
-                feedGps = true,
+                feedGps = s.feedGps,
                 faults = SimulatedFaults(s.lossPct, s.disconnectAtS, s.disconnectForS),
             ),
         )
@@ -271,23 +391,109 @@ class LibraryGateway private constructor(private val client: PlasysClient) : Pla
             gapS = s.nav.gapS,
         )
 
+        /**
+         * How well the end of a known-distance walk is known, 1 sigma, m: where the walker stops
+         * against the end mark (about half a step); a measured track itself is known better.
+         */
+        const val KNOWN_TRACK_SIGMA_M = 0.3
+
+        /**
+         * The guided walk's targets, as the library's default calibration sets them
+         * (`core::learn::CalibrationConfig::default()`): metres with good GPS, and the distance
+         * scale's 1 sigma. They only scale the progress bar; the library decides when it is done.
+         */
+        const val GUIDED_MIN_GPS_M = 200.0
+        const val GUIDED_TARGET_SCALE_SIGMA = 0.003
+
+        /** The known-distance walk counts as walked (the walker may stop) from this fraction on. */
+        const val KNOWN_DONE_FRACTION = 0.95
+
         /** The library's profile: the scale as a multiplier (true = scale x measured), per band in the details. */
         private fun profile(p: FfiProfile): Profile {
             val main = p.scales.firstOrNull { it.band == "normal" } ?: p.scales.firstOrNull()
-            return Profile(
-                distanceScale = 1.0 + (main?.scale ?: 0.0),
-                walks = p.walks.toInt(),
-                details = p.scales.map {
+            val details = if (!p.calibrated) {
+                listOf("No calibration walk yet: distances use the defaults.")
+            } else {
+                p.scales.map {
                     "Distance scale at a ${it.band} pace: ${"%.3f".format(1.0 + it.scale)} ± ${"%.3f".format(it.sigma)}"
                 } + "Heading drift: ${"%.2f".format(Math.toDegrees(p.driftRadS) * 3600.0)} ± " +
-                    "${"%.2f".format(Math.toDegrees(p.driftSigmaRadS) * 3600.0)} °/h, from ${"%.0f".format(p.metres)} m walked",
+                    "${"%.2f".format(Math.toDegrees(p.driftSigmaRadS) * 3600.0)} °/h"
+            }
+            return Profile(
+                calibrated = p.calibrated,
+                distanceScale = 1.0 + (main?.scale ?: 0.0),
+                walks = p.walks.toInt(),
+                metresWalked = p.metres,
+                walksRefused = p.walksRefused.toInt(),
+                details = details + if (p.walksRefused > 0u) listOf("${p.walksRefused} GPS walk(s) did not count.") else emptyList(),
             )
         }
 
-        @Suppress("unused")
         private fun outcome(o: FfiOutcome): CalibrationOutcome = when (o) {
-            is FfiOutcome.Calibrated -> CalibrationOutcome.Accepted(profile(o.profile), "Trip ${o.tripId} calibrated your stride.")
-            is FfiOutcome.Refused -> CalibrationOutcome.Refused(listOf(o.reason))
+            is FfiOutcome.Calibrated -> CalibrationOutcome.Accepted(
+                profile(o.profile),
+                "Trip ${o.tripId} taught your profile (${o.profile.walks} walk(s), ${Format.metres(o.profile.metres)} in all).",
+            )
+            is FfiOutcome.Refused -> CalibrationOutcome.Refused(listOf(sentence(o.reason)))
+        }
+
+        /** A library message as a sentence for the screen (the library writes them in lower case). */
+        fun sentence(m: String): String {
+            val t = m.trim()
+            if (t.isEmpty()) return t
+            val first = t.first().uppercaseChar() + t.substring(1)
+            return if (first.last() in ".!?") first else "$first."
+        }
+
+        /** A guided walk's progress as the screen shows it. */
+        fun guidedProgress(p: FfiProgress): CalibrationProgress {
+            val phase = when (p.phase) {
+                FfiPhase.CHECKING_GPS -> CalibrationPhase.CHECKING_GPS
+                FfiPhase.WALKING -> CalibrationPhase.WALKING
+                FfiPhase.CONVERGED -> CalibrationPhase.DONE
+            }
+            // The lesser of the two things the library waits for; 100 % only when it says so.
+            val byDistance = p.gpsDistanceM / GUIDED_MIN_GPS_M
+            val bySigma = if (p.scaleSigma > 0.0) GUIDED_TARGET_SCALE_SIGMA / p.scaleSigma else 0.0
+            val fraction = if (phase == CalibrationPhase.DONE) 1.0 else minOf(byDistance, bySigma).coerceIn(0.0, 0.99)
+            val messages = p.messages.map { sentence(it) }
+            val instruction = messages.firstOrNull() ?: when (phase) {
+                CalibrationPhase.CHECKING_GPS -> "Stand still in the open until GPS is good."
+                CalibrationPhase.WALKING -> "Keep walking."
+                CalibrationPhase.DONE -> "Done: you can stop."
+            }
+            return CalibrationProgress(
+                phase = phase,
+                tS = p.elapsedS,
+                distanceM = p.gpsDistanceM,
+                usableFixes = p.gpsUsed.toInt(),
+                rejectedFixes = p.gpsRejected.toInt(),
+                scaleSigma = p.scaleSigma,
+                fractionDone = fraction,
+                instruction = instruction,
+                notes = messages.drop(1),
+            )
+        }
+
+        /** A known-distance walk's progress: [walkedM] of [targetM] walked, in [steps] steps. */
+        fun knownDistanceProgress(targetM: Double, tS: Double, walkedM: Double, steps: Int): CalibrationProgress {
+            val fraction = (walkedM / targetM).coerceIn(0.0, 1.0)
+            val done = fraction >= KNOWN_DONE_FRACTION
+            val instruction = when {
+                steps == 0 -> "Stand still at the start mark for two seconds, then walk to the end mark."
+                done -> "Stop at the end mark, then press Finish."
+                else -> "Keep walking: about ${Format.metres(targetM - walkedM)} to the end mark."
+            }
+            return CalibrationProgress(
+                phase = if (done) CalibrationPhase.DONE else CalibrationPhase.WALKING,
+                tS = tS,
+                distanceM = walkedM,
+                usableFixes = 0,
+                rejectedFixes = 0,
+                scaleSigma = null,
+                fractionDone = fraction,
+                instruction = instruction,
+            )
         }
 
         /** The library's exception as the app's error (the message is the library's, for people). */
@@ -308,6 +514,7 @@ class LibraryGateway private constructor(private val client: PlasysClient) : Pla
                     AppError.DatabaseUnusable(m)
                 is PlasysException.InvalidInput -> AppError.InvalidInput(m)
                 is PlasysException.Io -> AppError.Io(m)
+                is PlasysException.Unprocessable -> AppError.Unprocessable(m)
                 else -> AppError.Other(m)
             }
         }

@@ -42,6 +42,12 @@ sealed class AppError(override val message: String) : Exception(message) {
     /** A file could not be read or written. */
     class Io(message: String) : AppError(message)
 
+    /**
+     * The recording could not be navigated (e.g. stopped before the foot's still start): its
+     * data is kept, the trip is listed as interrupted and can be reprocessed from History.
+     */
+    class Unprocessable(message: String) : AppError(message)
+
     /** Anything else the library reported (link failure, navigation failure, internal). */
     class Other(message: String) : AppError(message)
 
@@ -55,6 +61,7 @@ sealed class AppError(override val message: String) : Exception(message) {
             is AlreadyRecording -> ErrorAction.SHOW_LIVE_TRIP
             is DatabaseBusy -> ErrorAction.RETRY
             is TripNotFound -> ErrorAction.REFRESH
+            is Unprocessable -> ErrorAction.SHOW_HISTORY
             is DatabaseUnusable, is InvalidInput, is Io, is Other -> ErrorAction.DISMISS
         }
 }
@@ -68,6 +75,7 @@ enum class ErrorAction(val label: String) {
     SHOW_LIVE_TRIP("Show the trip being recorded"),
     RETRY("Try again"),
     REFRESH("Refresh"),
+    SHOW_HISTORY("Open the history"),
     DISMISS("OK"),
 }
 

@@ -28,8 +28,15 @@ sealed interface CalibrationState {
 
     data class Starting(val kind: CalibrationKind) : CalibrationState
 
-    /** Walking: what to do and how far along. */
-    data class Walking(val kind: CalibrationKind, val progress: CalibrationProgress?) : CalibrationState
+    /**
+     * Walking: what to do and how far along. [demoWalkOver]: demo mode only, the simulated
+     * walk has been delivered (the walker would have stopped): press Finish.
+     */
+    data class Walking(
+        val kind: CalibrationKind,
+        val progress: CalibrationProgress?,
+        val demoWalkOver: Boolean = false,
+    ) : CalibrationState
 
     /** Finish pressed: the library is deciding. */
     data class Finishing(val kind: CalibrationKind, val progress: CalibrationProgress?) : CalibrationState
@@ -53,8 +60,10 @@ class CalibratePresenter(
     /** The screen. */
     val state: StateFlow<CalibrationState> = _state.asStateFlow()
 
-    private var walk: CalibrationWalk? = null
+    @Volatile private var walk: CalibrationWalk? = null
+    private var walkSource: TripSource = TripSource.PairedModule
     private var collector: Job? = null
+    private var watcher: Job? = null
 
     /** Loads the profile (back to the intro from a finished walk). */
     fun load(): Job {
@@ -67,7 +76,7 @@ class CalibratePresenter(
     }
 
     /** Starts the guided (GPS-aided) walk. */
-    fun startGuided(): Job? = begin(CalibrationKind.Guided) { gateway.startCalibrationWalk(source()) }
+    fun startGuided(): Job? = begin(CalibrationKind.Guided) { gateway.startCalibrationWalk(it) }
 
     /**
      * Starts the known-distance walk of [distanceText] metres as typed by the user; a value that is
@@ -85,7 +94,7 @@ class CalibratePresenter(
             )
             return null
         }
-        return begin(CalibrationKind.KnownDistance(d)) { gateway.startKnownDistanceWalk(source(), d) }
+        return begin(CalibrationKind.KnownDistance(d)) { gateway.startKnownDistanceWalk(it, d) }
     }
 
     /** Ends the walk: the outcome replaces the progress. */
@@ -93,8 +102,11 @@ class CalibratePresenter(
         val s = _state.value as? CalibrationState.Walking ?: return null
         val w = walk ?: return null
         _state.value = CalibrationState.Finishing(s.kind, s.progress)
+        watcher?.cancel()
+        watcher = null
         return scope.launch {
             val r = catching { w.finish() }
+            if (r.isFailure) collector?.cancel() // nothing more to show; do not wait for the updates to end
             collector?.join()
             collector = null
             walk = null
@@ -109,6 +121,8 @@ class CalibratePresenter(
     fun cancel(): Job? {
         val w = walk ?: return null
         walk = null
+        watcher?.cancel()
+        watcher = null
         return scope.launch {
             collector?.cancel()
             collector = null
@@ -120,6 +134,7 @@ class CalibratePresenter(
     /** A phone GPS fix, handed to the walk with its age. */
     fun onPhoneLocation(fix: PhoneFix) {
         if (_state.value !is CalibrationState.Walking) return
+        if (walkSource.let { it is TripSource.Simulated && it.feedGps }) return // the simulation has its own GPS
         val ageS = ((clock.elapsedRealtimeNanos() - fix.elapsedRealtimeNanos) / 1e9).coerceAtLeast(0.0)
         walk?.pushGps(fix, ageS)
     }
@@ -149,17 +164,30 @@ class CalibratePresenter(
 
     private fun source(): TripSource = if (settings.demoMode) demoSource else TripSource.PairedModule
 
-    private fun begin(kind: CalibrationKind, open: suspend () -> CalibrationWalk): Job? {
+    private fun begin(kind: CalibrationKind, open: suspend (TripSource) -> CalibrationWalk): Job? {
         if (walk != null || _state.value !is CalibrationState.Intro) return null
         _state.value = CalibrationState.Starting(kind)
+        val source = source()
+        walkSource = source
         return scope.launch {
-            val r = catching { open() }
+            val r = catching { open(source) }
             val w = r.getOrElse {
                 _state.value = CalibrationState.Failed(kind, r.appError() ?: AppError.Other(it.toString()))
                 return@launch
             }
             walk = w
             _state.value = CalibrationState.Walking(kind, null)
+            if (source is TripSource.Simulated) {
+                watcher = scope.launch {
+                    while (walk === w) {
+                        if (catching { w.awaitSimulatedWalkEnd(WATCH_STEP_S) }.getOrDefault(false)) {
+                            val now = _state.value
+                            if (walk === w && now is CalibrationState.Walking) _state.value = now.copy(demoWalkOver = true)
+                            break
+                        }
+                    }
+                }
+            }
             collector = scope.launch {
                 w.progress.collect { p ->
                     when (val s = _state.value) {
@@ -178,6 +206,9 @@ class CalibratePresenter(
 
         /** Longest, m. */
         const val MAX_KNOWN_DISTANCE_M = 5000.0
+
+        /** Demo mode: how long one wait for the end of the simulated walk blocks, s. */
+        private const val WATCH_STEP_S = 1.0
 
         /** What the guided walk asks of the walker. */
         const val GUIDED_INSTRUCTIONS =

@@ -73,6 +73,12 @@ interface LiveTrip {
 
     /** Stops recording and finishes the trip (blocking work runs off the caller's thread). */
     suspend fun stop(): TripSummary
+
+    /**
+     * Simulated module only: waits at most [timeoutS] for the simulated walk to have been
+     * delivered (true); false at once for a real module.
+     */
+    suspend fun awaitSimulatedWalkEnd(timeoutS: Double): Boolean
 }
 
 /** A calibration walk being recorded. */
@@ -88,6 +94,9 @@ interface CalibrationWalk {
 
     /** Abandons the walk (nothing is learned). */
     suspend fun cancel()
+
+    /** As [LiveTrip.awaitSimulatedWalkEnd]: the demo walk is over, the walker would stop. */
+    suspend fun awaitSimulatedWalkEnd(timeoutS: Double): Boolean
 }
 
 /** The phone's monotonic clock (`SystemClock.elapsedRealtimeNanos()` on Android). */

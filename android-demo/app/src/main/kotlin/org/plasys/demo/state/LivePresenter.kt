@@ -187,7 +187,11 @@ class LivePresenter(
         _state.value = LiveState.Stopping(s.trip)
         return scope.launch {
             val result = catching { live.stop() }
-            collector?.join() // the events end when the trip is finished: the last ones are shown
+            // The events end when the trip is finished: the last ones are shown. A failed stop
+            // ends them too (the library's flow fails with the stop's error), but nothing more
+            // is to be shown then, so the collection is not waited for.
+            if (result.isFailure) collector?.cancel()
+            collector?.join()
             collector = null
             trip = null
             val last = (_state.value as? LiveState.Stopping)?.trip ?: s.trip
@@ -198,9 +202,13 @@ class LivePresenter(
         }
     }
 
-    /** A fix from the phone's GPS (LocationManager): handed to the trip with its age. */
+    /**
+     * A fix from the phone's GPS (LocationManager): handed to the trip with its age. Not in a
+     * demo trip whose simulation brings its own GPS (the phone is somewhere else).
+     */
     fun onPhoneLocation(fix: PhoneFix) {
         val s = _state.value as? LiveState.Recording ?: return
+        if (s.trip.demo && demoSource.feedGps) return // the simulated walk brings its own GPS
         val ageS = ((clock.elapsedRealtimeNanos() - fix.elapsedRealtimeNanos) / 1e9).coerceAtLeast(0.0)
         trip?.pushGps(fix, ageS) ?: return
         _state.value = LiveState.Recording(s.trip.copy(gps = s.trip.gps.copy(phoneFixes = s.trip.gps.phoneFixes + 1)))

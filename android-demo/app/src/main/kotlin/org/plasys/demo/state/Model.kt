@@ -46,6 +46,11 @@ sealed interface TripSource {
         /** Disconnects: when (module time, s) and for how long (s), pairwise. */
         val disconnectAtS: List<Double> = listOf(20.0),
         val disconnectForS: List<Double> = listOf(1.0),
+        /**
+         * Whether the simulation brings its own GPS fixes (along the simulated walk). While it
+         * does, the phone's own fixes (of wherever the phone really is) are not fed in.
+         */
+        val feedGps: Boolean = true,
     ) : TripSource
 
     companion object {
@@ -211,29 +216,57 @@ data class ExportedTrip(val fileName: String, val mimeType: String, val text: St
 
 /** The walker's learned profile (from calibration walks). */
 data class Profile(
-    /** Scale applied to the inertial distance (1.0 = uncalibrated). */
+    /** False until a walk taught it: the library's defaults are used. */
+    val calibrated: Boolean,
+    /** Scale applied to the inertial distance at a normal pace (1.0 = uncalibrated). */
     val distanceScale: Double,
-    /** Calibration walks that went into it. */
+    /** Calibration walks that taught it. */
     val walks: Int,
-    /** Human-readable lines describing the profile (what was learned, in the library's words). */
+    /** Metres walked in the walks that taught it, m. */
+    val metresWalked: Double,
+    /** Guided walks offered that did not teach it. */
+    val walksRefused: Int,
+    /** Human-readable lines describing the profile (what was learned, per pace, the drift). */
     val details: List<String>,
 ) {
     /** Whether nothing has been learned yet. */
-    val isDefault: Boolean get() = walks == 0
+    val isDefault: Boolean get() = !calibrated
+}
+
+/** Where a calibration walk is, in the screen's words (never colour alone). */
+enum class CalibrationPhase(val label: String) {
+    /** Guided walk: waiting for good GPS before walking. */
+    CHECKING_GPS("Checking GPS"),
+
+    /** Walking; the library is learning. */
+    WALKING("Walking"),
+
+    /** Known well enough (guided) or the distance walked (known-distance): the walker may stop. */
+    DONE("Enough: you can stop and press Finish"),
 }
 
 /** Live progress of a calibration walk. */
 data class CalibrationProgress(
+    val phase: CalibrationPhase,
     /** Walk time, s. */
     val tS: Double,
-    /** Inertial distance so far, m. */
+    /**
+     * Distance that counts so far, m: walked with good GPS (guided walk), or the inertial
+     * distance walked (known-distance walk).
+     */
     val distanceM: Double,
-    /** GPS fixes usable for calibration so far (guided walk; 0 for the known-distance walk). */
+    /** GPS fixes used so far (guided walk; 0 for the known-distance walk). */
     val usableFixes: Int,
-    /** Fraction of the walk the library needs that is done, 0..1. */
+    /** GPS fixes rejected so far (guided walk). */
+    val rejectedFixes: Int,
+    /** 1-sigma of the distance scale learned so far, as a fraction (guided walk; null otherwise). */
+    val scaleSigma: Double?,
+    /** Fraction of the walk that is done, 0..1 (how it is measured: [CalibratePresenter]). */
     val fractionDone: Double,
-    /** What the walker should do now, in the library's words. */
+    /** What the walker should do now (the library's words for the guided walk). */
     val instruction: String,
+    /** Further notes from the library (e.g. "many GPS fixes are rejected (45 %)"). */
+    val notes: List<String> = emptyList(),
 )
 
 /** How a calibration walk ended. */

@@ -65,6 +65,7 @@ class CalibrateActivity : ScreenActivity() {
             is CalibrationState.Starting -> body.addAll(label("Connecting to the shoe module…"))
             is CalibrationState.Walking -> {
                 progress(s.kind, s.progress)
+                if (s.demoWalkOver) body.addAll(label("The simulated walk is over: press Finish.", TextSize.BODY, bold = true))
                 body.addAll(
                     button("Finish", "Finish the calibration walk") { app.calibrate.finish() },
                     button("Cancel", "Abandon the walk; nothing is learned") { app.calibrate.cancel() },
@@ -79,10 +80,13 @@ class CalibrateActivity : ScreenActivity() {
                     is CalibrationOutcome.Accepted -> body.addAll(
                         label("Calibrated", TextSize.TITLE, bold = true),
                         label(o.summary),
-                        label("Distance scale now ${"%.3f".format(o.profile.distanceScale)} from ${o.profile.walks} walk(s)."),
+                        label("Distance scale now ${"%.3f".format(o.profile.distanceScale)}, from ${o.profile.walks} walk(s)."),
                     )
                     is CalibrationOutcome.Refused -> {
-                        body.addAll(label("Not used for calibration", TextSize.TITLE, bold = true))
+                        body.addAll(
+                            label("Not used for calibration", TextSize.TITLE, bold = true),
+                            label("Your profile is unchanged. Why:"),
+                        )
                         for (r in o.reasons) body.addAll(label("• $r"))
                     }
                 }
@@ -100,7 +104,8 @@ class CalibrateActivity : ScreenActivity() {
                 when {
                     p == null -> "Loading…"
                     p.isDefault -> "Not calibrated: the defaults are used."
-                    else -> "Distance scale ${"%.3f".format(p.distanceScale)}, from ${p.walks} walk(s)."
+                    else -> "Distance scale ${"%.3f".format(p.distanceScale)}, from ${p.walks} walk(s), " +
+                        "${Format.metres(p.metresWalked)} in all."
                 },
             ),
         )
@@ -109,6 +114,18 @@ class CalibrateActivity : ScreenActivity() {
         body.addAll(
             label("Guided walk (GPS)", bold = true),
             label(CalibratePresenter.GUIDED_INSTRUCTIONS, TextSize.SMALL),
+        )
+        if (!app.settings.demoMode && !gps.permitted()) {
+            body.addAll(
+                label(
+                    "Precise location is not allowed, so the guided walk has no GPS and will not count. " +
+                        "Allow it on the shoe module screen, or use the known-distance walk.",
+                    TextSize.SMALL,
+                    bold = true,
+                ),
+            )
+        }
+        body.addAll(
             button("Start guided walk", "Start the GPS-aided calibration walk") { app.calibrate.startGuided() },
             label("Known-distance walk", bold = true),
             label(CalibratePresenter.KNOWN_DISTANCE_INSTRUCTIONS, TextSize.SMALL),
@@ -143,15 +160,24 @@ class CalibrateActivity : ScreenActivity() {
             return
         }
         val pct = (p.fractionDone.coerceIn(0.0, 1.0) * 100).toInt()
+        val numbers = when (kind) {
+            CalibrationKind.Guided ->
+                "${Format.metres(p.distanceM)} with good GPS · ${Format.duration(p.tS)} · " +
+                    "${p.usableFixes} GPS fixes used, ${p.rejectedFixes} rejected" +
+                    (p.scaleSigma?.let { " · distance scale known to ${"%.2f".format(100.0 * it)} %" } ?: "")
+            is CalibrationKind.KnownDistance ->
+                "${Format.metres(p.distanceM)} of ${Format.metres(kind.distanceM)} walked · ${Format.duration(p.tS)}"
+        }
         body.addAll(
+            label(p.phase.label, TextSize.BODY, bold = true),
             label(p.instruction, TextSize.BODY, bold = true),
             ProgressBar(this, null, android.R.attr.progressBarStyleHorizontal).apply {
                 max = 100
                 progress = pct
                 contentDescription = "$pct percent of the walk done"
             },
-            label("$pct % done · ${Format.metres(p.distanceM)} · ${Format.duration(p.tS)}" +
-                if (kind == CalibrationKind.Guided) " · ${p.usableFixes} usable GPS fixes" else ""),
+            label("$pct % done · $numbers"),
         )
+        for (n in p.notes) body.addAll(label("• $n", TextSize.SMALL))
     }
 }

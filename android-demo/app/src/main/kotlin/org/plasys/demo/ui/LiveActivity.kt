@@ -5,6 +5,7 @@ import android.os.Bundle
 import android.view.WindowManager
 import kotlinx.coroutines.CoroutineScope
 import org.plasys.demo.service.RecordingService
+import org.plasys.demo.state.AppError
 import org.plasys.demo.state.ErrorAction
 import org.plasys.demo.state.Format
 import org.plasys.demo.state.LiveState
@@ -80,6 +81,9 @@ class LiveActivity : ScreenActivity() {
             is LiveState.Failed -> {
                 heading.text = "The trip could not go on"
                 showTrip(s.last)
+                if (s.error is AppError.Unprocessable) {
+                    actions.addAll(label("Nothing recorded is lost: the trip is in the history, marked interrupted, and can be reprocessed there."))
+                }
                 actions.addAll(
                     errorBox(s.error) {
                         app.live.dismiss()
@@ -88,6 +92,7 @@ class LiveActivity : ScreenActivity() {
                             ErrorAction.USE_DEMO_MODE,
                             -> startActivity(Intent(this, PairActivity::class.java))
                             ErrorAction.RETRY -> RecordingService.start(this)
+                            ErrorAction.SHOW_HISTORY -> startActivity(Intent(this, HistoryActivity::class.java))
                             else -> Unit
                         }
                     },

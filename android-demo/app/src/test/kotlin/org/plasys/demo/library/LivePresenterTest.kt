@@ -6,7 +6,6 @@ import org.junit.Assert.assertEquals
 import org.junit.Assert.assertNull
 import org.junit.Assert.assertTrue
 import org.junit.Assert.fail
-import org.junit.Ignore
 import org.junit.Rule
 import org.junit.Test
 import org.junit.rules.Timeout
@@ -17,6 +16,7 @@ import org.plasys.demo.state.LinkPhase
 import org.plasys.demo.state.LivePresenter
 import org.plasys.demo.state.LiveState
 import org.plasys.demo.state.PhoneFix
+import org.plasys.demo.state.TripState
 
 /** The live screen's state on the real library, simulated module. */
 class LivePresenterTest {
@@ -45,6 +45,9 @@ class LivePresenterTest {
         assertTrue("steps are counted", walking.trip.steps > 0)
         assertTrue("the path is drawn", walking.trip.path.size >= 2)
         assertTrue("the path carries its uncertainty", walking.trip.path.all { it.sigmaM >= 0.0 })
+        // The simulated walk brings its own GPS: the phone's (wherever it really is) is not mixed in.
+        live.onPhoneLocation(PhoneFix(lib.clock.elapsedRealtimeNanos(), 41.1780, -8.6080, 120.0, 4.0))
+        assertEquals(0, (live.state.value as LiveState.Recording).trip.gps.phoneFixes)
         lib.await(live.state, what = "the whole walk") { it is LiveState.Recording && it.trip.distanceM > 22.0 }
         Thread.sleep(1500) // the last stride of the walk
         runBlocking { live.stop()?.join() ?: fail("stop() did nothing while recording") }
@@ -86,16 +89,14 @@ class LivePresenterTest {
         assertTrue("the stored trip counts the disconnect: ${done.summary}", done.summary.disconnects >= 1)
     }
 
-    // Known bug, open in issue 10: the refusal arrives as AlreadyRecording, but stopping the first
-    // trip afterwards never returns (no thread blocked in native code). The phone API's own test
-    // of a second start (mobile-bindings BindingsTest) passes; the difference is the presenter's
-    // flow collection. Disabled so that CI reports the other tests; to be fixed, not forgotten.
-    @Ignore("stop after a refused second start hangs: issue 10")
+    // The test that hung in round one: the first trip was stopped within ~0.1 s of its start
+    // (before the foot's still start), the library's stop failed, and the flow the presenter
+    // collects never ended. Now it walks first; the failed stop has its own test below.
     @Test
     fun aSecondTripIsRefusedWhileOneRecords() {
         val live = presenter(LibraryFixture.quickWalk(distanceM = 40.0))
         live.start()
-        lib.await(live.state, what = "recording") { it is LiveState.Recording }
+        lib.await(live.state, what = "5 m walked") { it is LiveState.Recording && it.trip.distanceM > 5.0 }
         assertNull("the presenter does not start twice", live.start())
         // Another screen (or app) asking the library directly is refused with the typed error.
         val second = presenter(LibraryFixture.quickWalk())
@@ -104,13 +105,42 @@ class LivePresenterTest {
         assertTrue(failed.error.toString(), failed.error is AppError.AlreadyRecording)
         assertEquals(ErrorAction.SHOW_LIVE_TRIP, failed.error.action)
         assertTrue("a readable message: ${failed.error.message}", failed.error.message.contains("already being recorded"))
+        assertTrue("the first trip records on: ${live.state.value}", live.state.value is LiveState.Recording)
         runBlocking { live.stop()?.join() }
-        assertTrue(live.state.value is LiveState.Finished)
+        val done = live.state.value as? LiveState.Finished ?: throw AssertionError("not finished: ${live.state.value}")
+        assertTrue("the first trip is stored with its distance: ${done.summary}", done.summary.distanceM > 5.0)
+        second.dismiss()
+        assertTrue(second.state.value is LiveState.Idle)
+    }
+
+    @Test
+    fun stopRightAfterStartSaysWhyAndKeepsTheTrip() {
+        // In real time, so that the stop surely comes before the 0.5 s the foot must rest.
+        val live = presenter(LibraryFixture.quickWalk(distanceM = 30.0).copy(pace = 1.0))
+        live.start()
+        val rec = lib.await(live.state, what = "recording") { it is LiveState.Recording } as LiveState.Recording
+        runBlocking { live.stop()?.join() ?: fail("stop() did nothing while recording") }
+        val failed = live.state.value as? LiveState.Failed ?: throw AssertionError("not failed: ${live.state.value}")
+        assertTrue(failed.error.toString(), failed.error is AppError.Unprocessable)
+        assertTrue("the library's reason: ${failed.error.message}", failed.error.message.contains("still"))
+        assertEquals(ErrorAction.SHOW_HISTORY, failed.error.action)
+        // Nothing is lost: the trip is listed, marked interrupted; and a new trip can start.
+        val rows = runBlocking { lib.gateway.listTrips(10, 0) }
+        assertEquals(listOf(rec.trip.tripId), rows.map { it.id })
+        assertEquals(TripState.INTERRUPTED, rows.single().state)
+        live.dismiss()
+        assertTrue(live.state.value is LiveState.Idle)
+        val again = presenter(LibraryFixture.quickWalk(distanceM = 10.0))
+        again.start()
+        lib.await(again.state, what = "the next trip recording") { it is LiveState.Recording && it.trip.distanceM > 5.0 }
+        runBlocking { again.stop()?.join() }
+        assertTrue("${again.state.value}", again.state.value is LiveState.Finished)
     }
 
     @Test
     fun phoneFixesReachTheTripWithTheirAge() {
-        val live = presenter(LibraryFixture.quickWalk(distanceM = 20.0))
+        // A simulated module without GPS of its own, as a real module is: the phone's GPS is fed in.
+        val live = presenter(LibraryFixture.quickWalk(distanceM = 20.0).copy(feedGps = false))
         live.start()
         lib.await(live.state, what = "recording") { it is LiveState.Recording && it.trip.distanceM > 2.0 }
         val now = lib.clock.elapsedRealtimeNanos()

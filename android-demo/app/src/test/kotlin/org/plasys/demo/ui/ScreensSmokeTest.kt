@@ -110,6 +110,21 @@ class ScreensSmokeTest {
         screenshot(a, "calibrate")
     }
 
+    @Test
+    fun calibrateShowsADemoGuidedWalksProgressAndCancelsIt() {
+        app.settings.demoMode = true
+        val a = Robolectric.buildActivity(CalibrateActivity::class.java).setup().get()
+        settle { buttons(a).contains("Start guided walk") }
+        click(a, "Start guided walk")
+        // The demo walk runs in real time: its first strides come after the still start.
+        settle(timeoutS = 60.0) { texts(a).any { it.contains("% done") } }
+        assertTrue(texts(a).any { it.contains("with good GPS") })
+        assertTrue("the bar says how far along it is", all<android.widget.ProgressBar>(a.window.decorView).single().contentDescription.contains("percent"))
+        screenshot(a, "calibrate-walking")
+        click(a, "Cancel")
+        settle(timeoutS = 30.0) { buttons(a).contains("Start guided walk") }
+    }
+
     // ---- helpers
 
     /** Runs the main looper until [done] (the library answers from its own threads). */
