@@ -412,7 +412,7 @@ class LibraryGateway private constructor(private val client: PlasysClient) : Pla
         private fun profile(p: FfiProfile): Profile {
             val main = p.scales.firstOrNull { it.band == "normal" } ?: p.scales.firstOrNull()
             val details = if (!p.calibrated) {
-                listOf("No calibration walk yet: distances use the defaults.")
+                emptyList() // the screen says "not calibrated"
             } else {
                 p.scales.map {
                     "Distance scale at a ${it.band} pace: ${"%.3f".format(1.0 + it.scale)} ± ${"%.3f".format(it.sigma)}"
