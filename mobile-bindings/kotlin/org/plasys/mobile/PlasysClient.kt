@@ -136,17 +136,32 @@ class CalibrationWalkControl internal constructor(
     val session: CalibrationWalkSession,
     private val io: CoroutineDispatcher,
     private val onFinished: (CalibrationOutcome) -> Unit,
+    private val onFinishFailed: (Exception) -> Unit,
 ) {
+    private val finishCalled = AtomicBoolean(false)
+
     /** The walk's trip id. */
     val tripId: Long get() = session.tripId()
 
     /** Simulated module only: waits until its walk has been delivered (true) or [timeoutS] passed. */
     suspend fun awaitWalkFinished(timeoutS: Double): Boolean = withContext(io) { session.waitWalkFinished(timeoutS) }
 
-    /** Ends the walk (stops its trip); teaches the profile when it counts. The flow then completes. */
+    /**
+     * Ends the walk (stops its trip); teaches the profile when it counts. The flow then
+     * completes. When the finish fails (e.g. [PlasysException.Unprocessable]: the walk's trip
+     * could not be navigated), this throws and the flow fails with the same exception, as
+     * [LiveTripControl.stop] does.
+     */
     suspend fun finish(): CalibrationOutcome =
         withContext(io) {
-            val outcome = session.finish()
+            val first = finishCalled.compareAndSet(false, true)
+            val outcome =
+                try {
+                    session.finish()
+                } catch (e: Exception) {
+                    if (first) onFinishFailed(e)
+                    throw e
+                }
             onFinished(outcome)
             outcome
         }
@@ -350,11 +365,20 @@ class PlasysClient private constructor(
             val session = withContext(io) { checked { ffi.startCalibrationWalk(source, listener) } }
             val finished = AtomicBoolean(false)
             val control =
-                CalibrationWalkControl(session, io) { outcome ->
-                    finished.set(true)
-                    trySend(CalibrationEvent.Finished(outcome))
-                    channel.close()
-                }
+                CalibrationWalkControl(
+                    session,
+                    io,
+                    onFinished = { outcome ->
+                        finished.set(true)
+                        trySend(CalibrationEvent.Finished(outcome))
+                        channel.close()
+                    },
+                    // The walk has ended all the same: the flow fails with the finish's error.
+                    onFinishFailed = { e ->
+                        finished.set(true)
+                        channel.close(e)
+                    },
+                )
             synchronized(lock) {
                 trySend(CalibrationEvent.Started(control))
                 early.forEach { trySend(it) }

@@ -254,6 +254,39 @@ class BindingsTest {
             }
         }
 
+    // The same for a guided calibration walk finished before anything could be navigated.
+    @Test(timeout = 120_000)
+    fun aCalibrationFinishThatFailsEndsTheFlowWithTheFinishsError() =
+        runBlocking {
+            PlasysClient.open(dir.path).use { client ->
+                var finishError: Exception? = null
+                val seen = mutableListOf<CalibrationEvent>()
+                val flowError =
+                    try {
+                        client.calibrationWalk(simulated(30.0, 1.0)).collect { ev ->
+                            seen += ev
+                            if (ev is CalibrationEvent.Started) {
+                                launch {
+                                    try {
+                                        ev.control.finish()
+                                    } catch (e: PlasysException) {
+                                        finishError = e
+                                    }
+                                }
+                            }
+                        }
+                        null
+                    } catch (e: PlasysException) {
+                        e
+                    }
+                val err = finishError ?: throw AssertionError("the finish right after the start did not fail; events: $seen")
+                assertTrue("finish failed with ${err.javaClass.name}: ${err.message}", err is PlasysException.Unprocessable)
+                assertTrue("the flow ended with the finish's error, got $flowError", flowError === err)
+                assertTrue("no Finished after a failed finish", seen.none { it is CalibrationEvent.Finished })
+                assertFalse("nothing learned", client.profile().calibrated)
+            }
+        }
+
     @Test fun aThousandListenerCallsWhileTheTestThreadCallsTheApi() {
         Plasys.open(dir.path).use { p ->
             val counting = Counting()

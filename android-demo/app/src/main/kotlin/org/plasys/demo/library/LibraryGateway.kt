@@ -20,6 +20,7 @@ import org.plasys.demo.state.ExportFormat
 import org.plasys.demo.state.ExportedTrip
 import org.plasys.demo.state.Format
 import org.plasys.demo.state.FoundModule
+import org.plasys.demo.state.FusionPhase
 import org.plasys.demo.state.GpsQuality
 import org.plasys.demo.state.LinkPhase
 import org.plasys.demo.state.LiveEvent
@@ -191,7 +192,13 @@ class LibraryGateway private constructor(private val client: PlasysClient) : Pla
 
             override suspend fun finish(): CalibrationOutcome = mapped {
                 try {
-                    outcome(session.finish())
+                    when (val o = session.finish()) {
+                        is FfiOutcome.Refused -> CalibrationOutcome.Refused(
+                            listOf(sentence(o.reason)),
+                            moduleId = runCatching { client.trip(o.tripId).trip.deviceId }.getOrNull(),
+                        )
+                        else -> outcome(o)
+                    }
                 } catch (e: PlasysException.Unprocessable) {
                     // The walk's trip could not be navigated (kept as interrupted): it teaches nothing.
                     CalibrationOutcome.Refused(listOf(sentence("the walk could not be measured: ${e.message}")))
@@ -251,7 +258,7 @@ class LibraryGateway private constructor(private val client: PlasysClient) : Pla
                     return CalibrationOutcome.Refused(listOf(sentence("the walk could not be measured: ${e.message}")))
                 }
                 return try {
-                    val p = mapped { client.ffi.calibrateKnownDistance(summary.tripId, distanceM, KNOWN_TRACK_SIGMA_M) }
+                    val p = mapped { client.calibrateKnownDistance(summary.tripId, distanceM, KNOWN_TRACK_SIGMA_M) }
                     val profile = profile(p)
                     CalibrationOutcome.Accepted(
                         profile,
@@ -274,9 +281,9 @@ class LibraryGateway private constructor(private val client: PlasysClient) : Pla
         }
     }
 
-    override suspend fun profile(): Profile = mapped { profile(client.ffi.profile()) }
+    override suspend fun profile(moduleId: String?): Profile = mapped { profile(client.profile(moduleId)) }
 
-    override suspend fun resetProfile(): Profile = mapped { profile(client.ffi.resetProfile()) }
+    override suspend fun resetProfile(moduleId: String?): Profile = mapped { profile(client.resetProfile(moduleId)) }
 
     /** Stops a live trip if one records and closes the library. */
     override fun close() = client.close()
@@ -348,6 +355,15 @@ class LibraryGateway private constructor(private val client: PlasysClient) : Pla
             },
             hAccM = e.status.lastHAccM,
             usedByFusion = e.status.fusion is org.plasys.mobile.ffi.FusionState.Fusing,
+            fusion = when (e.status.fusion) {
+                org.plasys.mobile.ffi.FusionState.Off -> FusionPhase.OFF
+                org.plasys.mobile.ffi.FusionState.Waiting -> FusionPhase.WAITING
+                is org.plasys.mobile.ffi.FusionState.Fusing -> FusionPhase.FUSING
+                is org.plasys.mobile.ffi.FusionState.Coasting -> FusionPhase.COASTING
+            },
+            accepted = e.status.accepted.toInt(),
+            rejected = e.status.rejected.toInt(),
+            profileApplied = e.status.profileApplied,
         )
         is FfiEvent.Gps, is FfiEvent.Started, is FfiEvent.Stopped -> null
     }
@@ -420,7 +436,9 @@ class LibraryGateway private constructor(private val client: PlasysClient) : Pla
                     "${"%.2f".format(Math.toDegrees(p.driftSigmaRadS) * 3600.0)} °/h"
             }
             return Profile(
+                moduleId = p.module,
                 calibrated = p.calibrated,
+                inherited = p.inherited,
                 distanceScale = 1.0 + (main?.scale ?: 0.0),
                 walks = p.walks.toInt(),
                 metresWalked = p.metres,

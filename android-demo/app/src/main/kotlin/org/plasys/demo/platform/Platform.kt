@@ -55,9 +55,15 @@ class PrefsSettings(context: Context) : Settings {
         set(value) {
             prefs.edit().putBoolean(KEY_DEMO, value).apply()
         }
+    override var demoModuleId: String?
+        get() = prefs.getString(KEY_DEMO_MODULE, null)
+        set(value) {
+            prefs.edit().putString(KEY_DEMO_MODULE, value).apply()
+        }
 
     private companion object {
         const val KEY_DEMO = "demo_mode"
+        const val KEY_DEMO_MODULE = "demo_module_id"
     }
 }
 

@@ -53,7 +53,8 @@ class CalibratePresenter(
     private val settings: Settings,
     private val clock: MonotonicClock,
     private val scope: CoroutineScope,
-    private val demoSource: TripSource.Simulated = TripSource.Simulated(distanceM = 200.0, seed = 7),
+    /** The demo walk: 400 m (enough GPS for the library to converge), 4x real time. */
+    private val demoSource: TripSource.Simulated = TripSource.Simulated(distanceM = 400.0, seed = 7, pace = 4.0),
 ) {
     private val _state = MutableStateFlow<CalibrationState>(CalibrationState.Intro(profile = null))
 
@@ -70,7 +71,7 @@ class CalibratePresenter(
         val keep = (_state.value as? CalibrationState.Intro)?.profile
         _state.value = CalibrationState.Intro(keep)
         return scope.launch {
-            val r = catching { gateway.profile() }
+            val r = catching { gateway.profile(profileModule()) }
             _state.value = CalibrationState.Intro(r.getOrNull() ?: keep, error = r.appError())
         }
     }
@@ -110,6 +111,14 @@ class CalibratePresenter(
             collector?.join()
             collector = null
             walk = null
+            val outcome = r.getOrNull()
+            // In demo mode, the walk names the simulated module whose profile the screen shows.
+            val module = when (outcome) {
+                is CalibrationOutcome.Accepted -> outcome.profile.moduleId
+                is CalibrationOutcome.Refused -> outcome.moduleId
+                null -> null
+            }
+            if (settings.demoMode && module != null) settings.demoModuleId = module
             _state.value = r.fold(
                 onSuccess = { CalibrationState.Done(s.kind, it) },
                 onFailure = { CalibrationState.Failed(s.kind, r.appError() ?: AppError.Other(it.toString())) },
@@ -157,12 +166,20 @@ class CalibratePresenter(
         if (!s.confirmingReset) return null
         _state.value = s.copy(confirmingReset = false)
         return scope.launch {
-            val r = catching { gateway.resetProfile() }
+            val r = catching { gateway.resetProfile(profileModule()) }
             _state.value = CalibrationState.Intro(r.getOrNull() ?: s.profile, error = r.appError())
         }
     }
 
     private fun source(): TripSource = if (settings.demoMode) demoSource else TripSource.PairedModule
+
+    /**
+     * Whose profile the screen shows: the paired module's (null), or in demo mode the
+     * simulated module's, once a demo walk named it (before that, the "default" profile it
+     * would start from).
+     */
+    private fun profileModule(): String? =
+        if (settings.demoMode) settings.demoModuleId ?: DEFAULT_PROFILE else null
 
     private fun begin(kind: CalibrationKind, open: suspend (TripSource) -> CalibrationWalk): Job? {
         if (walk != null || _state.value !is CalibrationState.Intro) return null
@@ -206,6 +223,9 @@ class CalibratePresenter(
 
         /** Longest, m. */
         const val MAX_KNOWN_DISTANCE_M = 5000.0
+
+        /** The library's name of the user's earlier (not per-module) profile. */
+        const val DEFAULT_PROFILE = "default"
 
         /** Demo mode: how long one wait for the end of the simulated walk blocks, s. */
         private const val WATCH_STEP_S = 1.0

@@ -49,11 +49,15 @@ interface PlasysGateway {
     /** Starts a known-distance calibration walk of [distanceM] metres from [source]. */
     suspend fun startKnownDistanceWalk(source: TripSource, distanceM: Double): CalibrationWalk
 
-    /** The current profile. */
-    suspend fun profile(): Profile
+    /**
+     * The profile of module [moduleId] (its device id; null: the paired module's, or the
+     * user's earlier "default" one when none is paired). A module without a profile of its
+     * own shows the one it would start from ([Profile.inherited]).
+     */
+    suspend fun profile(moduleId: String?): Profile
 
-    /** Resets the profile to the defaults (the walks stay in the database). */
-    suspend fun resetProfile(): Profile
+    /** Resets module [moduleId]'s profile to the defaults (the walks stay in the database). */
+    suspend fun resetProfile(moduleId: String?): Profile
 }
 
 /** A trip being recorded. */
@@ -109,7 +113,13 @@ fun interface MonotonicClock {
 interface Settings {
     /** Whether the app runs on the simulated module. */
     var demoMode: Boolean
+
+    /** The simulated (demo) module's device id, once a demo calibration named it. */
+    var demoModuleId: String?
 }
 
 /** Settings held in memory (tests, and a first run before anything is stored). */
-class InMemorySettings(override var demoMode: Boolean = false) : Settings
+class InMemorySettings(
+    override var demoMode: Boolean = false,
+    override var demoModuleId: String? = null,
+) : Settings

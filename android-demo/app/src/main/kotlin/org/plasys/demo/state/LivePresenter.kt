@@ -39,6 +39,13 @@ data class GpsView(
     val usedByFusion: Boolean = false,
     /** Phone fixes handed to the trip so far. */
     val phoneFixes: Int = 0,
+    /** What the fusion is doing. */
+    val fusion: FusionPhase = FusionPhase.OFF,
+    /** Fixes the fusion accepted / rejected so far. */
+    val accepted: Int = 0,
+    val rejected: Int = 0,
+    /** Whether the module's learned profile corrects this trip. */
+    val profileApplied: Boolean = false,
 ) {
     /** Quality and fusion state in words. */
     val label: String
@@ -49,7 +56,10 @@ data class GpsView(
                 GpsQuality.GOOD -> "GPS good"
             }
             val acc = hAccM?.let { " (±${Format.metres(it)})" } ?: ""
-            return q + acc + if (usedByFusion) ", used by navigation" else ", not used by navigation"
+            val used = if (usedByFusion) ", used by navigation" else ", not used by navigation"
+            val counts = if (accepted + rejected > 0) " ($accepted fixes accepted, $rejected rejected)" else ""
+            val profile = if (profileApplied) "; your calibration profile is applied" else ""
+            return q + acc + used + " · " + fusion.label + counts + profile
         }
 }
 
@@ -93,7 +103,15 @@ data class LiveTripView(
             ),
         )
         is LiveEvent.Gps -> copy(
-            gps = gps.copy(quality = event.quality, hAccM = event.hAccM, usedByFusion = event.usedByFusion),
+            gps = gps.copy(
+                quality = event.quality,
+                hAccM = event.hAccM,
+                usedByFusion = event.usedByFusion,
+                fusion = event.fusion,
+                accepted = event.accepted,
+                rejected = event.rejected,
+                profileApplied = event.profileApplied,
+            ),
         )
     }
 

@@ -89,6 +89,21 @@ sealed interface LinkPhase {
 }
 
 /** How good the phone's GPS is for the fusion. */
+/** What the live GPS / foot-navigation fusion is doing, in words. */
+enum class FusionPhase(val label: String) {
+    /** No GPS yet: foot navigation only. */
+    OFF("foot navigation only"),
+
+    /** Fixes arrive; waiting for enough good ones to place the trip. */
+    WAITING("waiting for enough good fixes"),
+
+    /** GPS and foot navigation are fused. */
+    FUSING("fused with GPS"),
+
+    /** GPS lost: carrying on with what this trip's GPS taught. */
+    COASTING("GPS lost, coasting"),
+}
+
 enum class GpsQuality {
     /** No fix has arrived (or the last one is too old). */
     NONE,
@@ -137,6 +152,14 @@ sealed interface LiveEvent {
         val hAccM: Double?,
         /** Whether the navigation fusion is using GPS now. */
         val usedByFusion: Boolean,
+        /** What the GPS / foot-navigation fusion is doing. */
+        val fusion: FusionPhase = if (usedByFusion) FusionPhase.FUSING else FusionPhase.OFF,
+        /** Fixes the fusion accepted so far. */
+        val accepted: Int = 0,
+        /** Fixes it rejected so far. */
+        val rejected: Int = 0,
+        /** Whether the module's learned profile corrects this trip. */
+        val profileApplied: Boolean = false,
     ) : LiveEvent
 }
 
@@ -216,8 +239,12 @@ data class ExportedTrip(val fileName: String, val mimeType: String, val text: St
 
 /** The walker's learned profile (from calibration walks). */
 data class Profile(
+    /** The module it belongs to: its device id, or "default" (the user's earlier profile). */
+    val moduleId: String,
     /** False until a walk taught it: the library's defaults are used. */
     val calibrated: Boolean,
+    /** True when the module has no profile of its own yet and this is the one it starts from. */
+    val inherited: Boolean,
     /** Scale applied to the inertial distance at a normal pace (1.0 = uncalibrated). */
     val distanceScale: Double,
     /** Calibration walks that taught it. */
@@ -275,5 +302,9 @@ sealed interface CalibrationOutcome {
     data class Accepted(val profile: Profile, val summary: String) : CalibrationOutcome
 
     /** The walk was not used: the reasons, for the walker. */
-    data class Refused(val reasons: List<String>) : CalibrationOutcome
+    data class Refused(
+        val reasons: List<String>,
+        /** The walk's module (device id), when known: its profile counts the refused walk. */
+        val moduleId: String? = null,
+    ) : CalibrationOutcome
 }

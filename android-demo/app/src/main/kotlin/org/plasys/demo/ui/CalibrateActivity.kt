@@ -109,6 +109,10 @@ class CalibrateActivity : ScreenActivity() {
                 },
             ),
         )
+        if (p != null) {
+            val whose = if (p.moduleId == CalibratePresenter.DEFAULT_PROFILE) "your earlier profile" else "module ${p.moduleId}"
+            body.addAll(label(if (p.inherited) "Inherited from your earlier profile (this module has none of its own yet)." else "Profile of $whose.", TextSize.SMALL))
+        }
         p?.details?.forEach { body.addAll(label(it, TextSize.SMALL)) }
         s.error?.let { e -> body.addAll(errorBox(e) { app.calibrate.load() }) }
         body.addAll(
@@ -134,7 +138,7 @@ class CalibrateActivity : ScreenActivity() {
                 app.calibrate.startKnownDistance(distanceInput.text.toString())
             },
         )
-        if (p != null && !p.isDefault) {
+        if (p != null && !p.isDefault && !p.inherited) {
             body.addAll(button("Reset profile…", "Reset the profile to the defaults") { app.calibrate.askReset() })
         }
         if (s.confirmingReset && !resetShown) {

@@ -32,8 +32,10 @@ class CalibratePresenterTest {
     @After
     fun tearDown() = lib.close()
 
+    private val settings = InMemorySettings(demoMode = true)
+
     private fun presenter(source: TripSource.Simulated) =
-        CalibratePresenter(lib.gateway, InMemorySettings(demoMode = true), lib.clock, lib.scope, source)
+        CalibratePresenter(lib.gateway, settings, lib.clock, lib.scope, source)
 
     /** Runs the walk until the simulated module has delivered it, then presses Finish. */
     private fun walkToTheEnd(cal: CalibratePresenter): CalibrationState.Done {
@@ -61,6 +63,8 @@ class CalibratePresenterTest {
         val done = walkToTheEnd(cal)
         val accepted = done.outcome as? CalibrationOutcome.Accepted ?: throw AssertionError("refused: ${done.outcome}")
         assertEquals(CalibrationKind.KnownDistance(40.0), done.kind)
+        assertEquals("the demo module is remembered", accepted.profile.moduleId, settings.demoModuleId)
+        assertEquals("a device id", 16, accepted.profile.moduleId.length)
         assertTrue(accepted.profile.calibrated)
         assertEquals(1, accepted.profile.walks)
         assertTrue("the summary names the walk: ${accepted.summary}", accepted.summary.contains("40 m"))
@@ -92,7 +96,32 @@ class CalibratePresenterTest {
         runBlocking { cal.confirmReset()?.join() ?: throw AssertionError("confirmed reset did nothing") }
         val reset = cal.state.value as CalibrationState.Intro
         assertTrue("reset: ${reset.profile}", reset.profile?.isDefault == true)
-        assertTrue("the library agrees", runBlocking { lib.gateway.profile() }.isDefault)
+        assertTrue("the library agrees", runBlocking { lib.gateway.profile(settings.demoModuleId) }.isDefault)
+    }
+
+    @Test
+    fun aDemoGuidedWalkCalibratesTheSimulatedModuleAndTheScreenShowsIt() {
+        // The library's own guided walk on the simulated module: 400 m with its simulated GPS.
+        val cal = presenter(quick(distanceM = 400.0, seed = 7).copy(pace = 20.0))
+        val seen = lib.record(cal.state)
+        cal.startGuided()
+        val done = walkToTheEnd(cal)
+        val accepted = done.outcome as? CalibrationOutcome.Accepted ?: throw AssertionError("refused: ${done.outcome}")
+        assertTrue(accepted.profile.calibrated)
+        assertEquals(accepted.profile.moduleId, settings.demoModuleId)
+        val progress = progressOf(seen)
+        assertTrue("progress while walking: ${progress.size}", progress.size >= 20)
+        assertTrue("time and good-GPS metres only grow", progress.zipWithNext().all { (a, b) -> b.tS >= a.tS && b.distanceM >= a.distanceM - 1e-9 })
+        assertTrue("the walk got its GPS: ${progress.last()}", progress.last().distanceM > 200.0 && progress.last().usableFixes > 50)
+        assertTrue("the scale's sigma is shown", progress.last().scaleSigma != null)
+        assertTrue("the bar moved: ${progress.map { it.fractionDone }.distinct().size} values", progress.last().fractionDone > 0.5)
+        assertTrue("the bar never goes past 100 %", progress.all { it.fractionDone in 0.0..1.0 })
+        assertTrue("the walker is told to walk: ${progress.map { it.phase }.distinct()}", progress.any { it.phase == CalibrationPhase.WALKING })
+        runBlocking { cal.load().join() }
+        val shown = (cal.state.value as CalibrationState.Intro).profile ?: throw AssertionError("no profile shown")
+        assertTrue("the screen shows the calibrated demo module: $shown", shown.calibrated && !shown.inherited)
+        assertEquals(accepted.profile.moduleId, shown.moduleId)
+        assertEquals(accepted.profile.walks, shown.walks)
     }
 
     @Test

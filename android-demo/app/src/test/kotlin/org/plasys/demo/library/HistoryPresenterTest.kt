@@ -35,8 +35,10 @@ class HistoryPresenterTest {
     private fun recordTrip(distanceM: Double = 15.0): TripSummary {
         val live = LivePresenter(lib.gateway, InMemorySettings(demoMode = true), lib.clock, lib.scope, LibraryFixture.quickWalk(distanceM))
         live.start()
-        lib.await(live.state, what = "most of the walk") { it is LiveState.Recording && it.trip.distanceM > distanceM * 0.8 }
-        Thread.sleep(1000)
+        // The live distance is the last fused stride's: it lags the walk by a stride or two
+        // until the stop publishes the final (stored) one.
+        lib.await(live.state, what = "most of the walk") { it is LiveState.Recording && it.trip.distanceM > distanceM * 0.6 }
+        Thread.sleep(1500)
         runBlocking { live.stop()?.join() }
         return (live.state.value as LiveState.Finished).summary
     }

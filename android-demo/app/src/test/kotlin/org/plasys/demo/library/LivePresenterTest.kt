@@ -48,7 +48,7 @@ class LivePresenterTest {
         // The simulated walk brings its own GPS: the phone's (wherever it really is) is not mixed in.
         live.onPhoneLocation(PhoneFix(lib.clock.elapsedRealtimeNanos(), 41.1780, -8.6080, 120.0, 4.0))
         assertEquals(0, (live.state.value as LiveState.Recording).trip.gps.phoneFixes)
-        lib.await(live.state, what = "the whole walk") { it is LiveState.Recording && it.trip.distanceM > 22.0 }
+        lib.await(live.state, what = "most of the walk") { it is LiveState.Recording && it.trip.distanceM > 18.0 } // the live distance lags a stride or two
         Thread.sleep(1500) // the last stride of the walk
         runBlocking { live.stop()?.join() ?: fail("stop() did nothing while recording") }
         val done = live.state.value as? LiveState.Finished ?: throw AssertionError("not finished: ${live.state.value}")
