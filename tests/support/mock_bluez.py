@@ -19,6 +19,8 @@ one command per line from stdin and answers `ok [...]` or `err <reason>` per com
   drop ADDR                         the module goes away: Connected=false, ServicesResolved=false
   refuse ADDR on|off                further Connect calls fail with org.bluez.Error.Failed
   rssi ADDR DBM                     set the advertised signal strength
+  deny-scan NAME                    the adapter's StartDiscovery fails with
+                                    org.bluez.Error.NotAuthorized (permission missing)
   connected ADDR                    answers `ok true` or `ok false`
   quit
 
@@ -34,10 +36,11 @@ import time
 
 import dbus
 
-SERVICE_UUID = os.environ.get("PLASYS_SERVICE_UUID", "")
-DATA_UUID = os.environ.get("PLASYS_DATA_UUID", "")
-INFO_UUID = os.environ.get("PLASYS_INFO_UUID", "")
-CONTROL_UUID = os.environ.get("PLASYS_CONTROL_UUID", "")
+# The PLASYS GATT UUIDs (docs/protocol.md; core/src/protocol/mod.rs) unless the caller sets them.
+SERVICE_UUID = os.environ.get("PLASYS_SERVICE_UUID", "2d460001-50f7-427a-b066-c9d14ba5cecb")
+DATA_UUID = os.environ.get("PLASYS_DATA_UUID", "2d460002-50f7-427a-b066-c9d14ba5cecb")
+INFO_UUID = os.environ.get("PLASYS_INFO_UUID", "2d460003-50f7-427a-b066-c9d14ba5cecb")
+CONTROL_UUID = os.environ.get("PLASYS_CONTROL_UUID", "2d460004-50f7-427a-b066-c9d14ba5cecb")
 
 MOCK = "org.freedesktop.DBus.Mock"
 DEVICE = "org.bluez.Device1"
@@ -251,6 +254,16 @@ class Harness:
     def cmd_rssi(self, addr, dbm):
         self.mock(self.devices[addr]["path"]).UpdateProperties(
             DEVICE, {"RSSI": dbus.Int16(int(dbm), variant_level=1)}
+        )
+        return ""
+
+    def cmd_deny_scan(self, name):
+        self.mock(self.adapters[name]).AddMethod(
+            ADAPTER,
+            "StartDiscovery",
+            "",
+            "",
+            "raise dbus.exceptions.DBusException('Not authorized', name='org.bluez.Error.NotAuthorized')",
         )
         return ""
 
