@@ -6,7 +6,6 @@ import kotlinx.coroutines.Dispatchers
 import kotlinx.coroutines.SupervisorJob
 import kotlinx.coroutines.channels.Channel
 import kotlinx.coroutines.flow.Flow
-import kotlinx.coroutines.flow.asFlow
 import kotlinx.coroutines.flow.flow
 import kotlinx.coroutines.flow.receiveAsFlow
 import kotlinx.coroutines.launch
@@ -37,6 +36,7 @@ import org.plasys.demo.state.TripState
 import org.plasys.demo.state.TripSummary
 import org.plasys.mobile.LiveTripControl
 import org.plasys.mobile.PlasysClient
+import org.plasys.mobile.ScanEvent
 import org.plasys.mobile.ffi.CalibrationListener
 import org.plasys.mobile.ffi.GpsFixRecord
 import org.plasys.mobile.ffi.LinkEventKind
@@ -67,9 +67,24 @@ class LibraryGateway private constructor(private val client: PlasysClient) : Pla
     private val scope = CoroutineScope(SupervisorJob() + Dispatchers.IO)
 
     override fun scan(timeoutS: Double): Flow<FoundModule> = flow {
-        // The library's scan returns when it ends; its results are emitted strongest first.
-        val found = mapped { client.scan(timeoutS) }
-        found.map { FoundModule(it.id, it.name, it.rssiDbm?.toInt()) }.asFlow().collect { emit(it) }
+        // The library's streaming scan: each module as soon as it is seen, then, at the end,
+        // every module again with its latest name and signal (the screen replaces by id).
+        try {
+            client.scanEvents(timeoutS).collect { e ->
+                when (e) {
+                    is ScanEvent.Found -> emit(FoundModule(e.module.id, e.module.name, e.module.rssiDbm?.toInt()))
+                    is ScanEvent.Finished -> {
+                        e.end.modules.forEach { emit(FoundModule(it.id, it.name, it.rssiDbm?.toInt())) }
+                        // The platform failed during the scan: what was found stays listed.
+                        e.end.failure?.let { throw AppError.BluetoothUnavailable(sentence(it)) }
+                    }
+                }
+            }
+        } catch (e: kotlinx.coroutines.CancellationException) {
+            throw e
+        } catch (e: Exception) {
+            throw appError(e)
+        }
     }
 
     override suspend fun pair(module: FoundModule): PairedModule = mapped {
