@@ -39,6 +39,13 @@ data class GpsView(
     val usedByFusion: Boolean = false,
     /** Phone fixes handed to the trip so far. */
     val phoneFixes: Int = 0,
+    /** What the fusion is doing. */
+    val fusion: FusionPhase = FusionPhase.OFF,
+    /** Fixes the fusion accepted / rejected so far. */
+    val accepted: Int = 0,
+    val rejected: Int = 0,
+    /** Whether the module's learned profile corrects this trip. */
+    val profileApplied: Boolean = false,
 ) {
     /** Quality and fusion state in words. */
     val label: String
@@ -49,7 +56,10 @@ data class GpsView(
                 GpsQuality.GOOD -> "GPS good"
             }
             val acc = hAccM?.let { " (±${Format.metres(it)})" } ?: ""
-            return q + acc + if (usedByFusion) ", used by navigation" else ", not used by navigation"
+            val used = if (usedByFusion) ", used by navigation" else ", not used by navigation"
+            val counts = if (accepted + rejected > 0) " ($accepted fixes accepted, $rejected rejected)" else ""
+            val profile = if (profileApplied) "; your calibration profile is applied" else ""
+            return q + acc + used + " · " + fusion.label + counts + profile
         }
 }
 
@@ -93,7 +103,15 @@ data class LiveTripView(
             ),
         )
         is LiveEvent.Gps -> copy(
-            gps = gps.copy(quality = event.quality, hAccM = event.hAccM, usedByFusion = event.usedByFusion),
+            gps = gps.copy(
+                quality = event.quality,
+                hAccM = event.hAccM,
+                usedByFusion = event.usedByFusion,
+                fusion = event.fusion,
+                accepted = event.accepted,
+                rejected = event.rejected,
+                profileApplied = event.profileApplied,
+            ),
         )
     }
 
@@ -187,7 +205,11 @@ class LivePresenter(
         _state.value = LiveState.Stopping(s.trip)
         return scope.launch {
             val result = catching { live.stop() }
-            collector?.join() // the events end when the trip is finished: the last ones are shown
+            // The events end when the trip is finished: the last ones are shown. A failed stop
+            // ends them too (the library's flow fails with the stop's error), but nothing more
+            // is to be shown then, so the collection is not waited for.
+            if (result.isFailure) collector?.cancel()
+            collector?.join()
             collector = null
             trip = null
             val last = (_state.value as? LiveState.Stopping)?.trip ?: s.trip
@@ -198,9 +220,13 @@ class LivePresenter(
         }
     }
 
-    /** A fix from the phone's GPS (LocationManager): handed to the trip with its age. */
+    /**
+     * A fix from the phone's GPS (LocationManager): handed to the trip with its age. Not in a
+     * demo trip whose simulation brings its own GPS (the phone is somewhere else).
+     */
     fun onPhoneLocation(fix: PhoneFix) {
         val s = _state.value as? LiveState.Recording ?: return
+        if (s.trip.demo && demoSource.feedGps) return // the simulated walk brings its own GPS
         val ageS = ((clock.elapsedRealtimeNanos() - fix.elapsedRealtimeNanos) / 1e9).coerceAtLeast(0.0)
         trip?.pushGps(fix, ageS) ?: return
         _state.value = LiveState.Recording(s.trip.copy(gps = s.trip.gps.copy(phoneFixes = s.trip.gps.phoneFixes + 1)))
