@@ -157,8 +157,15 @@ fn bench_fusion(track: &[plasys_core::nav::StrideRecord]) -> anyhow::Result<(f64
         }
         f.push_stride(p);
     }
+    let anchored = f.is_anchored();
+    let counts = f.counts();
     let r = f.finish();
     let secs = t0.elapsed().as_secs_f64();
+    // Time the path a user's trip takes (anchored on GPS, fixes accepted), not the fallback.
+    anyhow::ensure!(
+        anchored && counts.accepted == counts.seen,
+        "the bench's GPS fixes were not all used (anchored {anchored}, {counts:?})"
+    );
     anyhow::ensure!(r.points.len() == track.len(), "fusion lost strides");
     Ok((secs, fixes.len()))
 }

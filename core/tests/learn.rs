@@ -2,11 +2,12 @@
 //! against GPS), the gate under outliers and bad input, re-anchoring after an outage, the
 //! profile applied to a trip without GPS, the calibration walk's refusals.
 
+use plasys_core::geo::{GeoPoint, LocalFrame};
 use plasys_core::learn::{
     fuse_trip, CalibrationConfig, CalibrationMessage, CalibrationOutcome, CalibrationWalk, Fusion,
     FusionConfig, FusionResult, GateDecision, Priors, Profile, RefusalReason,
 };
-use plasys_core::nav::{navigate, NavConfig, NavSummary};
+use plasys_core::nav::{navigate, Activity, NavConfig, NavSummary, StrideRecord};
 use plasys_core::sim::{self, gps::geodetic_to_enu, Gait, Scenario, SimWalk, WalkSpec};
 use plasys_core::GpsFix;
 
@@ -280,4 +281,77 @@ fn calibration_walk_refuses_with_reasons_and_says_what_is_wrong() {
         }
         other => panic!("{other:?}"),
     }
+}
+
+/// Strides walking `loops` times around a circle of `radius_m` (1 stride/s, 1.2 m each) and
+/// 1 Hz fixes on the same circle turned by 0.3 rad and placed at 41 N 8 W (INS and GPS
+/// frames differ only by a rotation: a perfect alignment is possible).
+fn circle_walk(radius_m: f64, loops: usize) -> (Vec<StrideRecord>, Vec<GpsFix>) {
+    let frame = LocalFrame::new(GeoPoint::new(41.0, -8.0, 100.0).expect("origin"));
+    let per_loop = (std::f64::consts::TAU * radius_m / 1.2).round() as usize;
+    let (mut strides, mut fixes) = (Vec::new(), Vec::new());
+    for k in 0..=per_loop * loops {
+        let a = std::f64::consts::TAU * k as f64 / per_loop as f64;
+        let t_s = k as f64;
+        let p = [radius_m * a.sin(), radius_m * (1.0 - a.cos())];
+        strides.push(StrideRecord {
+            t_s,
+            position_m: [p[0], p[1], 0.0],
+            heading_rad: a,
+            sigma_m: [0.1; 3],
+            activity: Activity::default(),
+            floor: 0,
+        });
+        let (s, c) = 0.3f64.sin_cos();
+        let g = frame.to_geo([c * p[0] - s * p[1], s * p[0] + c * p[1], 0.0]);
+        fixes.push(GpsFix {
+            t_s,
+            lat_deg: g.lat_deg,
+            lon_deg: g.lon_deg,
+            alt_m: g.alt_m,
+            h_acc_m: 3.0,
+        });
+    }
+    (strides, fixes)
+}
+
+#[test]
+fn a_walk_round_a_small_block_anchors_on_gps() {
+    // A 24 m wide loop: never 30 m from its start, but 34 m across its corners.
+    let (strides, fixes) = circle_walk(12.0, 4);
+    let r = fuse_trip(
+        &FusionConfig::default(),
+        Priors::default(),
+        &strides,
+        &fixes,
+        false,
+    )
+    .expect("fuse");
+    assert!(r.frame.is_some(), "the loop never anchored: {:?}", r.counts);
+    assert!(
+        r.counts.accepted as f64 >= 0.95 * fixes.len() as f64,
+        "{:?}",
+        r.counts
+    );
+}
+
+#[test]
+fn fixes_held_before_anchoring_stay_bounded() {
+    // 40 minutes pacing round a 6 m circle: too small to lay the track on the fixes, so
+    // nothing anchors; the held fixes (and each stride's alignment attempt) stay bounded.
+    let (strides, fixes) = circle_walk(3.0, 150);
+    assert!(fixes.len() > 2000);
+    let mut f = Fusion::new(FusionConfig::default(), Priors::default()).expect("fusion");
+    let mut j = 0;
+    for s in &strides {
+        while j < fixes.len() && fixes[j].t_s <= s.t_s {
+            f.push_fix(&fixes[j]);
+            j += 1;
+        }
+        f.push_stride(s);
+        assert!(f.counts().pending <= 600, "{:?}", f.counts());
+    }
+    assert!(!f.is_anchored());
+    let c = f.counts();
+    assert_eq!(c.seen, c.pending + c.alignment_outlier, "{c:?}");
 }

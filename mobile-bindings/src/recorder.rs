@@ -382,7 +382,9 @@ impl Recorder {
     /// background. Returns false when there was nothing to abort (already stopped or aborted).
     pub fn abort(&self) -> bool {
         let running = self.running().take();
-        let was_stopping = !self.aborted.send_replace(true) && self.aborted.receiver_count() > 0;
+        // Count the waiting stop before waking it: once woken it drops its receiver.
+        let stop_waiting = self.aborted.receiver_count() > 0;
+        let was_stopping = !self.aborted.send_replace(true) && stop_waiting;
         self.stop_gps_feeding();
         let had_running = running.is_some();
         // Dropping the session tells its pipeline nobody will call stop: it ends the link and

@@ -52,6 +52,10 @@ pub const BIAS_N: usize = 7;
 type Vec8 = SVector<f64, N>;
 type Mat8 = SMatrix<f64, N, N>;
 
+/// Before anchoring, at most this many fixes (the most recent) are held for the alignment
+/// (10 minutes at 1 Hz); older ones are counted as left out of it.
+const MAX_HELD_FIXES: usize = 600;
+
 /// A learned quantity with its 1-sigma uncertainty.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Estimate {
@@ -688,6 +692,13 @@ impl Fusion {
                 // Nothing to lay on the fixes yet; keep them for the alignment.
             }
             self.held.push(pf);
+            if self.held.len() > MAX_HELD_FIXES {
+                // The alignment uses the most recent fixes only: a walk that stays in a small
+                // area (or a bad start) would otherwise make every stride's alignment attempt
+                // slower than the last.
+                self.held.remove(0);
+                self.counts.count_reject(RejectReason::AlignmentOutlier);
+            }
             return GateDecision::Pending;
         }
         self.update(pf)
@@ -872,13 +883,17 @@ impl Fusion {
         if usable.len() < self.cfg.align_min_fixes {
             return false;
         }
-        // Extent of the INS track over the usable fixes.
+        // Extent of the INS track over the usable fixes: the diagonal of its bounding box (a
+        // loop around a block is as good for the alignment as a straight line of its width).
         let extent = {
-            let first = usable[0].1;
-            usable
-                .iter()
-                .map(|(_, p)| (p[0] - first[0]).hypot(p[1] - first[1]))
-                .fold(0.0, f64::max)
+            let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+            for (_, p) in &usable {
+                for j in 0..2 {
+                    lo[j] = lo[j].min(p[j]);
+                    hi[j] = hi[j].max(p[j]);
+                }
+            }
+            (hi[0] - lo[0]).hypot(hi[1] - lo[1])
         };
         if extent < self.cfg.align_min_extent_m {
             return false;

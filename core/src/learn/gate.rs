@@ -128,7 +128,8 @@ pub enum RejectReason {
     Speed,
     /// Failed the chi-square test against the predicted track.
     Innovation,
-    /// Left out as an outlier when the track was first laid on the fixes.
+    /// Left out when the track was first laid on the fixes: an outlier of the fit, or older
+    /// than the fixes the alignment keeps (the last 10 minutes).
     AlignmentOutlier,
 }
 
