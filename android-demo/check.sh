@@ -128,42 +128,9 @@ log "JVM tests"
 # repository's mock BlueZ (tests/support/mock_bluez.py, python3-dbusmock) on it. libdbus reads
 # DBUS_SYSTEM_BUS_ADDRESS once per process, so it is set before the JVM starts. Without
 # dbus-daemon or python3-dbusmock that test skips with its reason (and fails under CI).
-bus_pid=""
-mock_python=""
-for py in python3 /usr/bin/python3; do
-  if "$py" -c "import dbus, dbusmock" >/dev/null 2>&1; then mock_python="$py"; break; fi
-done
-if command -v dbus-daemon >/dev/null 2>&1 && [ -n "$mock_python" ]; then
-  bus_dir="$build/bus"
-  rm -rf "$bus_dir" && mkdir -p "$bus_dir"
-  cat >"$bus_dir/bus.conf" <<CONF
-<!DOCTYPE busconfig PUBLIC "-//freedesktop//DTD D-Bus Bus Configuration 1.0//EN"
- "http://www.freedesktop.org/standards/dbus/1.0/busconfig.dtd">
-<busconfig>
-  <type>system</type>
-  <listen>unix:path=$bus_dir/system_bus_socket</listen>
-  <auth>EXTERNAL</auth>
-  <policy context="default">
-    <allow user="*"/>
-    <allow own="*"/>
-    <allow send_destination="*" eavesdrop="true"/>
-    <allow eavesdrop="true"/>
-  </policy>
-</busconfig>
-CONF
-  dbus-daemon --config-file="$bus_dir/bus.conf" --nofork --print-address=1 >"$bus_dir/address" 2>/dev/null &
-  bus_pid=$!
-  trap '[ -n "$bus_pid" ] && kill "$bus_pid" 2>/dev/null' EXIT
-  for _ in $(seq 50); do [ -s "$bus_dir/address" ] && break; sleep 0.1; done
-  if [ -s "$bus_dir/address" ]; then
-    export DBUS_SYSTEM_BUS_ADDRESS="$(head -1 "$bus_dir/address")"
-    export PLASYS_MOCK_BLUEZ="$repo/tests/support/mock_bluez.py"
-    export PLASYS_MOCK_PYTHON="$mock_python"
-    echo "private system bus for the scan test: $DBUS_SYSTEM_BUS_ADDRESS"
-  fi
-else
-  echo "no dbus-daemon / python3-dbusmock: the streaming-scan test skips"
-fi
+# shellcheck source=../tests/support/private_bus.sh
+. "$repo/tests/support/private_bus.sh"
+start_private_system_bus "$build/bus" "$repo"
 # The plain tests (state/, library/ on the real library) and the Robolectric smoke tests (ui/)
 # run in one JVM, one summary line. android-all is on the classpath only as Robolectric's
 # annotation/compile view; the sandbox runs the instrumented SDK from $lib/robolectric-sdk.

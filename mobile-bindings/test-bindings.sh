@@ -44,43 +44,9 @@ cp "$lib" "$out/python/plasys_mobile/"
 # on it themselves). libdbus reads DBUS_SYSTEM_BUS_ADDRESS once per process, so it is set for
 # both test processes here; the other tests do not use Bluetooth. Without dbus-daemon or
 # python3-dbusmock the scan tests skip with a message (and fail under CI).
-bus_pid=""
-mock_python=""
-for py in python3 /usr/bin/python3; do
-  if "$py" -c "import dbus, dbusmock" >/dev/null 2>&1; then mock_python="$py"; break; fi
-done
-if command -v dbus-daemon >/dev/null 2>&1 && [ -n "$mock_python" ]; then
-  bus_dir="$out/bus"
-  mkdir -p "$bus_dir"
-  cat >"$bus_dir/bus.conf" <<CONF
-<!DOCTYPE busconfig PUBLIC "-//freedesktop//DTD D-Bus Bus Configuration 1.0//EN"
- "http://www.freedesktop.org/standards/dbus/1.0/busconfig.dtd">
-<busconfig>
-  <type>system</type>
-  <listen>unix:path=$bus_dir/system_bus_socket</listen>
-  <auth>EXTERNAL</auth>
-  <policy context="default">
-    <allow user="*"/>
-    <allow own="*"/>
-    <allow send_destination="*" eavesdrop="true"/>
-    <allow eavesdrop="true"/>
-  </policy>
-</busconfig>
-CONF
-  dbus-daemon --config-file="$bus_dir/bus.conf" --nofork --print-address=1 >"$bus_dir/address" 2>/dev/null &
-  bus_pid=$!
-  for _ in $(seq 50); do [ -s "$bus_dir/address" ] && break; sleep 0.1; done
-  if [ -s "$bus_dir/address" ]; then
-    export DBUS_SYSTEM_BUS_ADDRESS="$(head -1 "$bus_dir/address")"
-    export PLASYS_MOCK_BLUEZ="$root/tests/support/mock_bluez.py"
-    export PLASYS_MOCK_PYTHON="$mock_python"
-    echo "== private system bus for the scan tests: $DBUS_SYSTEM_BUS_ADDRESS"
-  fi
-else
-  echo "== no dbus-daemon / python3-dbusmock: the streaming-scan tests skip"
-fi
-cleanup() { [ -n "$bus_pid" ] && kill "$bus_pid" 2>/dev/null; }
-trap cleanup EXIT
+# shellcheck source=../tests/support/private_bus.sh
+. "$root/tests/support/private_bus.sh"
+start_private_system_bus "$out/bus" "$root"
 
 # ---- Kotlin
 kotlin_passed=0

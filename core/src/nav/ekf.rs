@@ -298,13 +298,13 @@ impl Ekf {
         &mut self,
         off: usize,
         r: Vector3<f64>,
-        var: Vector3<f64>,
+        var: f64,
         mask: GainMask,
         stage: &'static str,
         t_s: f64,
     ) -> Result<(), NavError> {
         let ph: SMatrix<f64, N, 3> = self.p.fixed_columns::<3>(off).into_owned();
-        let s = ph.fixed_rows::<3>(off).into_owned() + Matrix3::from_diagonal(&var);
+        let s = ph.fixed_rows::<3>(off).into_owned() + Matrix3::identity() * var;
         let s_inv = s
             .cholesky()
             .map(|c| c.inverse())
@@ -445,14 +445,7 @@ impl Ekf {
                 .then(|| self.x.att.inverse() * Vector3::z()),
             bg_frozen: self.zupt_gyro_bias == ZuptGyroBias::None,
         };
-        self.update3(
-            VEL,
-            r,
-            Vector3::repeat(var),
-            mask,
-            "zero-velocity update",
-            t_s,
-        )
+        self.update3(VEL, r, var, mask, "zero-velocity update", t_s)
     }
 
     /// Zero-angular-rate pseudo-measurement (ZARU): the gyro reads its bias. Gated: it is only
@@ -472,7 +465,7 @@ impl Ekf {
             return Ok(false);
         }
         let extra = (self.zaru_rate_weight * r.norm()).powi(2);
-        let var = Vector3::repeat(self.r_zaru + extra);
+        let var = self.r_zaru + extra;
         self.update3(
             BG,
             r,
@@ -654,8 +647,7 @@ mod tests {
                 9.81,
             );
             ekf.p = p0;
-            ekf.update3(VEL, r, Vector3::repeat(var), mask, "test", 0.0)
-                .expect("update");
+            ekf.update3(VEL, r, var, mask, "test", 0.0).expect("update");
             let mut h = SMatrix::<f64, 3, N>::zeros();
             h.fixed_view_mut::<3, 3>(0, VEL).fill_with_identity();
             let s = h * p0 * h.transpose() + Matrix3::identity() * var;
