@@ -19,7 +19,7 @@ use plasys_core::sim;
 use plasys_core::GpsFix;
 use serde_json::json;
 
-use crate::import_args::{load_samples, ImportArgs};
+use crate::import_args::{load_recording, ImportArgs};
 use crate::learn_args::{load_gps, now_unix_s, ProfileArgs};
 
 /// Arguments of `plasys calibrate`.
@@ -165,7 +165,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     // Known distance, no GPS.
     if let Some(d) = args.known_distance_m {
         let path = args.file.as_ref().context("a recording FILE is needed")?;
-        let samples = load_samples(path, &args.import)?;
+        let (samples, recorded_module) = load_recording(path, &args.import)?;
         let s = navigate(&NavConfig::default(), &samples)?;
         let walking_s = match (s.track.get(1), s.track.last()) {
             (Some(a), Some(b)) if b.t_s > a.t_s => b.t_s - a.t_s,
@@ -176,7 +176,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         let mut stored = false;
         let mut module_used = None;
         if args.profile.given() {
-            let mut op = args.profile.open(true)?;
+            let mut op = args.profile.open_for(true, recorded_module)?;
             module_used = Some(op.module.clone());
             let mut p = op.profile();
             p.learn_known_distance(&r);
@@ -251,7 +251,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             .gps
             .as_ref()
             .context("--gps GPS.csv is needed (or --known-distance-m D for a walk without GPS)")?;
-        let samples = load_samples(path, &args.import)?;
+        let (samples, recorded_module) = load_recording(path, &args.import)?;
         let (t0, t1) = (
             samples.first().map_or(0.0, |x| x.t_s),
             samples.last().map_or(0.0, |x| x.t_s),
@@ -261,7 +261,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         (
             run_walk(s.track.iter().copied(), &fixes, false)?,
             s.distance_m,
-            None,
+            recorded_module,
         )
     };
     let (accepted, reason, fusion, converged_after_s) = match &outcome {

@@ -91,7 +91,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     let s = nav.finish()?;
     let priors = if args.profile.given() {
-        let p = args.profile.open(false)?.profile();
+        // A frame log names its module: its profile, unless --module says otherwise.
+        let p = args
+            .profile
+            .open_for(false, crate::import_args::recording_module(&checked))?
+            .profile();
         if p.is_empty() {
             Priors::default()
         } else {

@@ -107,7 +107,26 @@ pub fn fixed(v: f64, decimals: usize) -> String {
 /// the units look wrong): for commands that need the whole walk at once (`calibrate`). A
 /// recording is a walk of minutes to hours (an hour at 400 Hz: about 100 MB).
 pub fn load_samples(path: &Path, args: &ImportArgs) -> anyhow::Result<Vec<ImuSample>> {
+    Ok(load_recording(path, args)?.0)
+}
+
+/// The shoe module a recording came from: its device id (16 hex digits, the profile key) when
+/// the file is a frame log (its header carries the module's device info); `None` for CSV.
+pub fn recording_module(checked: &Checked) -> Option<String> {
+    checked
+        .end
+        .log
+        .as_ref()
+        .map(|l| l.device_info.device_id_hex())
+}
+
+/// As [`load_samples`], with the recording's module ([`recording_module`]).
+pub fn load_recording(
+    path: &Path,
+    args: &ImportArgs,
+) -> anyhow::Result<(Vec<ImuSample>, Option<String>)> {
     let checked = check_recording(path, args)?;
+    let module = recording_module(&checked);
     if let Some((problem, advice)) = checked.problems.first() {
         anyhow::bail!(
             "{}: the units look wrong: {problem}; {advice}",
@@ -119,5 +138,5 @@ pub fn load_samples(path: &Path, args: &ImportArgs) -> anyhow::Result<Vec<ImuSam
     while let Some(s) = stream.next_sample()? {
         samples.push(s);
     }
-    Ok(samples)
+    Ok((samples, module))
 }

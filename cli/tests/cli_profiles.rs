@@ -97,3 +97,80 @@ fn calibration_walks_teach_the_profile_of_their_module_and_the_default_profile_i
     assert!(!bad.status.success());
     assert!(String::from_utf8_lossy(&bad.stderr).contains("16 hex digits"));
 }
+
+#[test]
+fn a_recorded_frame_log_teaches_the_profile_of_the_module_that_recorded_it() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let db = db_arg(dir.path());
+    let walk = dir.path().join("walk");
+    let walk_s = walk.display().to_string();
+    let sim = plasys(&[
+        "simulate",
+        "--scenario",
+        "outdoor",
+        "--distance-m",
+        "800",
+        "--gps-outages",
+        "false",
+        "--out",
+        &walk_s,
+    ]);
+    assert!(
+        sim.status.success(),
+        "{}",
+        String::from_utf8_lossy(&sim.stderr)
+    );
+    let frames = walk.join("frames.bin").display().to_string();
+    let csv = walk.join("imu.csv").display().to_string();
+    let gps = walk.join("gps.csv").display().to_string();
+    // The module is the one in the frame log's header (as `plasys inspect` reads it).
+    let inspected = json(&plasys(&["inspect", &frames, "--json"]));
+    let device = inspected["frame_log"]["device_id"]
+        .as_str()
+        .expect("device id")
+        .to_owned();
+    assert_eq!(device.len(), 16, "{inspected}");
+    let v = json(&plasys(&[
+        "calibrate",
+        &frames,
+        "--gps",
+        &gps,
+        "--db",
+        &db,
+        "--json",
+    ]));
+    assert_eq!(v["accepted"], true, "{v}");
+    assert_eq!(v["module"], device.as_str(), "{v}");
+    let own = json(&plasys(&[
+        "profile", "show", "--db", &db, "--module", &device, "--json",
+    ]));
+    assert_eq!(own["source"], "module", "{own}");
+    assert_eq!(own["profile"]["walks"], 1);
+    // The known-distance walk of the same log goes to the same module.
+    let v = json(&plasys(&[
+        "calibrate",
+        &frames,
+        "--known-distance-m",
+        "800",
+        "--db",
+        &db,
+        "--json",
+    ]));
+    assert_eq!(v["module"], device.as_str(), "{v}");
+    // A CSV names no module: its walk teaches the default profile, the module's is untouched.
+    let v = json(&plasys(&[
+        "calibrate",
+        &csv,
+        "--gps",
+        &gps,
+        "--db",
+        &db,
+        "--json",
+    ]));
+    assert_eq!(v["accepted"], true, "{v}");
+    assert_eq!(v["module"], "default", "{v}");
+    let own = json(&plasys(&[
+        "profile", "show", "--db", &db, "--module", &device, "--json",
+    ]));
+    assert_eq!(own["profile"]["walks"], 2, "{own}");
+}

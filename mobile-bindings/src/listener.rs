@@ -263,6 +263,15 @@ fn dispatch(inner: &(Mutex<Inner>, Condvar), listener: &dyn TripListener) -> Del
             }
             (std::mem::take(&mut g.rare), g.position.take(), g.closed)
         };
+        // The newest position first: it is what the map shows and what the latency target is
+        // about, and a batch of rare updates (a step, a stride, a fusion status) would
+        // otherwise delay it by their listener calls (through JNA, up to a few hundred µs
+        // each). The rare updates keep their own order.
+        if let Some((p, arrived)) = position {
+            let us = arrived.elapsed().as_micros();
+            latencies.push(u32::try_from(us).unwrap_or(u32::MAX));
+            listener.on_position(p);
+        }
         for ev in rare {
             match ev {
                 Rare::Step(s) => listener.on_step(s),
@@ -271,11 +280,6 @@ fn dispatch(inner: &(Mutex<Inner>, Condvar), listener: &dyn TripListener) -> Del
                 Rare::Stride(r) => listener.on_stride(r),
                 Rare::Fusion(f) => listener.on_fusion_status(f),
             }
-        }
-        if let Some((p, arrived)) = position {
-            let us = arrived.elapsed().as_micros();
-            latencies.push(u32::try_from(us).unwrap_or(u32::MAX));
-            listener.on_position(p);
         }
         if closed {
             let g = lock(m);

@@ -43,8 +43,28 @@ import org.plasys.mobile.ffi.TripDetails
 import org.plasys.mobile.ffi.TripListItem
 import org.plasys.mobile.ffi.TripSummary
 import org.plasys.mobile.ffi.TripTrack
+import com.sun.jna.Native
 import java.io.Closeable
 import java.util.concurrent.atomic.AtomicBoolean
+
+/**
+ * Keeps the library thread that is calling back into Kotlin attached to the JVM.
+ *
+ * The library calls its listeners from its own threads (one per live trip, scan or calibration
+ * walk). JNA attaches such a native thread to the JVM for each callback and, unless told
+ * otherwise, detaches it again on return; for a listener called several times a second, that
+ * attach and detach was most of each call's cost (1-2 ms per call on the JVM here, see
+ * docs/mobile.md "Performance"). `Native.detach(false)` keeps the thread attached until it
+ * ends, when JNA detaches it. Cheap after the first call on a thread.
+ */
+private val callbackThreadKept = ThreadLocal.withInitial { false }
+
+private fun keepCallbackThreadAttached() {
+    if (!callbackThreadKept.get()) {
+        Native.detach(false)
+        callbackThreadKept.set(true)
+    }
+}
 
 /** One result of a streaming scan ([PlasysClient.scanEvents]), as a [Flow] element. */
 sealed interface ScanEvent {
@@ -237,6 +257,7 @@ class PlasysClient private constructor(
             val listener =
                 object : ScanListener {
                     override fun onModuleFound(module: ModuleSeen) {
+                        keepCallbackThreadAttached()
                         trySend(ScanEvent.Found(module))
                     }
 
@@ -282,6 +303,7 @@ class PlasysClient private constructor(
             var started = false
 
             fun deliver(ev: LiveEvent) {
+                keepCallbackThreadAttached()
                 synchronized(lock) {
                     if (started) trySend(ev) else early.add(ev)
                 }
@@ -402,6 +424,7 @@ class PlasysClient private constructor(
             val listener =
                 object : CalibrationListener {
                     override fun onProgress(progress: CalibrationProgress) {
+                        keepCallbackThreadAttached()
                         synchronized(lock) {
                             val ev = CalibrationEvent.Progress(progress)
                             if (started) trySend(ev) else early.add(ev)
