@@ -103,13 +103,6 @@ pub fn fixed(v: f64, decimals: usize) -> String {
     }
 }
 
-/// Every sample of a recording in memory, after the same unit checks as `replay` (refused when
-/// the units look wrong): for commands that need the whole walk at once (`calibrate`). A
-/// recording is a walk of minutes to hours (an hour at 400 Hz: about 100 MB).
-pub fn load_samples(path: &Path, args: &ImportArgs) -> anyhow::Result<Vec<ImuSample>> {
-    Ok(load_recording(path, args)?.0)
-}
-
 /// The shoe module a recording came from: its device id (16 hex digits, the profile key) when
 /// the file is a frame log (its header carries the module's device info); `None` for CSV.
 pub fn recording_module(checked: &Checked) -> Option<String> {
@@ -120,7 +113,10 @@ pub fn recording_module(checked: &Checked) -> Option<String> {
         .map(|l| l.device_info.device_id_hex())
 }
 
-/// As [`load_samples`], with the recording's module ([`recording_module`]).
+/// Every sample of a recording in memory, after the same unit checks as `replay` (refused when
+/// the units look wrong), with the recording's module ([`recording_module`]): for commands
+/// that need the whole walk at once (`calibrate`). A recording is a walk of minutes to hours
+/// (an hour at 400 Hz: about 100 MB).
 pub fn load_recording(
     path: &Path,
     args: &ImportArgs,
