@@ -223,7 +223,12 @@ fn print_low_pass(r: &SimResults) {
     println!("== Simulator: the sensor low-pass family (ekf; the tables above use the default, thesis) ==");
     println!("  protocol mean |distance error| % (exact strides); longer walks: distance err % / end err %");
     for row in &r.low_pass {
-        let mut line = format!("  {:<8} {:>4.0} Hz", row.low_pass, row.rate_hz);
+        let mut line = format!(
+            "  {:<8} {:>4.0} Hz delay {:>4.1} ms",
+            row.low_pass,
+            row.rate_hz,
+            1e3 * row.accel_delay_s
+        );
         for c in &row.protocol {
             line += &format!(
                 " {:>5.2} ({:>2}/{:<2})",

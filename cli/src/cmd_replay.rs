@@ -2,6 +2,8 @@
 
 use std::path::PathBuf;
 
+use anyhow::Context;
+
 use plasys_core::nav::{Method, NavConfig, Navigator, StanceKind};
 use serde_json::json;
 
@@ -28,6 +30,17 @@ pub struct Args {
     /// Heuristic drift reduction (straight-corridor heading pull), see docs/navigation.md.
     #[arg(long)]
     pub hdr: bool,
+    /// Delay the accelerometer by this much before navigating, ms (`filter.accel_delay_s`):
+    /// the gyroscope's low-pass lag behind the accelerometer on modules whose parts filter
+    /// differently, 13.5 for the thesis module (`plasys simulate`'s default low-pass). 0 for
+    /// other recordings.
+    #[arg(long, default_value_t = 0.0)]
+    pub accel_delay_ms: f64,
+    /// Navigation configuration: a JSON `NavConfig` (fields left out keep their defaults; the
+    /// flags above override method, stance, height, HDR and a non-zero accelerometer delay),
+    /// e.g. `{"filter": {"zupt_gyro_bias": "horizontal"}}`.
+    #[arg(long, value_name = "FILE")]
+    pub nav_config: Option<PathBuf>,
     /// GPS fixes of the walk (`t_s,lat_deg,lon_deg,alt_m,h_acc_m[,speed_mps,bearing_deg]`, on
     /// the recording's clock): fuse them with the track (`fused` in the JSON).
     #[arg(long)]
@@ -70,13 +83,25 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         }
     }
     let import = &checked.end.report;
+    let base = match &args.nav_config {
+        Some(p) => {
+            let text = std::fs::read_to_string(p)
+                .with_context(|| format!("reading the configuration {}", p.display()))?;
+            serde_json::from_str::<NavConfig>(&text)
+                .with_context(|| format!("parsing the configuration {}", p.display()))?
+        }
+        None => NavConfig::default(),
+    };
     let mut cfg = NavConfig {
         method: args.method,
         stance: args.stance,
         height_m: args.height_m,
-        ..NavConfig::default()
+        ..base
     };
-    cfg.filter.hdr = args.hdr;
+    cfg.filter.hdr |= args.hdr;
+    if args.accel_delay_ms != 0.0 {
+        cfg.filter.accel_delay_s = 1e-3 * args.accel_delay_ms;
+    }
     // Pass 2 (streaming): navigate.
     let mut stream = open_stream(&args.file, &args.import)?;
     let mut nav = Navigator::new(cfg.clone())?;

@@ -1,7 +1,9 @@
 //! Behaviour of the streaming navigator that a user relies on: accuracy on simulated walks,
 //! streaming = batch, gaps and bad samples, rate independence, every method dispatches.
 
-use plasys_core::nav::{navigate, Method, NavConfig, NavError, NavEvent, Navigator, StanceKind};
+use plasys_core::nav::{
+    navigate, Activity, Method, NavConfig, NavError, NavEvent, Navigator, StanceKind,
+};
 use plasys_core::sim::{simulate, Gait, LowPass, Scenario, WalkSpec};
 use plasys_core::ImuSample;
 
@@ -358,4 +360,94 @@ fn the_still_periods_gravity_excess_is_learnt_as_accelerometer_offset() {
         known < 0.8 * folded,
         "known gravity {known:.2} % vs gravity from the still period {folded:.2} %"
     );
+}
+
+/// The thesis module's gyroscope (LPF2 12.5 Hz) lags its accelerometer (half-rate bandwidth)
+/// by ~13.5 ms; delaying the accelerometer by that (`filter.accel_delay_s`) restores the
+/// distance on walks whose seeds `plasys eval` does not use, and a delay out of range is
+/// refused.
+#[test]
+fn delaying_the_accelerometer_by_the_gyro_lag_restores_the_distance() {
+    let mut aligned = NavConfig::default();
+    aligned.filter.accel_delay_s = LowPass::Thesis.gyro_lag_s(100.0);
+    let (mut err_plain, mut err_aligned) = (0.0, 0.0);
+    for (gi, gait) in [Gait::Slow, Gait::Normal, Gait::Fast]
+        .into_iter()
+        .enumerate()
+    {
+        for k in 0..4u64 {
+            let spec = WalkSpec::new(Scenario::Straight, 10.0, gait, 7500 + 10 * gi as u64 + k);
+            let w = simulate(&spec).expect("valid spec");
+            for (cfg, err) in [
+                (&NavConfig::default(), &mut err_plain),
+                (&aligned, &mut err_aligned),
+            ] {
+                let s = navigate(cfg, &w.samples).expect("navigates");
+                assert_eq!(s.strides, w.truth.strides);
+                *err += (s.distance_m - w.truth.distance_m).abs() / w.truth.distance_m / 12.0;
+            }
+        }
+    }
+    eprintln!(
+        "mean |distance error| {:.2} % unaligned, {:.2} % aligned",
+        100.0 * err_plain,
+        100.0 * err_aligned
+    );
+    assert!(
+        100.0 * err_aligned < 1.0,
+        "aligned {:.2} %",
+        100.0 * err_aligned
+    );
+    assert!(err_aligned < 0.5 * err_plain);
+    let mut bad = NavConfig::default();
+    bad.filter.accel_delay_s = 0.5;
+    assert!(matches!(
+        Navigator::new(bad),
+        Err(NavError::InvalidConfig { .. })
+    ));
+}
+
+/// Side steps, backward strides and stairs down, simulated: every stride of each kind is
+/// classified as the truth says (at least 90 % on each walk).
+#[test]
+fn side_steps_backwards_and_stairs_down_are_recognised() {
+    for (sc, want) in [
+        (Scenario::SideSteps, Activity::SideStep),
+        (Scenario::Backwards, Activity::Backwards),
+        (Scenario::StairsDown, Activity::StairsDown),
+    ] {
+        let spec = WalkSpec::new(
+            sc,
+            if sc == Scenario::StairsDown {
+                8.0
+            } else {
+                30.0
+            },
+            Gait::Normal,
+            91,
+        );
+        let w = simulate(&spec).expect("valid spec");
+        let mut cfg = NavConfig::default();
+        cfg.filter.accel_delay_s = spec.low_pass.gyro_lag_s(spec.rate_hz);
+        let s = navigate(&cfg, &w.samples).expect("navigates");
+        assert_eq!(s.strides, w.truth.strides, "{sc}");
+        let (mut right, mut total) = (0, 0);
+        for k in 1..s.track.len() {
+            let is_kind = match want {
+                Activity::StairsDown => true,
+                Activity::SideStep => {
+                    w.truth.stride_direction[k - 1] == plasys_core::sim::StrideDirection::Side
+                }
+                _ => w.truth.stride_direction[k - 1] == plasys_core::sim::StrideDirection::Backward,
+            };
+            if is_kind {
+                total += 1;
+                if s.track[k].activity == want {
+                    right += 1;
+                }
+            }
+        }
+        assert!(total >= 4, "{sc}: {total}");
+        assert!(10 * right >= 9 * total, "{sc}: {right} of {total}");
+    }
 }

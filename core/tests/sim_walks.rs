@@ -4,7 +4,8 @@
 use plasys_core::sim::gps::geodetic_to_enu;
 use plasys_core::sim::sensors::{max_counts, quantize};
 use plasys_core::sim::{
-    simulate, Gait, LowPass, Scenario, SimError, SimWalk, WalkSpec, STAIR_RISER_M, STAIR_TREAD_M,
+    simulate, Gait, LowPass, Scenario, SimError, SimWalk, StrideDirection, WalkSpec, STAIR_RISER_M,
+    STAIR_TREAD_M,
 };
 use plasys_core::types::STANDARD_GRAVITY_MPS2;
 
@@ -151,6 +152,58 @@ fn stairs_climb_two_risers_per_stride() {
     for (k, p) in t.stride_positions_m.iter().enumerate() {
         assert!((p[3] - k as f64 * 2.0 * STAIR_RISER_M).abs() < 1e-9);
     }
+}
+
+#[test]
+fn stairs_down_descend_two_risers_per_stride() {
+    let w = walk(&short(Scenario::StairsDown, 5.0, Gait::Normal, 2));
+    let t = &w.truth;
+    let n = f64::from(t.strides);
+    assert_eq!(t.strides, (5.0 / (2.0 * STAIR_TREAD_M)).round() as u32);
+    assert!((t.displacement_m[2] + n * 2.0 * STAIR_RISER_M).abs() < 1e-9);
+    for (k, p) in t.stride_positions_m.iter().enumerate() {
+        assert!((p[3] + k as f64 * 2.0 * STAIR_RISER_M).abs() < 1e-9);
+    }
+    assert!(t
+        .stride_direction
+        .iter()
+        .all(|d| *d == StrideDirection::Forward));
+}
+
+#[test]
+fn side_steps_and_backward_strides_move_the_foot_across_and_back() {
+    for (sc, want) in [
+        (Scenario::SideSteps, StrideDirection::Side),
+        (Scenario::Backwards, StrideDirection::Backward),
+    ] {
+        let w = walk(&short(sc, 25.0, Gait::Normal, 3));
+        let t = &w.truth;
+        assert_eq!(t.stride_direction.len(), t.strides as usize);
+        assert!(t.distance_m >= 25.0, "{sc}: {} m", t.distance_m);
+        // The foot always points ahead (+east); each stride goes where its label says.
+        assert!(t.heading_rad.iter().all(|h| *h == 0.0));
+        let mut seen = 0;
+        for (k, d) in t.stride_direction.iter().enumerate() {
+            let (a, b) = (t.stride_positions_m[k], t.stride_positions_m[k + 1]);
+            let (de, dn) = (b[1] - a[1], b[2] - a[2]);
+            match d {
+                StrideDirection::Forward => assert!(de > 0.5 && dn.abs() < 1e-9),
+                StrideDirection::Side => assert!(de.abs() < 1e-9 && dn.abs() > 0.3),
+                StrideDirection::Backward => assert!(de < -0.3 && dn.abs() < 1e-9),
+            }
+            if *d == want {
+                seen += 1;
+            }
+        }
+        assert!(seen >= 4, "{sc}: {seen} strides {want:?}");
+    }
+    // A short walk is one whole pattern (3 + 4 + 3 + 4 strides).
+    assert_eq!(
+        walk(&short(Scenario::SideSteps, 1.0, Gait::Normal, 3))
+            .truth
+            .strides,
+        14
+    );
 }
 
 #[test]

@@ -278,9 +278,10 @@ pub fn evaluate(
                 what: format!("heading loop seed {seed}"),
                 source,
             })?;
+            // The navigator configured for the simulated module (its gyroscope lag).
             let c = NavConfig {
                 height_m: walk.truth.height_m,
-                ..cfg.clone()
+                ..crate::sim::cfg_for(cfg, &spec, true)
             };
             let (trace, s) = yaw_trace(&walk, &c)?;
             for (i, h) in HORIZONS_S.iter().enumerate() {

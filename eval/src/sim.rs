@@ -3,7 +3,9 @@
 
 use plasys_core::nav::thesis::ThesisMethod;
 use plasys_core::nav::{navigate, Activity, Method, NavConfig, StanceKind};
-use plasys_core::sim::{simulate, ForceModel, Gait, LowPass, Scenario, SimWalk, WalkSpec};
+use plasys_core::sim::{
+    simulate, ForceModel, Gait, LowPass, Scenario, SimWalk, StrideDirection, WalkSpec,
+};
 use serde::Serialize;
 
 use crate::EvalError;
@@ -86,6 +88,9 @@ pub struct LowPassRow {
     pub low_pass: String,
     /// Output rate, Hz.
     pub rate_hz: f64,
+    /// The navigator's `filter.accel_delay_s`, s (the part's gyroscope lag, or 0: not
+    /// aligned).
+    pub accel_delay_s: f64,
     /// The protocol, one cell per gait of [`GAITS`] (method ekf).
     pub protocol: Vec<ProtocolCell>,
     /// The longer walks (method ekf).
@@ -93,7 +98,8 @@ pub struct LowPassRow {
 }
 
 /// Activity per stride (EKF) against labels from the simulator's truth: stairs when the true
-/// stride rises or falls more than 0.1 m, run for the running gait, walk otherwise.
+/// stride rises or falls more than 0.1 m, side step or backwards from the planned stride
+/// direction, run for the running gait, walk otherwise.
 #[derive(Debug, Clone, Serialize, Default)]
 pub struct ActivityResults {
     /// Row and column labels (activity names).
@@ -113,7 +119,7 @@ pub struct ActivityResults {
 }
 
 /// The walks of the activity table: scenario, distance (m), gait.
-pub const ACTIVITY_WALKS: [(Scenario, f64, Gait); 13] = [
+pub const ACTIVITY_WALKS: [(Scenario, f64, Gait); 20] = [
     (Scenario::Straight, 30.0, Gait::Slow),
     (Scenario::Straight, 30.0, Gait::Normal),
     (Scenario::Straight, 30.0, Gait::Fast),
@@ -127,6 +133,13 @@ pub const ACTIVITY_WALKS: [(Scenario, f64, Gait); 13] = [
     (Scenario::Stairs, 12.0, Gait::Fast),
     (Scenario::Loop, 60.0, Gait::Normal),
     (Scenario::Loop, 80.0, Gait::Run),
+    (Scenario::StairsDown, 12.0, Gait::Slow),
+    (Scenario::StairsDown, 12.0, Gait::Normal),
+    (Scenario::StairsDown, 12.0, Gait::Fast),
+    (Scenario::SideSteps, 40.0, Gait::Slow),
+    (Scenario::SideSteps, 40.0, Gait::Normal),
+    (Scenario::Backwards, 40.0, Gait::Slow),
+    (Scenario::Backwards, 40.0, Gait::Normal),
 ];
 
 /// The truth's activity for stride `k` (1-based) of a simulated walk.
@@ -134,10 +147,15 @@ pub fn true_activity(walk: &SimWalk, k: usize) -> Option<Activity> {
     let p = &walk.truth.stride_positions_m;
     let (a, b) = (p.get(k - 1)?, p.get(k)?);
     let dz = b[3] - a[3];
+    let direction = walk.truth.stride_direction.get(k - 1)?;
     Some(if dz > 0.1 {
         Activity::StairsUp
     } else if dz < -0.1 {
         Activity::StairsDown
+    } else if *direction == StrideDirection::Side {
+        Activity::SideStep
+    } else if *direction == StrideDirection::Backward {
+        Activity::Backwards
     } else if walk.truth.gait == Gait::Run {
         Activity::Run
     } else {
@@ -159,11 +177,12 @@ pub fn evaluate_activity(
     let idx = |a: Activity| Activity::ALL.iter().position(|x| *x == a).unwrap_or(0);
     for (i, (sc, d, gait)) in ACTIVITY_WALKS.into_iter().enumerate() {
         tick(&format!("activity {sc} {gait}"));
-        let walk = sim(&WalkSpec::new(sc, d, gait, 80_000 + i as u64))?;
+        let spec = WalkSpec::new(sc, d, gait, 80_000 + i as u64);
+        let walk = sim(&spec)?;
         let c = NavConfig {
             method: Method::Ekf,
             height_m: walk.truth.height_m,
-            ..cfg.clone()
+            ..cfg_for(cfg, &spec, true)
         };
         out.walks += 1;
         let Ok(s) = navigate(&c, &walk.samples) else {
@@ -254,7 +273,7 @@ pub fn evaluate_force_family(
                         method: Method::Ekf,
                         stance: *det,
                         height_m: walk.truth.height_m,
-                        ..cfg.clone()
+                        ..cfg_for(cfg, &spec, true)
                     };
                     for (wi, samples) in [&walk.samples, &bare].into_iter().enumerate() {
                         let a = &mut acc[di][wi];
@@ -332,13 +351,24 @@ fn sim(spec: &WalkSpec) -> Result<SimWalk, EvalError> {
     })
 }
 
+/// `cfg` for a simulated walk: with `align`, the accelerometer delayed by the simulated part's
+/// gyroscope lag (`filter.accel_delay_s`, what a navigator configured for that module does).
+pub fn cfg_for(cfg: &NavConfig, spec: &WalkSpec, align: bool) -> NavConfig {
+    let mut c = cfg.clone();
+    if align && spec.sensor_errors {
+        c.filter.accel_delay_s = spec.low_pass.gyro_lag_s(spec.rate_hz);
+    }
+    c
+}
+
 /// The thesis protocol and the longer walks with methods `ms`, every walk's spec passed
-/// through `adjust` first.
+/// through `adjust` first; `align`: see [`cfg_for`].
 fn protocol_and_long_walks(
     cfg: &NavConfig,
     ms: &[Method],
     long_methods: &[Method],
     adjust: impl Fn(&mut WalkSpec),
+    align: bool,
     tick: &mut impl FnMut(&str),
 ) -> Result<(Vec<ProtocolCell>, Vec<LongWalk>), EvalError> {
     let mut protocol = Vec::new();
@@ -357,7 +387,7 @@ fn protocol_and_long_walks(
                 let c = NavConfig {
                     method: *m,
                     height_m: walk.truth.height_m,
-                    ..cfg.clone()
+                    ..cfg_for(cfg, &spec, align)
                 };
                 match navigate(&c, &walk.samples) {
                     Ok(s) => {
@@ -395,7 +425,7 @@ fn protocol_and_long_walks(
             let c = NavConfig {
                 method: m,
                 height_m: walk.truth.height_m,
-                ..cfg.clone()
+                ..cfg_for(cfg, &spec, align)
             };
             if let Ok(s) = navigate(&c, &walk.samples) {
                 // Our frame has the first stride along +east; compare the end-point error in a
@@ -450,27 +480,34 @@ pub fn evaluate(
         ]
     };
     (out.protocol, out.long_walks) =
-        protocol_and_long_walks(cfg, &ms, long_methods, |_| {}, &mut tick)?;
+        protocol_and_long_walks(cfg, &ms, long_methods, |_| {}, true, &mut tick)?;
     out.force_sensors = evaluate_force_family(cfg, ekf_only, &mut tick)?;
     out.activity = evaluate_activity(cfg, &mut tick)?;
     for (lp, rate_hz) in LOW_PASS_CASES {
         tick(&format!("low-pass {lp} at {rate_hz} Hz"));
-        let (protocol, long_walks) = protocol_and_long_walks(
-            cfg,
-            &[Method::Ekf],
-            &[Method::Ekf],
-            |spec| {
-                spec.low_pass = lp;
-                spec.rate_hz = rate_hz;
-            },
-            &mut |_| {},
-        )?;
-        out.low_pass.push(LowPassRow {
-            low_pass: lp.to_string(),
-            rate_hz,
-            protocol,
-            long_walks,
-        });
+        for align in [true, false] {
+            if !align && lp.gyro_lag_s(rate_hz) == 0.0 {
+                continue;
+            }
+            let (protocol, long_walks) = protocol_and_long_walks(
+                cfg,
+                &[Method::Ekf],
+                &[Method::Ekf],
+                |spec| {
+                    spec.low_pass = lp;
+                    spec.rate_hz = rate_hz;
+                },
+                align,
+                &mut |_| {},
+            )?;
+            out.low_pass.push(LowPassRow {
+                low_pass: lp.to_string(),
+                rate_hz,
+                accel_delay_s: if align { lp.gyro_lag_s(rate_hz) } else { 0.0 },
+                protocol,
+                long_walks,
+            });
+        }
     }
     Ok(out)
 }

@@ -273,6 +273,12 @@ pub struct EkfParams {
     /// Tilt uncertainty after re-levelling from the accelerometer at the first stance after a
     /// gap, rad (1 sigma; the zero-velocity updates of that stance refine it).
     pub gap_tilt_sigma_rad: f64,
+    /// Delay applied to the accelerometer before navigating, s (0 = none, the default): the
+    /// gyroscope's low-pass group delay minus the accelerometer's, for a module whose parts
+    /// filter differently. The thesis module (L3G4200D LPF2 12.5 Hz, ADXL345 at half the
+    /// rate) lags its gyroscope ~13.5 ms behind its accelerometer (docs/navigation-log.md,
+    /// 2026-12-18); 0 for modules whose sensors share a filter.
+    pub accel_delay_s: f64,
 }
 
 impl Default for EkfParams {
@@ -305,6 +311,7 @@ impl Default for EkfParams {
             gap_up_sigma_m_s: 0.3,
             gap_yaw_sigma_rad_s: 0.035,
             gap_tilt_sigma_rad: 0.05,
+            accel_delay_s: 0.0,
         }
     }
 }
@@ -368,6 +375,9 @@ impl Default for NavConfig {
     }
 }
 
+/// Largest accelerometer delay [`EkfParams::accel_delay_s`] accepted, s.
+pub const MAX_ACCEL_DELAY_S: f64 = 0.1;
+
 fn positive(field: &'static str, v: f64) -> Result<(), NavError> {
     if v.is_finite() && v > 0.0 {
         Ok(())
@@ -426,6 +436,13 @@ impl NavConfig {
         positive("filter.gap_up_sigma_m_s", f.gap_up_sigma_m_s)?;
         positive("filter.gap_yaw_sigma_rad_s", f.gap_yaw_sigma_rad_s)?;
         positive("filter.gap_tilt_sigma_rad", f.gap_tilt_sigma_rad)?;
+        if !(f.accel_delay_s.is_finite() && (0.0..=MAX_ACCEL_DELAY_S).contains(&f.accel_delay_s)) {
+            return Err(NavError::InvalidConfig {
+                field: "filter.accel_delay_s",
+                value: f.accel_delay_s,
+                reason: "must be within 0 ..= 0.1 s",
+            });
+        }
         let s = &self.stance_params;
         positive("stance_params.accel_threshold_mps2", s.accel_threshold_mps2)?;
         positive(

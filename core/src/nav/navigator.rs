@@ -156,6 +156,8 @@ pub struct Navigator {
     /// Samples the stance detector has decided (reused buffer).
     decided: Vec<(ImuSample, bool)>,
     engine: Engine,
+    /// Recent accelerometer readings `(t_s, accel)` for `filter.accel_delay_s`.
+    accel_history: std::collections::VecDeque<(f64, [f64; 3])>,
 }
 
 fn rot_z(a: f64) -> Matrix3<f64> {
@@ -208,6 +210,7 @@ impl Navigator {
             gap_s: 0.0,
             trip: Trip::default(),
             decided: Vec::with_capacity(4),
+            accel_history: std::collections::VecDeque::new(),
             engine,
         })
     }
@@ -343,6 +346,13 @@ impl Navigator {
         if self.first_t.is_none() {
             self.first_t = Some(s.t_s);
         }
+        let aligned;
+        let s = if self.cfg.filter.accel_delay_s > 0.0 {
+            aligned = self.delay_accel(s);
+            &aligned
+        } else {
+            s
+        };
         if let Engine::Steps(st) = &mut self.engine {
             out.extend(st.push(s));
             return Ok(());
@@ -367,6 +377,30 @@ impl Navigator {
         }
         self.decided = decided;
         result
+    }
+
+    /// The sample with the accelerometer reading of `filter.accel_delay_s` earlier (linear
+    /// interpolation between the readings around that time; the oldest one kept before the
+    /// history reaches back that far).
+    fn delay_accel(&mut self, s: &ImuSample) -> ImuSample {
+        let h = &mut self.accel_history;
+        h.push_back((s.t_s, s.accel_mps2));
+        let target = s.t_s - self.cfg.filter.accel_delay_s;
+        while h.len() >= 2 && h[1].0 <= target {
+            h.pop_front();
+        }
+        let (t0, a0) = h[0];
+        let accel = match h.get(1) {
+            Some(&(t1, a1)) if t0 < target => {
+                let w = (target - t0) / (t1 - t0);
+                std::array::from_fn(|i| a0[i] + w * (a1[i] - a0[i]))
+            }
+            _ => a0,
+        };
+        ImuSample {
+            accel_mps2: accel,
+            ..*s
+        }
     }
 
     fn step(

@@ -80,6 +80,19 @@ impl LowPass {
         }
     }
 
+    /// How much the gyroscope lags the accelerometer through these filters at low frequency
+    /// (the stride's band), s: the difference of their group delays `sqrt(2) / (2 pi fc)`,
+    /// at least 0. What a navigator's `filter.accel_delay_s` must be to align this part's
+    /// sensors (13.5 ms for the thesis module at 100 Hz).
+    pub fn gyro_lag_s(self, rate_hz: f64) -> f64 {
+        let delay = |fc: Option<f64>| {
+            fc.map_or(0.0, |f| {
+                std::f64::consts::SQRT_2 / (2.0 * std::f64::consts::PI * f)
+            })
+        };
+        (delay(self.gyro_cutoff_hz(rate_hz)) - delay(self.accel_cutoff_hz(rate_hz))).max(0.0)
+    }
+
     /// Internal samples per output sample at `rate_hz` (1 without a filter).
     pub fn oversampling(self, rate_hz: f64) -> usize {
         if self == LowPass::None {
@@ -209,5 +222,7 @@ mod tests {
         assert_eq!(LowPass::None.oversampling(100.0), 1);
         assert_eq!(LowPass::Thesis.oversampling(100.0), 8);
         assert_eq!(LowPass::Thesis.oversampling(400.0), 2);
+        assert!((LowPass::Thesis.gyro_lag_s(100.0) - 0.0135).abs() < 1e-4);
+        assert_eq!(LowPass::None.gyro_lag_s(100.0), 0.0);
     }
 }

@@ -36,6 +36,7 @@ pub use force::{ForceBehaviour, ForceModel, LoadProfile};
 pub use gait::{STAIR_RISER_M, STAIR_TREAD_M};
 pub use lowpass::LowPass;
 use motion::{rot_zyx_t, FootGeometry, Motion, StrideMotion};
+pub use path::StrideDirection;
 pub use sensors::{ForceSensor, GyroErrorSources, SensorErrors};
 
 /// Rate of [`Truth::path_m`], Hz.
@@ -45,7 +46,7 @@ pub const MAX_SAMPLES: usize = 2_000_000;
 
 /// What kind of walk.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
+#[serde(rename_all = "kebab-case")]
 pub enum Scenario {
     /// Straight ahead along +east, `distance_m` long (stride count rounded, strides rescaled so
     /// the distance is exact).
@@ -61,16 +62,28 @@ pub enum Scenario {
     Stairs,
     /// A long walk: wandering heading, street corners every 50-150 m, gentle slopes, GPS outages.
     Outdoor,
+    /// Down a straight flight of stairs (as [`Scenario::Stairs`], descending).
+    StairsDown,
+    /// Blocks of 3 forward strides and 4 side steps (0.31 x the stride, left, then right
+    /// after the next forward block), the foot always pointing ahead; whole strides until the
+    /// distance is covered, at least one whole block pattern (14).
+    SideSteps,
+    /// Blocks of 5 forward strides and 4 strides walking backwards (half the stride); whole
+    /// strides until the distance is covered, at least one block (9).
+    Backwards,
 }
 
 impl Scenario {
     /// All scenarios.
-    pub const ALL: [Scenario; 5] = [
+    pub const ALL: [Scenario; 8] = [
         Scenario::Straight,
         Scenario::Loop,
         Scenario::Turns,
         Scenario::Stairs,
         Scenario::Outdoor,
+        Scenario::StairsDown,
+        Scenario::SideSteps,
+        Scenario::Backwards,
     ];
 
     /// The lowercase name ("straight", ...).
@@ -81,6 +94,9 @@ impl Scenario {
             Scenario::Turns => "turns",
             Scenario::Stairs => "stairs",
             Scenario::Outdoor => "outdoor",
+            Scenario::StairsDown => "stairs-down",
+            Scenario::SideSteps => "side-steps",
+            Scenario::Backwards => "backwards",
         }
     }
 }
@@ -195,7 +211,7 @@ pub enum SimError {
         reason: String,
     },
     /// Unknown scenario name.
-    #[error("unknown scenario {got:?}, expected one of straight, loop, turns, stairs, outdoor")]
+    #[error("unknown scenario {got:?}, expected one of straight, loop, turns, stairs, outdoor, stairs-down, side-steps, backwards")]
     UnknownScenario {
         /// The name given.
         got: String,
@@ -427,6 +443,8 @@ pub struct Truth {
     pub module_seed: Option<u64>,
     /// The sensors' low-pass filters the samples went through (`none` without sensor errors).
     pub low_pass: LowPass,
+    /// Direction of each stride relative to the foot (`strides` entries).
+    pub stride_direction: Vec<StrideDirection>,
 }
 
 impl Truth {
@@ -531,7 +549,7 @@ pub fn simulate(spec: &WalkSpec) -> Result<SimWalk, SimError> {
     spec.validate()?;
     // Running up stairs is fast stair climbing: one step per stair, no flight phase.
     let gait_model = match (spec.scenario, spec.gait) {
-        (Scenario::Stairs, Gait::Run) => Gait::Fast,
+        (Scenario::Stairs | Scenario::StairsDown, Gait::Run) => Gait::Fast,
         (_, g) => g,
     };
     let gp = gait::params(gait_model, spec.height_m);
@@ -541,7 +559,7 @@ pub fn simulate(spec: &WalkSpec) -> Result<SimWalk, SimError> {
         gp.stride_length_m,
         &mut rng_stream(spec.seed, stream::PATH),
     )?;
-    let motion = build_motion(spec, &gp, &plan.poses);
+    let motion = build_motion(spec, &gp, &plan.poses, &plan.directions);
     let n_samples = (motion.end_s * spec.rate_hz).floor() as usize + 1;
     if n_samples > MAX_SAMPLES {
         return Err(SimError::TooLong {
@@ -796,7 +814,8 @@ pub fn simulate(spec: &WalkSpec) -> Result<SimWalk, SimError> {
         gps::GpsRun::default()
     };
 
-    let truth = build_truth(spec, &gp, &motion, mounting_rpy_deg, errors, fsr, &gps_run);
+    let mut truth = build_truth(spec, &gp, &motion, mounting_rpy_deg, errors, fsr, &gps_run);
+    truth.stride_direction = plan.directions.clone();
     tracing::debug!(
         scenario = %spec.scenario,
         gait = %spec.gait,
@@ -817,9 +836,14 @@ pub fn simulate(spec: &WalkSpec) -> Result<SimWalk, SimError> {
 }
 
 /// Timing of every stride (with natural variability) on the planned poses.
-fn build_motion(spec: &WalkSpec, gp: &gait::GaitParams, poses: &[motion::Pose]) -> Motion {
+fn build_motion(
+    spec: &WalkSpec,
+    gp: &gait::GaitParams,
+    poses: &[motion::Pose],
+    directions: &[StrideDirection],
+) -> Motion {
     let mut rng = rng_stream(spec.seed, stream::TIMING);
-    let stairs = spec.scenario == Scenario::Stairs;
+    let stairs = matches!(spec.scenario, Scenario::Stairs | Scenario::StairsDown);
     // Stair climbing is slower (~90 steps/min walking, at most ~2 steps/s running).
     let stride_s = if stairs {
         (1.25 * gp.stride_s()).max(0.95)
@@ -832,7 +856,15 @@ fn build_motion(spec: &WalkSpec, gp: &gait::GaitParams, poses: &[motion::Pose]) 
     let n = poses.len().saturating_sub(1);
     let mut strides = Vec::with_capacity(n);
     for k in 0..n {
-        let ts = stride_s * (1.0 + 0.02 * normal(&mut rng)).clamp(0.93, 1.07);
+        // Side steps and backward strides: slower, the foot lifted nearly flat (the pitch
+        // pattern of a forward stride at a fraction of its amplitude; the toe-first contact
+        // of walking backwards is not modelled).
+        let (time_k, pitch_k) = match directions.get(k) {
+            Some(StrideDirection::Side) => (1.2, 0.3),
+            Some(StrideDirection::Backward) => (1.1, 0.4),
+            _ => (1.0, 1.0),
+        };
+        let ts = time_k * stride_s * (1.0 + 0.02 * normal(&mut rng)).clamp(0.93, 1.07);
         let amp = |rng: &mut ChaCha20Rng| (1.0 + 0.05 * normal(rng)).clamp(0.85, 1.15);
         let (from, to) = (poses[k], poses[k + 1]);
         let climb = (to.pos[2] - from.pos[2]).max(0.0);
@@ -855,8 +887,8 @@ fn build_motion(spec: &WalkSpec, gp: &gait::GaitParams, poses: &[motion::Pose]) 
             t_flat_end,
             from,
             to,
-            pitch_toe_off_rad: gp.pitch_toe_off_rad * stair_pitch * amp(&mut rng),
-            pitch_heel_strike_rad: gp.pitch_heel_strike_rad * stair_pitch * amp(&mut rng),
+            pitch_toe_off_rad: gp.pitch_toe_off_rad * stair_pitch * pitch_k * amp(&mut rng),
+            pitch_heel_strike_rad: gp.pitch_heel_strike_rad * stair_pitch * pitch_k * amp(&mut rng),
             lift_m: gp.lift_m * amp(&mut rng) + 0.5 * climb,
             roll_rad: (3.0f64.to_radians() * normal(&mut rng)).clamp(-0.15, 0.15),
         });
@@ -970,5 +1002,6 @@ fn build_truth(
         } else {
             LowPass::None
         },
+        stride_direction: Vec::new(),
     }
 }

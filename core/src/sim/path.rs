@@ -13,11 +13,76 @@ use super::{Scenario, SimError};
 /// Coefficient of variation of stride length (normal walkers: ~2 %).
 const STRIDE_LENGTH_CV: f64 = 0.02;
 
+/// Which way a stride moves the foot relative to where it points.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum StrideDirection {
+    /// Ahead (walking, running, stairs).
+    Forward,
+    /// Across, the foot pointing ahead (a side step).
+    Side,
+    /// Back, the foot pointing ahead (walking backwards).
+    Backward,
+}
+
 /// A planned walk: the foot-flat poses, the first being the start.
 #[derive(Clone, Debug)]
 pub(crate) struct Plan {
     /// `strides + 1` poses.
     pub poses: Vec<Pose>,
+    /// Direction of each stride (`strides` entries).
+    pub directions: Vec<StrideDirection>,
+}
+
+/// Side-step length of one foot as a fraction of the walker's forward stride (a side step
+/// of ~0.45 m for a 1.75 m walker).
+pub(crate) const SIDE_STEP_FRACTION: f64 = 0.31;
+/// Backward stride as a fraction of the forward one (backward steps are about half as long).
+pub(crate) const BACKWARD_FRACTION: f64 = 0.5;
+
+/// Strides in blocks: `pattern` repeated until the distance is covered (whole strides), each
+/// entry `(direction, count)`; forward strides `stride_m`, side steps alternate left/right per
+/// block, backward strides go back along the heading. At least one whole pattern.
+fn plan_blocks(
+    distance_m: f64,
+    stride_m: f64,
+    pattern: &[(StrideDirection, usize)],
+) -> (Vec<Pose>, Vec<StrideDirection>) {
+    let min: usize = pattern.iter().map(|p| p.1).sum();
+    let mut pos = [0.0; 3];
+    let mut poses = vec![Pose {
+        pos,
+        heading_rad: 0.0,
+    }];
+    let mut dirs = Vec::new();
+    let mut walked = 0.0;
+    let mut side_sign = 1.0;
+    'outer: loop {
+        for &(dir, count) in pattern {
+            for _ in 0..count {
+                let (dx, dy) = match dir {
+                    StrideDirection::Forward => (stride_m, 0.0),
+                    StrideDirection::Side => (0.0, side_sign * SIDE_STEP_FRACTION * stride_m),
+                    StrideDirection::Backward => (-BACKWARD_FRACTION * stride_m, 0.0),
+                };
+                pos[0] += dx;
+                pos[1] += dy;
+                walked += dx.hypot(dy);
+                poses.push(Pose {
+                    pos,
+                    heading_rad: 0.0,
+                });
+                dirs.push(dir);
+            }
+            if dir == StrideDirection::Side {
+                side_sign = -side_sign;
+            }
+            if walked >= distance_m && dirs.len() >= min {
+                break 'outer;
+            }
+        }
+    }
+    (poses, dirs)
 }
 
 fn normal(rng: &mut ChaCha20Rng) -> f64 {
@@ -81,6 +146,7 @@ pub(crate) fn plan(
     stride_m: f64,
     rng: &mut ChaCha20Rng,
 ) -> Result<Plan, SimError> {
+    let mut directions = None;
     let poses = match scenario {
         Scenario::Straight => {
             let n = stride_count(distance_m, stride_m);
@@ -95,9 +161,34 @@ pub(crate) fn plan(
             let lengths = vec![2.0 * STAIR_TREAD_M; n];
             integrate(&lengths, &vec![0.0; n + 1], &vec![2.0 * STAIR_RISER_M; n])
         }
+        Scenario::StairsDown => {
+            let n = stride_count(distance_m, 2.0 * STAIR_TREAD_M);
+            let lengths = vec![2.0 * STAIR_TREAD_M; n];
+            integrate(&lengths, &vec![0.0; n + 1], &vec![-2.0 * STAIR_RISER_M; n])
+        }
         Scenario::Outdoor => plan_outdoor(distance_m, stride_m, rng),
+        Scenario::SideSteps => {
+            use StrideDirection::{Forward, Side};
+            let (p, d) = plan_blocks(
+                distance_m,
+                stride_m,
+                &[(Forward, 3), (Side, 4), (Forward, 3), (Side, 4)],
+            );
+            directions = Some(d);
+            p
+        }
+        Scenario::Backwards => {
+            use StrideDirection::{Backward, Forward};
+            let (p, d) = plan_blocks(distance_m, stride_m, &[(Forward, 5), (Backward, 4)]);
+            directions = Some(d);
+            p
+        }
     };
-    Ok(Plan { poses })
+    let n = poses.len().saturating_sub(1);
+    Ok(Plan {
+        directions: directions.unwrap_or_else(|| vec![StrideDirection::Forward; n]),
+        poses,
+    })
 }
 
 /// A stadium (two straights, two half circles, turning left) with equal chords: closes exactly.
