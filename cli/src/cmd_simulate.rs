@@ -16,7 +16,7 @@ pub const SAMPLES_PER_FRAME: usize = 10;
 /// The walk to simulate (shared by `simulate`, `record --simulate` and `demo`).
 #[derive(clap::Args, Debug, Clone)]
 pub struct WalkArgs {
-    /// straight, loop, turns, stairs or outdoor.
+    /// straight, loop, turns, stairs, outdoor, stairs-down, side-steps or backwards.
     #[arg(long, default_value = "straight")]
     pub scenario: Scenario,
     /// Walked distance, m.

@@ -333,14 +333,14 @@ fn the_still_periods_gravity_excess_is_learnt_as_accelerometer_offset() {
             .enumerate()
         {
             for k in 0..6u64 {
-                // Point-sampled sensors: this is about the accelerometer's offset, and the
-                // thesis module's low-pass delays the gyroscope against the accelerometer,
-                // which shortens the strides (docs/navigation-log.md, 2026-12-18).
-                let mut spec =
+                // The thesis module's low-pass delays the gyroscope against the
+                // accelerometer: navigated with the accelerometer aligned to it.
+                let spec =
                     WalkSpec::new(Scenario::Straight, 10.0, gait, 7000 + 100 * gi as u64 + k);
-                spec.low_pass = LowPass::None;
                 let w = simulate(&spec).expect("valid spec");
-                let s = navigate(cfg, &w.samples).expect("navigates");
+                let mut cfg = cfg.clone();
+                cfg.filter.accel_delay_s = spec.low_pass.gyro_lag_s(spec.rate_hz);
+                let s = navigate(&cfg, &w.samples).expect("navigates");
                 assert_eq!(s.strides, w.truth.strides, "{gait} seed {k}: stride count");
                 sum += (s.distance_m - w.truth.distance_m).abs() / w.truth.distance_m;
                 n += 1.0;
