@@ -789,3 +789,38 @@ pub fn navigate(cfg: &NavConfig, samples: &[ImuSample]) -> Result<NavSummary, Na
     }
     nav.finish()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sample(t_s: f64, a: f64) -> ImuSample {
+        ImuSample {
+            t_s,
+            accel_mps2: [a, 0.0, 9.8],
+            gyro_rad_s: [0.0; 3],
+            fsr_heel: None,
+            fsr_toe: None,
+        }
+    }
+
+    #[test]
+    fn the_accelerometer_delay_interpolates_between_past_readings() {
+        let mut cfg = NavConfig::default();
+        cfg.filter.accel_delay_s = 0.015;
+        let Ok(mut nav) = Navigator::new(cfg) else {
+            panic!("valid configuration");
+        };
+        // Before the history reaches back far enough: the oldest reading.
+        assert_eq!(nav.delay_accel(&sample(0.0, 1.0)).accel_mps2[0], 1.0);
+        assert_eq!(nav.delay_accel(&sample(0.01, 2.0)).accel_mps2[0], 1.0);
+        // 15 ms before 0.02 s lies halfway between the readings at 0 and 0.01 s.
+        let a = nav.delay_accel(&sample(0.02, 3.0));
+        assert!((a.accel_mps2[0] - 1.5).abs() < 1e-12, "{:?}", a.accel_mps2);
+        assert_eq!(a.t_s, 0.02);
+        let b = nav.delay_accel(&sample(0.03, 4.0));
+        assert!((b.accel_mps2[0] - 2.5).abs() < 1e-12);
+        // Only what the delay needs is kept.
+        assert!(nav.accel_history.len() <= 3);
+    }
+}
