@@ -59,7 +59,13 @@ impl SimulatedTripOptions {
             feed_gps: true,
             gps_until_s: None,
             module_seed: None,
-            nav: NavConfig::default(),
+            nav: {
+                // The simulated module is the thesis module: its gyroscope's low-pass lags
+                // the accelerometer (docs/navigation.md, `filter.accel_delay_s`).
+                let mut nav = NavConfig::default();
+                nav.filter.accel_delay_s = sim::LowPass::default().gyro_lag_s(100.0);
+                nav
+            },
         }
     }
 }
