@@ -3,7 +3,9 @@
 
 use plasys_core::nav::thesis::ThesisMethod;
 use plasys_core::nav::{navigate, Activity, Method, NavConfig, StanceKind};
-use plasys_core::sim::{simulate, ForceModel, Gait, Scenario, SimWalk, WalkSpec};
+use plasys_core::sim::{
+    simulate, ForceModel, Gait, LowPass, Scenario, SimWalk, StrideDirection, WalkSpec,
+};
 use serde::Serialize;
 
 use crate::EvalError;
@@ -63,10 +65,41 @@ pub struct SimResults {
     pub force_sensors: Vec<ForceCell>,
     /// Activity per stride against the simulator's truth.
     pub activity: ActivityResults,
+    /// The family of sensor low-pass filters ([`LOW_PASS_CASES`]): the EKF on the thesis
+    /// protocol and the longer walks with each (the tables above use the default, the thesis
+    /// module's).
+    pub low_pass: Vec<LowPassRow>,
+}
+
+/// The sensor low-pass variants `plasys eval` reports on: the filter and the output rate, Hz
+/// (the last a higher-rate module without a filter, like the x-io recordings' 400 Hz).
+pub const LOW_PASS_CASES: [(LowPass, f64); 5] = [
+    (LowPass::None, 100.0),
+    (LowPass::Thesis, 100.0),
+    (LowPass::Lpf2At25Hz, 100.0),
+    (LowPass::Dlpf42Hz, 100.0),
+    (LowPass::None, 400.0),
+];
+
+/// The EKF with one sensor low-pass variant: the thesis protocol and the longer walks.
+#[derive(Debug, Clone, Serialize)]
+pub struct LowPassRow {
+    /// The low-pass variant's name.
+    pub low_pass: String,
+    /// Output rate, Hz.
+    pub rate_hz: f64,
+    /// The navigator's `filter.accel_delay_s`, s (the part's gyroscope lag, or 0: not
+    /// aligned).
+    pub accel_delay_s: f64,
+    /// The protocol, one cell per gait of [`GAITS`] (method ekf).
+    pub protocol: Vec<ProtocolCell>,
+    /// The longer walks (method ekf).
+    pub long_walks: Vec<LongWalk>,
 }
 
 /// Activity per stride (EKF) against labels from the simulator's truth: stairs when the true
-/// stride rises or falls more than 0.1 m, run for the running gait, walk otherwise.
+/// stride rises or falls more than 0.1 m, side step or backwards from the planned stride
+/// direction, run for the running gait, walk otherwise.
 #[derive(Debug, Clone, Serialize, Default)]
 pub struct ActivityResults {
     /// Row and column labels (activity names).
@@ -86,7 +119,7 @@ pub struct ActivityResults {
 }
 
 /// The walks of the activity table: scenario, distance (m), gait.
-pub const ACTIVITY_WALKS: [(Scenario, f64, Gait); 13] = [
+pub const ACTIVITY_WALKS: [(Scenario, f64, Gait); 20] = [
     (Scenario::Straight, 30.0, Gait::Slow),
     (Scenario::Straight, 30.0, Gait::Normal),
     (Scenario::Straight, 30.0, Gait::Fast),
@@ -100,6 +133,13 @@ pub const ACTIVITY_WALKS: [(Scenario, f64, Gait); 13] = [
     (Scenario::Stairs, 12.0, Gait::Fast),
     (Scenario::Loop, 60.0, Gait::Normal),
     (Scenario::Loop, 80.0, Gait::Run),
+    (Scenario::StairsDown, 12.0, Gait::Slow),
+    (Scenario::StairsDown, 12.0, Gait::Normal),
+    (Scenario::StairsDown, 12.0, Gait::Fast),
+    (Scenario::SideSteps, 40.0, Gait::Slow),
+    (Scenario::SideSteps, 40.0, Gait::Normal),
+    (Scenario::Backwards, 40.0, Gait::Slow),
+    (Scenario::Backwards, 40.0, Gait::Normal),
 ];
 
 /// The truth's activity for stride `k` (1-based) of a simulated walk.
@@ -107,10 +147,15 @@ pub fn true_activity(walk: &SimWalk, k: usize) -> Option<Activity> {
     let p = &walk.truth.stride_positions_m;
     let (a, b) = (p.get(k - 1)?, p.get(k)?);
     let dz = b[3] - a[3];
+    let direction = walk.truth.stride_direction.get(k - 1)?;
     Some(if dz > 0.1 {
         Activity::StairsUp
     } else if dz < -0.1 {
         Activity::StairsDown
+    } else if *direction == StrideDirection::Side {
+        Activity::SideStep
+    } else if *direction == StrideDirection::Backward {
+        Activity::Backwards
     } else if walk.truth.gait == Gait::Run {
         Activity::Run
     } else {
@@ -132,11 +177,12 @@ pub fn evaluate_activity(
     let idx = |a: Activity| Activity::ALL.iter().position(|x| *x == a).unwrap_or(0);
     for (i, (sc, d, gait)) in ACTIVITY_WALKS.into_iter().enumerate() {
         tick(&format!("activity {sc} {gait}"));
-        let walk = sim(&WalkSpec::new(sc, d, gait, 80_000 + i as u64))?;
+        let spec = WalkSpec::new(sc, d, gait, 80_000 + i as u64);
+        let walk = sim(&spec)?;
         let c = NavConfig {
             method: Method::Ekf,
             height_m: walk.truth.height_m,
-            ..cfg.clone()
+            ..cfg_for(cfg, &spec, true)
         };
         out.walks += 1;
         let Ok(s) = navigate(&c, &walk.samples) else {
@@ -227,7 +273,7 @@ pub fn evaluate_force_family(
                         method: Method::Ekf,
                         stance: *det,
                         height_m: walk.truth.height_m,
-                        ..cfg.clone()
+                        ..cfg_for(cfg, &spec, true)
                     };
                     for (wi, samples) in [&walk.samples, &bare].into_iter().enumerate() {
                         let a = &mut acc[di][wi];
@@ -292,6 +338,7 @@ pub fn ticks() -> u64 {
         + LONG_WALKS.len() as u64
         + ForceModel::family().len() as u64
         + ACTIVITY_WALKS.len() as u64
+        + LOW_PASS_CASES.len() as u64
 }
 
 fn sim(spec: &WalkSpec) -> Result<SimWalk, EvalError> {
@@ -304,33 +351,43 @@ fn sim(spec: &WalkSpec) -> Result<SimWalk, EvalError> {
     })
 }
 
-/// Runs the simulated protocol (every method, or only the EKF with `ekf_only`); `tick` is
-/// called with the name of each walk before it runs. A method that fails on a walk is counted
-/// in [`ProtocolCell::failed`], not an error.
-pub fn evaluate(
+/// `cfg` for a simulated walk: with `align`, the accelerometer delayed by the simulated part's
+/// gyroscope lag (`filter.accel_delay_s`, what a navigator configured for that module does).
+pub fn cfg_for(cfg: &NavConfig, spec: &WalkSpec, align: bool) -> NavConfig {
+    let mut c = cfg.clone();
+    if align && spec.sensor_errors {
+        c.filter.accel_delay_s = spec.low_pass.gyro_lag_s(spec.rate_hz);
+    }
+    c
+}
+
+/// The thesis protocol and the longer walks with methods `ms`, every walk's spec passed
+/// through `adjust` first; `align`: see [`cfg_for`].
+fn protocol_and_long_walks(
     cfg: &NavConfig,
-    ekf_only: bool,
-    mut tick: impl FnMut(&str),
-) -> Result<SimResults, EvalError> {
-    let mut out = SimResults::default();
-    let ms = if ekf_only {
-        vec![Method::Ekf]
-    } else {
-        methods()
-    };
+    ms: &[Method],
+    long_methods: &[Method],
+    adjust: impl Fn(&mut WalkSpec),
+    align: bool,
+    tick: &mut impl FnMut(&str),
+) -> Result<(Vec<ProtocolCell>, Vec<LongWalk>), EvalError> {
+    let mut protocol = Vec::new();
+    let mut long_walks = Vec::new();
     for (gi, gait) in GAITS.into_iter().enumerate() {
         // sums per method: (sum abs err, exact, n, failed)
         let mut acc = vec![(0.0f64, 0u32, 0u32, 0u32); ms.len()];
         for k in 0..WALKS_PER_GAIT {
             tick(&format!("{gait} #{k}"));
             let seed = 1000 * (gi as u64 + 1) + k;
-            let walk = sim(&WalkSpec::new(Scenario::Straight, 10.0, gait, seed))?;
+            let mut spec = WalkSpec::new(Scenario::Straight, 10.0, gait, seed);
+            adjust(&mut spec);
+            let walk = sim(&spec)?;
             let truth = walk.truth.distance_m;
             for (mi, m) in ms.iter().enumerate() {
                 let c = NavConfig {
                     method: *m,
                     height_m: walk.truth.height_m,
-                    ..cfg.clone()
+                    ..cfg_for(cfg, &spec, align)
                 };
                 match navigate(&c, &walk.samples) {
                     Ok(s) => {
@@ -346,7 +403,7 @@ pub fn evaluate(
         }
         for (mi, m) in ms.iter().enumerate() {
             let (sum, exact, n, failed) = acc[mi];
-            out.protocol.push(ProtocolCell {
+            protocol.push(ProtocolCell {
                 method: m.name().into(),
                 gait: gait.to_string(),
                 mean_abs_distance_error_pct: if n > 0 { sum / n as f64 } else { f64::NAN },
@@ -359,24 +416,16 @@ pub fn evaluate(
     }
     for (sc, d, gait, seed) in LONG_WALKS {
         tick(&format!("{sc} {d} m {gait}"));
-        let walk = sim(&WalkSpec::new(sc, d, gait, seed))?;
+        let mut spec = WalkSpec::new(sc, d, gait, seed);
+        adjust(&mut spec);
+        let walk = sim(&spec)?;
         let truth = walk.truth.distance_m;
         let tr = walk.truth.displacement_m;
-        let long_methods: &[Method] = if ekf_only {
-            &[Method::Ekf]
-        } else {
-            &[
-                Method::Ekf,
-                Method::EkfSmoothed,
-                Method::KalmanZuptAupt,
-                Method::StepsThesis,
-            ]
-        };
         for &m in long_methods {
             let c = NavConfig {
                 method: m,
                 height_m: walk.truth.height_m,
-                ..cfg.clone()
+                ..cfg_for(cfg, &spec, align)
             };
             if let Ok(s) = navigate(&c, &walk.samples) {
                 // Our frame has the first stride along +east; compare the end-point error in a
@@ -389,7 +438,7 @@ pub fn evaluate(
                 } else {
                     (ours_d - true_d).abs()
                 };
-                out.long_walks.push(LongWalk {
+                long_walks.push(LongWalk {
                     scenario: sc.to_string(),
                     gait: gait.to_string(),
                     method: m.name().into(),
@@ -402,7 +451,63 @@ pub fn evaluate(
             }
         }
     }
+    Ok((protocol, long_walks))
+}
+
+/// Runs the simulated protocol (every method, or only the EKF with `ekf_only`); `tick` is
+/// called with the name of each walk before it runs. A method that fails on a walk is counted
+/// in [`ProtocolCell::failed`], not an error. Then the force-sensor family, the activity table
+/// and the low-pass family ([`LOW_PASS_CASES`], EKF only).
+pub fn evaluate(
+    cfg: &NavConfig,
+    ekf_only: bool,
+    mut tick: impl FnMut(&str),
+) -> Result<SimResults, EvalError> {
+    let mut out = SimResults::default();
+    let ms = if ekf_only {
+        vec![Method::Ekf]
+    } else {
+        methods()
+    };
+    let long_methods: &[Method] = if ekf_only {
+        &[Method::Ekf]
+    } else {
+        &[
+            Method::Ekf,
+            Method::EkfSmoothed,
+            Method::KalmanZuptAupt,
+            Method::StepsThesis,
+        ]
+    };
+    (out.protocol, out.long_walks) =
+        protocol_and_long_walks(cfg, &ms, long_methods, |_| {}, true, &mut tick)?;
     out.force_sensors = evaluate_force_family(cfg, ekf_only, &mut tick)?;
     out.activity = evaluate_activity(cfg, &mut tick)?;
+    for (lp, rate_hz) in LOW_PASS_CASES {
+        tick(&format!("low-pass {lp} at {rate_hz} Hz"));
+        for align in [true, false] {
+            if !align && lp.gyro_lag_s(rate_hz) == 0.0 {
+                continue;
+            }
+            let (protocol, long_walks) = protocol_and_long_walks(
+                cfg,
+                &[Method::Ekf],
+                &[Method::Ekf],
+                |spec| {
+                    spec.low_pass = lp;
+                    spec.rate_hz = rate_hz;
+                },
+                align,
+                &mut |_| {},
+            )?;
+            out.low_pass.push(LowPassRow {
+                low_pass: lp.to_string(),
+                rate_hz,
+                accel_delay_s: if align { lp.gyro_lag_s(rate_hz) } else { 0.0 },
+                protocol,
+                long_walks,
+            });
+        }
+    }
     Ok(out)
 }

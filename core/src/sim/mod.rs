@@ -16,6 +16,7 @@ pub mod force;
 mod gait;
 pub mod gps;
 mod jet;
+pub mod lowpass;
 mod motion;
 mod path;
 pub mod sensors;
@@ -33,7 +34,9 @@ use crate::types::{GpsFix, ImuSample};
 
 pub use force::{ForceBehaviour, ForceModel, LoadProfile};
 pub use gait::{STAIR_RISER_M, STAIR_TREAD_M};
+pub use lowpass::LowPass;
 use motion::{rot_zyx_t, FootGeometry, Motion, StrideMotion};
+pub use path::StrideDirection;
 pub use sensors::{ForceSensor, GyroErrorSources, SensorErrors};
 
 /// Rate of [`Truth::path_m`], Hz.
@@ -43,7 +46,7 @@ pub const MAX_SAMPLES: usize = 2_000_000;
 
 /// What kind of walk.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
+#[serde(rename_all = "kebab-case")]
 pub enum Scenario {
     /// Straight ahead along +east, `distance_m` long (stride count rounded, strides rescaled so
     /// the distance is exact).
@@ -59,16 +62,28 @@ pub enum Scenario {
     Stairs,
     /// A long walk: wandering heading, street corners every 50-150 m, gentle slopes, GPS outages.
     Outdoor,
+    /// Down a straight flight of stairs (as [`Scenario::Stairs`], descending).
+    StairsDown,
+    /// Blocks of 3 forward strides and 4 side steps (0.31 x the stride, left, then right
+    /// after the next forward block), the foot always pointing ahead; whole strides until the
+    /// distance is covered, at least one whole block pattern (14).
+    SideSteps,
+    /// Blocks of 5 forward strides and 4 strides walking backwards (half the stride); whole
+    /// strides until the distance is covered, at least one block (9).
+    Backwards,
 }
 
 impl Scenario {
     /// All scenarios.
-    pub const ALL: [Scenario; 5] = [
+    pub const ALL: [Scenario; 8] = [
         Scenario::Straight,
         Scenario::Loop,
         Scenario::Turns,
         Scenario::Stairs,
         Scenario::Outdoor,
+        Scenario::StairsDown,
+        Scenario::SideSteps,
+        Scenario::Backwards,
     ];
 
     /// The lowercase name ("straight", ...).
@@ -79,6 +94,9 @@ impl Scenario {
             Scenario::Turns => "turns",
             Scenario::Stairs => "stairs",
             Scenario::Outdoor => "outdoor",
+            Scenario::StairsDown => "stairs-down",
+            Scenario::SideSteps => "side-steps",
+            Scenario::Backwards => "backwards",
         }
     }
 }
@@ -193,7 +211,7 @@ pub enum SimError {
         reason: String,
     },
     /// Unknown scenario name.
-    #[error("unknown scenario {got:?}, expected one of straight, loop, turns, stairs, outdoor")]
+    #[error("unknown scenario {got:?}, expected one of straight, loop, turns, stairs, outdoor, stairs-down, side-steps, backwards")]
     UnknownScenario {
         /// The name given.
         got: String,
@@ -201,6 +219,12 @@ pub enum SimError {
     /// Unknown gait name.
     #[error("unknown gait {got:?}, expected one of slow, normal, fast, run")]
     UnknownGait {
+        /// The name given.
+        got: String,
+    },
+    /// Unknown sensor low-pass name.
+    #[error("unknown low-pass {got:?}, expected one of none, thesis, lpf2-25, dlpf-42")]
+    UnknownLowPass {
         /// The name given.
         got: String,
     },
@@ -259,6 +283,11 @@ pub struct WalkSpec {
     /// Which gyroscope errors are on (all by default; only with `sensor_errors`).
     #[serde(default)]
     pub gyro_errors: GyroErrorSources,
+    /// The sensors' low-pass filters (default: the thesis module's L3G4200D LPF2 12.5 Hz and
+    /// ADXL345 bandwidth; `LowPass::None` point-samples the signals). Only with
+    /// `sensor_errors`.
+    #[serde(default)]
+    pub low_pass: LowPass,
 }
 
 impl WalkSpec {
@@ -284,6 +313,7 @@ impl WalkSpec {
             module_seed: None,
             gps_quality: gps::GpsQuality::default(),
             gyro_errors: GyroErrorSources::ALL,
+            low_pass: LowPass::default(),
         }
     }
 
@@ -411,6 +441,10 @@ pub struct Truth {
     pub gps_sigma_m: f64,
     /// The module seed (`None`: errors from the walk seed).
     pub module_seed: Option<u64>,
+    /// The sensors' low-pass filters the samples went through (`none` without sensor errors).
+    pub low_pass: LowPass,
+    /// Direction of each stride relative to the foot (`strides` entries).
+    pub stride_direction: Vec<StrideDirection>,
 }
 
 impl Truth {
@@ -515,7 +549,7 @@ pub fn simulate(spec: &WalkSpec) -> Result<SimWalk, SimError> {
     spec.validate()?;
     // Running up stairs is fast stair climbing: one step per stair, no flight phase.
     let gait_model = match (spec.scenario, spec.gait) {
-        (Scenario::Stairs, Gait::Run) => Gait::Fast,
+        (Scenario::Stairs | Scenario::StairsDown, Gait::Run) => Gait::Fast,
         (_, g) => g,
     };
     let gp = gait::params(gait_model, spec.height_m);
@@ -525,7 +559,7 @@ pub fn simulate(spec: &WalkSpec) -> Result<SimWalk, SimError> {
         gp.stride_length_m,
         &mut rng_stream(spec.seed, stream::PATH),
     )?;
-    let motion = build_motion(spec, &gp, &plan.poses);
+    let motion = build_motion(spec, &gp, &plan.poses, &plan.directions);
     let n_samples = (motion.end_s * spec.rate_hz).floor() as usize + 1;
     if n_samples > MAX_SAMPLES {
         return Err(SimError::TooLong {
@@ -595,12 +629,31 @@ pub fn simulate(spec: &WalkSpec) -> Result<SimWalk, SimError> {
         ForceSensor::draw(&mut sensor_params_rng, adc_bits, spec.sensor_errors),
     ];
     let impacts = draw_impacts(spec, &gp, &motion);
+    // With a low-pass the sensors run at an internal multiple of the output rate (white noise
+    // at that rate has the same density, so its per-sample sigma grows by sqrt(oversampling)).
+    let oversampling = if spec.sensor_errors {
+        spec.low_pass.oversampling(spec.rate_hz)
+    } else {
+        1
+    };
+    let internal_rate_hz = spec.rate_hz * oversampling as f64;
+    let internal_errors = {
+        let mut e = errors.clone();
+        if oversampling > 1 {
+            let k = (oversampling as f64).sqrt();
+            e.gyro_noise_rad_s *= k;
+            e.accel_noise_mps2 = e.accel_noise_mps2.map(|n| n * k);
+        }
+        e
+    };
     let mut sensor = sensors::SensorState::new(
-        errors.clone(),
+        internal_errors,
         rng_stream(spec.seed, stream::ACCEL),
         rng_stream(spec.seed, stream::GYRO),
-        spec.rate_hz,
+        internal_rate_hz,
     );
+    let mut accel_filter: Option<lowpass::AxisFilters> = None;
+    let mut gyro_filter: Option<lowpass::AxisFilters> = None;
     let mut fsr_rng = rng_stream(spec.seed, stream::FSR);
     let fm = spec.force_model;
     let fsr_behaviour = [fm.behaviour.channel(0), fm.behaviour.channel(1)];
@@ -611,6 +664,8 @@ pub fn simulate(spec: &WalkSpec) -> Result<SimWalk, SimError> {
         device_info.gyro_scale_dps_per_lsb,
     );
     let g0 = crate::types::STANDARD_GRAVITY_MPS2;
+    let accel_range_mps2 = f64::from(device_info.accel_range_g) * g0;
+    let gyro_range_rad_s = f64::from(device_info.gyro_range_dps).to_radians();
 
     let mut raw = Vec::with_capacity(n_samples);
     let mut samples = Vec::with_capacity(n_samples);
@@ -640,24 +695,66 @@ pub fn simulate(spec: &WalkSpec) -> Result<SimWalk, SimError> {
         ideal.push(ideal_sample);
 
         let (accel_meas, gyro_meas) = if spec.sensor_errors {
-            while next_impact < impacts.len()
-                && impacts[next_impact].t_s + sensors::Impact::LENGTH_S < t
-            {
-                next_impact += 1;
-            }
-            let mut fa = k.specific_force_f;
-            let mut wa = k.omega_f;
-            for imp in impacts[next_impact..].iter().take_while(|imp| imp.t_s <= t) {
-                let sh = imp.shape(t);
-                for j in 0..3 {
-                    fa[j] += sh * imp.accel_f[j];
-                    wa[j] += sh * imp.gyro_f[j];
+            // The sensors' continuous signal (motion, impacts, errors) at time `tj`.
+            let mut measure = |tj: f64, kj: &motion::Kinematics| {
+                while next_impact < impacts.len()
+                    && impacts[next_impact].t_s + sensors::Impact::LENGTH_S < tj
+                {
+                    next_impact += 1;
                 }
+                let mut fa = kj.specific_force_f;
+                let mut wa = kj.omega_f;
+                for imp in impacts[next_impact..]
+                    .iter()
+                    .take_while(|imp| imp.t_s <= tj)
+                {
+                    let sh = imp.shape(tj);
+                    for j in 0..3 {
+                        fa[j] += sh * imp.accel_f[j];
+                        wa[j] += sh * imp.gyro_f[j];
+                    }
+                }
+                (
+                    sensor.accel(rot_zyx_t(mount, fa)),
+                    sensor.gyro(rot_zyx_t(mount, wa)),
+                )
+            };
+            if oversampling == 1 {
+                measure(t, &k)
+            } else {
+                // The internal samples since the last output, filtered; the output is the
+                // filter's value at this sample's time.
+                let last = i * oversampling;
+                let first = if i == 0 { 0 } else { last - oversampling + 1 };
+                let mut out = ([0.0; 3], [0.0; 3]);
+                for j in first..=last {
+                    let (a, w) = if j == last {
+                        measure(t, &k)
+                    } else {
+                        let tj = j as f64 / internal_rate_hz;
+                        measure(tj, &motion.eval(tj))
+                    };
+                    // The ADC clips before the digital filter.
+                    let a = a.map(|x| x.clamp(-accel_range_mps2, accel_range_mps2));
+                    let w = w.map(|x| x.clamp(-gyro_range_rad_s, gyro_range_rad_s));
+                    let fa = accel_filter.get_or_insert_with(|| {
+                        lowpass::AxisFilters::new(
+                            spec.low_pass.accel_cutoff_hz(spec.rate_hz),
+                            internal_rate_hz,
+                            a,
+                        )
+                    });
+                    let fw = gyro_filter.get_or_insert_with(|| {
+                        lowpass::AxisFilters::new(
+                            spec.low_pass.gyro_cutoff_hz(spec.rate_hz),
+                            internal_rate_hz,
+                            w,
+                        )
+                    });
+                    out = (fa.step(a), fw.step(w));
+                }
+                out
             }
-            (
-                sensor.accel(rot_zyx_t(mount, fa)),
-                sensor.gyro(rot_zyx_t(mount, wa)),
-            )
         } else {
             (f_s, w_s)
         };
@@ -717,7 +814,8 @@ pub fn simulate(spec: &WalkSpec) -> Result<SimWalk, SimError> {
         gps::GpsRun::default()
     };
 
-    let truth = build_truth(spec, &gp, &motion, mounting_rpy_deg, errors, fsr, &gps_run);
+    let mut truth = build_truth(spec, &gp, &motion, mounting_rpy_deg, errors, fsr, &gps_run);
+    truth.stride_direction = plan.directions.clone();
     tracing::debug!(
         scenario = %spec.scenario,
         gait = %spec.gait,
@@ -738,9 +836,14 @@ pub fn simulate(spec: &WalkSpec) -> Result<SimWalk, SimError> {
 }
 
 /// Timing of every stride (with natural variability) on the planned poses.
-fn build_motion(spec: &WalkSpec, gp: &gait::GaitParams, poses: &[motion::Pose]) -> Motion {
+fn build_motion(
+    spec: &WalkSpec,
+    gp: &gait::GaitParams,
+    poses: &[motion::Pose],
+    directions: &[StrideDirection],
+) -> Motion {
     let mut rng = rng_stream(spec.seed, stream::TIMING);
-    let stairs = spec.scenario == Scenario::Stairs;
+    let stairs = matches!(spec.scenario, Scenario::Stairs | Scenario::StairsDown);
     // Stair climbing is slower (~90 steps/min walking, at most ~2 steps/s running).
     let stride_s = if stairs {
         (1.25 * gp.stride_s()).max(0.95)
@@ -753,7 +856,15 @@ fn build_motion(spec: &WalkSpec, gp: &gait::GaitParams, poses: &[motion::Pose]) 
     let n = poses.len().saturating_sub(1);
     let mut strides = Vec::with_capacity(n);
     for k in 0..n {
-        let ts = stride_s * (1.0 + 0.02 * normal(&mut rng)).clamp(0.93, 1.07);
+        // Side steps and backward strides: slower, the foot lifted nearly flat (the pitch
+        // pattern of a forward stride at a fraction of its amplitude; the toe-first contact
+        // of walking backwards is not modelled).
+        let (time_k, pitch_k) = match directions.get(k) {
+            Some(StrideDirection::Side) => (1.2, 0.3),
+            Some(StrideDirection::Backward) => (1.1, 0.4),
+            _ => (1.0, 1.0),
+        };
+        let ts = time_k * stride_s * (1.0 + 0.02 * normal(&mut rng)).clamp(0.93, 1.07);
         let amp = |rng: &mut ChaCha20Rng| (1.0 + 0.05 * normal(rng)).clamp(0.85, 1.15);
         let (from, to) = (poses[k], poses[k + 1]);
         let climb = (to.pos[2] - from.pos[2]).max(0.0);
@@ -776,8 +887,8 @@ fn build_motion(spec: &WalkSpec, gp: &gait::GaitParams, poses: &[motion::Pose]) 
             t_flat_end,
             from,
             to,
-            pitch_toe_off_rad: gp.pitch_toe_off_rad * stair_pitch * amp(&mut rng),
-            pitch_heel_strike_rad: gp.pitch_heel_strike_rad * stair_pitch * amp(&mut rng),
+            pitch_toe_off_rad: gp.pitch_toe_off_rad * stair_pitch * pitch_k * amp(&mut rng),
+            pitch_heel_strike_rad: gp.pitch_heel_strike_rad * stair_pitch * pitch_k * amp(&mut rng),
             lift_m: gp.lift_m * amp(&mut rng) + 0.5 * climb,
             roll_rad: (3.0f64.to_radians() * normal(&mut rng)).clamp(-0.15, 0.15),
         });
@@ -886,5 +997,11 @@ fn build_truth(
         gps_outlier_t_s: gps_run.outlier_t_s.clone(),
         gps_sigma_m: gps_run.sigma_m,
         module_seed: spec.module_seed,
+        low_pass: if spec.sensor_errors {
+            spec.low_pass
+        } else {
+            LowPass::None
+        },
+        stride_direction: Vec::new(),
     }
 }
