@@ -32,10 +32,11 @@ pub struct Args {
     pub hdr: bool,
     /// Delay the accelerometer by this much before navigating, ms (`filter.accel_delay_s`):
     /// the gyroscope's low-pass lag behind the accelerometer on modules whose parts filter
-    /// differently, 13.5 for the thesis module (`plasys simulate`'s default low-pass). 0 for
-    /// other recordings.
-    #[arg(long, default_value_t = 0.0)]
-    pub accel_delay_ms: f64,
+    /// differently, 13.5 for the thesis module (`plasys simulate`'s default low-pass).
+    /// Default: a frame log's module's own lag from its device info (13.5 ms for the PLASYS
+    /// module), else the configuration's (0: CSV recordings of unknown sensors).
+    #[arg(long)]
+    pub accel_delay_ms: Option<f64>,
     /// Navigation configuration: a JSON `NavConfig` (fields left out keep their defaults; the
     /// flags above override method, stance, height, HDR and a non-zero accelerometer delay),
     /// e.g. `{"filter": {"zupt_gyro_bias": "horizontal"}}`.
@@ -99,8 +100,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         ..base
     };
     cfg.filter.hdr |= args.hdr;
-    if args.accel_delay_ms != 0.0 {
-        cfg.filter.accel_delay_s = 1e-3 * args.accel_delay_ms;
+    match args.accel_delay_ms {
+        Some(ms) => cfg.filter.accel_delay_s = 1e-3 * ms,
+        None => {
+            if let Some(log) = &checked.end.log {
+                cfg = cfg.aligned_to(&log.device_info);
+            }
+        }
     }
     // Pass 2 (streaming): navigate.
     let mut stream = open_stream(&args.file, &args.import)?;

@@ -8,6 +8,7 @@
 use crate::error::PlasysError;
 use crate::records::{NavMethod, NavResult, ReplayResult, TrackPoint};
 use plasys_core::nav::{NavConfig, Navigator};
+use plasys_core::protocol::DeviceInfo;
 use plasys_core::recording::{
     check_stream, ImportChoice, ImportChoiceText, ImportOptions, Preset, RecordingStream,
     SourceError,
@@ -89,19 +90,19 @@ fn open(
 /// parse (with the row and column in the message) or units that look wrong (unless `force`).
 pub fn load_samples(path: &Path, options: &ReplayOptions) -> Result<Vec<ImuSample>, PlasysError> {
     let mut samples = Vec::new();
-    read_checked(path, options, |s| {
+    read_checked(path, options, |_, s| {
         samples.push(*s);
         Ok(())
     })?;
     Ok(samples)
 }
 
-/// The unit check pass, then every sample to `each` (streaming: memory stays bounded).
-/// Returns the number of samples.
+/// The unit check pass, then every sample to `each` with the module's device info when the
+/// file is a frame log (streaming: memory stays bounded). Returns the number of samples.
 fn read_checked(
     path: &Path,
     options: &ReplayOptions,
-    mut each: impl FnMut(&ImuSample) -> Result<(), PlasysError>,
+    mut each: impl FnMut(Option<&DeviceInfo>, &ImuSample) -> Result<(), PlasysError>,
 ) -> Result<u64, PlasysError> {
     let opts = options.import_options()?;
     let name = path.display().to_string();
@@ -121,11 +122,12 @@ fn read_checked(
             tracing::warn!("{name}: {p} (navigating anyway: force)");
         }
     }
+    let device = checked.end.log.as_ref().map(|l| &l.device_info);
     let mut stream = open(path, &opts)?;
     let mut n = 0u64;
     while let Some(s) = stream.next_sample().map_err(|e| source_error(path, e))? {
         n += 1;
-        each(&s)?;
+        each(device, &s)?;
     }
     Ok(n)
 }
@@ -149,17 +151,34 @@ pub fn replay_recording_with(
         method: method.into(),
         ..NavConfig::default()
     };
-    let mut nav = Navigator::new(cfg).map_err(PlasysError::nav)?;
+    // Checked now; made on the first sample, aligned to a frame log's module.
+    Navigator::new(cfg.clone()).map_err(PlasysError::nav)?;
+    let mut nav: Option<Navigator> = None;
     let mut events = Vec::with_capacity(64);
-    let samples = read_checked(Path::new(&path), &options, |s| {
+    let samples = read_checked(Path::new(&path), &options, |device, s| {
         events.clear();
-        nav.push(s, &mut events).map_err(PlasysError::nav)
+        let n = match &mut nav {
+            Some(n) => n,
+            None => nav.insert(
+                Navigator::new(match device {
+                    Some(d) => cfg.clone().aligned_to(d),
+                    None => cfg.clone(),
+                })
+                .map_err(PlasysError::nav)?,
+            ),
+        };
+        n.push(s, &mut events).map_err(PlasysError::nav)
     })?;
     if samples == 0 {
         return Err(PlasysError::Unprocessable {
             reason: format!("{path} holds no samples"),
         });
     }
+    let Some(nav) = nav else {
+        return Err(PlasysError::Unprocessable {
+            reason: format!("{path} holds no samples"),
+        });
+    };
     let s = nav.finish().map_err(PlasysError::nav)?;
     Ok(ReplayResult {
         samples,

@@ -202,10 +202,19 @@ impl LiveSession {
         config: SessionConfig,
         listener: Arc<dyn TripListener>,
     ) -> Result<Self, ApiError> {
-        let nav = Navigator::new(config.nav.clone()).map_err(ApiError::nav)?;
+        // The configuration is checked before connecting; the navigator is made for the
+        // module's sensors once its device info is read.
+        Navigator::new(config.nav.clone()).map_err(ApiError::nav)?;
         let link = Link::start(transport, config.reconnect.clone()).await?;
         let module = link.module().clone();
         let device_info = link.device_info().clone();
+        let nav = match Navigator::new(config.nav.clone().aligned_to(&device_info)) {
+            Ok(n) => n,
+            Err(e) => {
+                link.stop().await;
+                return Err(ApiError::nav(e));
+            }
+        };
         let converter = match SampleConverter::new(&device_info) {
             Ok(c) => c,
             Err(e) => {

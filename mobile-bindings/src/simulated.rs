@@ -59,13 +59,9 @@ impl SimulatedTripOptions {
             feed_gps: true,
             gps_until_s: None,
             module_seed: None,
-            nav: {
-                // The simulated module is the thesis module: its gyroscope's low-pass lags
-                // the accelerometer (docs/navigation.md, `filter.accel_delay_s`).
-                let mut nav = NavConfig::default();
-                nav.filter.accel_delay_s = sim::LowPass::default().gyro_lag_s(100.0);
-                nav
-            },
+            // The live session aligns the accelerometer to the module's gyroscope lag from
+            // its device info (the simulated module is the thesis module: 13.5 ms).
+            nav: NavConfig::default(),
         }
     }
 }

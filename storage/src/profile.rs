@@ -223,6 +223,7 @@ pub fn reprocess_with_profile(
 ) -> StorageResult<crate::reprocess::Reprocessed> {
     use plasys_core::learn::{fuse_trip, FusionConfig};
     let decoded = crate::reprocess::decode_trip(db, trip)?;
+    let cfg = &cfg.clone().aligned_to(&decoded.device_info);
     let mut summary = plasys_core::nav::navigate(cfg, &decoded.samples)
         .map_err(|e| Error::Reprocess(e.to_string()))?;
     let gps = db.gps_fixes(trip)?;

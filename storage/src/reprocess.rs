@@ -82,7 +82,11 @@ pub fn decode_trip(db: &mut Database, trip: TripId) -> StorageResult<DecodedTrip
     })
 }
 
-fn navigate(cfg: &NavConfig, samples: &[ImuSample]) -> Result<NavSummary> {
+/// Navigates `samples` of the module `device` with `cfg` aligned to its sensors
+/// ([`NavConfig::aligned_to`]: the same alignment as the live trip had).
+fn navigate(cfg: &NavConfig, device: &DeviceInfo, samples: &[ImuSample]) -> Result<NavSummary> {
+    let cfg = cfg.clone().aligned_to(device);
+    let cfg = &cfg;
     if samples.is_empty() {
         return Err(Error::Reprocess(
             "the trip has no decodable samples".to_owned(),
@@ -103,7 +107,7 @@ pub fn reprocess(
     created_at_unix_s: f64,
 ) -> StorageResult<Reprocessed> {
     let decoded = decode_trip(db, trip)?;
-    let summary = navigate(cfg, &decoded.samples)?;
+    let summary = navigate(cfg, &decoded.device_info, &decoded.samples)?;
     let track_id = db.add_track(trip, &summary, created_at_unix_s)?;
     tracing::info!(trip, track_id, method = %cfg.method, "trip reprocessed");
     Ok(Reprocessed {
@@ -119,7 +123,7 @@ pub fn reprocess(
 /// trip that has no track, e.g. an interrupted one). The track's id is 0, its source `unsaved`.
 pub fn navigate_unsaved(db: &mut Database, trip: TripId, cfg: &NavConfig) -> StorageResult<Track> {
     let decoded = decode_trip(db, trip)?;
-    let summary = navigate(cfg, &decoded.samples)?;
+    let summary = navigate(cfg, &decoded.device_info, &decoded.samples)?;
     Ok(Track {
         info: TrackInfo {
             id: 0,

@@ -391,6 +391,19 @@ fn positive(field: &'static str, v: f64) -> Result<(), NavError> {
 }
 
 impl NavConfig {
+    /// This configuration for samples of the module `info` describes: the accelerometer is
+    /// delayed by the module's gyroscope lag ([`DeviceInfo::gyro_lag_s`]) unless a delay is
+    /// already set (`filter.accel_delay_s` > 0, e.g. given by the user).
+    ///
+    /// [`DeviceInfo::gyro_lag_s`]: crate::protocol::DeviceInfo::gyro_lag_s
+    #[must_use]
+    pub fn aligned_to(mut self, info: &crate::protocol::DeviceInfo) -> Self {
+        if self.filter.accel_delay_s == 0.0 {
+            self.filter.accel_delay_s = info.gyro_lag_s().min(MAX_ACCEL_DELAY_S);
+        }
+        self
+    }
+
     /// Checks every numeric parameter.
     pub fn validate(&self) -> Result<(), NavError> {
         positive("height_m", self.height_m)?;

@@ -44,7 +44,34 @@ pub struct DeviceInfo {
     pub battery_pct: u8,
 }
 
+/// The gyroscope low-pass cut-off the PLASYS firmware sets on an L3G4200D at 100 Hz output
+/// rate (its LPF2 at 12.5 Hz, the thesis's setting; `docs/protocol.md` section 3), Hz.
+pub const L3G4200D_LPF2_CUTOFF_AT_100_HZ: f64 = 12.5;
+
+/// Low-frequency group delay of a 2nd-order Butterworth low-pass with cut-off `fc_hz`, s.
+fn butterworth2_group_delay_s(fc_hz: f64) -> f64 {
+    std::f64::consts::SQRT_2 / (2.0 * std::f64::consts::PI * fc_hz)
+}
+
 impl DeviceInfo {
+    /// How much the module's gyroscope output lags its accelerometer output, s, from the parts
+    /// and rate it reports: the difference of their filters' group delays in the stride's band.
+    /// Known: an L3G4200D at 100 Hz (LPF2 12.5 Hz, as the PLASYS firmware sets it) beside an
+    /// ADXL345 (bandwidth half its rate): 13.5 ms. 0 for any other combination (no alignment,
+    /// as for recordings of unknown sensors).
+    pub fn gyro_lag_s(&self) -> f64 {
+        let rate = f64::from(self.sample_rate_hz);
+        let gyro_fc = match self.gyro_model.as_str() {
+            "L3G4200D" if (rate - 100.0).abs() < 0.5 => L3G4200D_LPF2_CUTOFF_AT_100_HZ,
+            _ => return 0.0,
+        };
+        let accel_delay = match self.accel_model.as_str() {
+            "ADXL345" => butterworth2_group_delay_s(0.5 * rate),
+            _ => return 0.0,
+        };
+        (butterworth2_group_delay_s(gyro_fc) - accel_delay).max(0.0)
+    }
+
     /// The thesis's foot BSU: ADXL345 (full resolution 3.9 mg/LSB, +-16 g), L3G4200D
     /// (70 mdps/LSB, +-2000 dps), 10-bit force ADC, 100 Hz.
     pub fn thesis_module(device_id: [u8; 8]) -> Self {

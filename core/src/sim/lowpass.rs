@@ -223,6 +223,12 @@ mod tests {
         assert_eq!(LowPass::Thesis.oversampling(100.0), 8);
         assert_eq!(LowPass::Thesis.oversampling(400.0), 2);
         assert!((LowPass::Thesis.gyro_lag_s(100.0) - 0.0135).abs() < 1e-4);
+        // What the receiver derives from the module's device info is the simulated part's lag.
+        let info = crate::protocol::DeviceInfo::thesis_module([1; 8]);
+        assert!((info.gyro_lag_s() - LowPass::Thesis.gyro_lag_s(100.0)).abs() < 1e-12);
+        let mut other = info.clone();
+        other.gyro_model = "BMI270".to_owned();
+        assert_eq!(other.gyro_lag_s(), 0.0, "unknown parts are not aligned");
         assert_eq!(LowPass::None.gyro_lag_s(100.0), 0.0);
     }
 }
