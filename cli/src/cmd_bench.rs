@@ -143,6 +143,7 @@ fn bench_fusion(track: &[plasys_core::nav::StrideRecord]) -> anyhow::Result<(f64
                 lon_deg: g.lon_deg,
                 alt_m: g.alt_m,
                 h_acc_m: 3.0,
+                velocity: None,
             });
             next_t += 1.0;
         }

@@ -78,6 +78,9 @@ pub struct WalkArgs {
     /// No wander of the GPS fixes while the walker stands.
     #[arg(long)]
     pub no_gps_wander: bool,
+    /// The Doppler speed and course with each GPS fix: none, good or poor.
+    #[arg(long, default_value_t = sim::gps::DopplerQuality::Good)]
+    pub gps_doppler: sim::gps::DopplerQuality,
 }
 
 fn parse_window(s: &str) -> Result<[f64; 2], String> {
@@ -128,6 +131,7 @@ impl WalkArgs {
             urban_canyon_m: self.gps_urban_canyon_m,
             outages_s: self.gps_outage.clone(),
             duty_s: self.gps_duty_s,
+            doppler: self.gps_doppler,
         };
         spec
     }
@@ -180,15 +184,31 @@ pub fn write_frame_log(path: &Path, walk: &SimWalk) -> anyhow::Result<()> {
 fn write_gps_csv(path: &Path, walk: &SimWalk) -> anyhow::Result<()> {
     let mut w = csv::Writer::from_path(path)
         .with_context(|| format!("cannot create {}", path.display()))?;
-    w.write_record(["t_s", "lat_deg", "lon_deg", "alt_m", "h_acc_m"])?;
+    let doppler = walk.gps.iter().any(|f| f.velocity.is_some());
+    let mut header = plasys_core::learn::gps_csv::COLUMNS.to_vec();
+    if doppler {
+        header.extend(plasys_core::learn::gps_csv::OPTIONAL_COLUMNS);
+    }
+    w.write_record(&header)?;
+    let opt = |v: Option<f64>, digits: usize| v.map_or(String::new(), |x| format!("{x:.digits$}"));
     for f in &walk.gps {
-        w.write_record([
+        let mut rec = vec![
             format!("{:.3}", f.t_s),
             format!("{:.8}", f.lat_deg),
             format!("{:.8}", f.lon_deg),
             format!("{:.2}", f.alt_m),
             format!("{:.2}", f.h_acc_m),
-        ])?;
+        ];
+        if doppler {
+            let v = f.velocity;
+            rec.extend([
+                opt(v.map(|v| v.speed_mps), 3),
+                opt(v.and_then(|v| v.bearing_deg), 2),
+                opt(v.and_then(|v| v.speed_acc_mps), 3),
+                opt(v.and_then(|v| v.bearing_acc_deg), 2),
+            ]);
+        }
+        w.write_record(&rec)?;
     }
     w.flush()?;
     Ok(())

@@ -15,7 +15,7 @@
 //! Units are SI everywhere inside (m, s, m/s^2, rad/s).
 
 pub mod types;
-pub use types::{GpsFix, ImuSample};
+pub use types::{GpsFix, GpsVelocity, ImuSample};
 
 pub mod geo;
 pub mod learn;

@@ -59,4 +59,23 @@ pub struct GpsFix {
     pub alt_m: f64,
     /// Estimated horizontal accuracy (1 sigma), m.
     pub h_acc_m: f64,
+    /// The receiver's Doppler velocity with the fix, when it reports one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub velocity: Option<GpsVelocity>,
+}
+
+/// The Doppler velocity a receiver reports with a fix (Android: `getSpeed()`,
+/// `getBearing()`, `getSpeedAccuracyMetersPerSecond()`, `getBearingAccuracyDegrees()`, each a
+/// 68 % confidence). Checked where it is used: a value that is not finite or out of range is
+/// ignored and counted, never trusted.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct GpsVelocity {
+    /// Horizontal speed over ground, m/s.
+    pub speed_mps: f64,
+    /// Speed accuracy (68 %), m/s; `None` when the receiver does not say.
+    pub speed_acc_mps: Option<f64>,
+    /// Course over ground, degrees clockwise from north; `None` when the receiver has none.
+    pub bearing_deg: Option<f64>,
+    /// Course accuracy (68 %), degrees; `None` when the receiver does not say.
+    pub bearing_acc_deg: Option<f64>,
 }

@@ -310,6 +310,7 @@ fn circle_walk(radius_m: f64, loops: usize) -> (Vec<StrideRecord>, Vec<GpsFix>) 
             lon_deg: g.lon_deg,
             alt_m: g.alt_m,
             h_acc_m: 3.0,
+            velocity: None,
         });
     }
     (strides, fixes)

@@ -14,7 +14,11 @@ use plasys_core::learn::{
     FusionResult, GateCounts, GateDecision, Priors, Profile,
 };
 use plasys_core::nav::{navigate, Method, NavConfig, NavSummary};
-use plasys_core::sim::{self, gps::geodetic_to_enu, Gait, Scenario, SimWalk, WalkSpec};
+use plasys_core::sim::{
+    self,
+    gps::{geodetic_to_enu, DopplerQuality},
+    Gait, Scenario, SimWalk, WalkSpec,
+};
 use plasys_core::GpsFix;
 use serde::Serialize;
 
@@ -113,6 +117,30 @@ pub struct LearningResults {
     /// Heading random walk of the INS measured on the test walks (after removing each walk's
     /// linear drift), rad/sqrt(s).
     pub ins_heading_walk_rad_per_sqrt_s: f64,
+    /// What the Doppler speed and course do, per receiver variant and use.
+    pub doppler: Vec<DopplerRow>,
+}
+
+/// One receiver variant and use of its Doppler velocity, over the study's walks.
+#[derive(Clone, Debug, Serialize)]
+pub struct DopplerRow {
+    /// The simulated receiver's Doppler (none, good, poor).
+    pub quality: String,
+    /// What the fusion used: "position", "+speed", "+course", "+both".
+    pub used: String,
+    /// After 5 minutes of open-sky walking (default priors): the filter's scale sigma, %
+    /// (median over the walks).
+    pub scale_sigma_5min_pct: f64,
+    /// ... |estimated - true scale|, % (median / p95; the true scale: the truth's distance over
+    /// the INS's over those 5 minutes).
+    pub scale_error_5min: Stat,
+    /// Heading error at the end of the 2 minutes of GPS (no profile), degrees (median / p95 in
+    /// the Stat's fields).
+    pub heading_error_deg: Stat,
+    /// Outage error after 2 minutes of GPS, no profile: 10 min, % (median / p95).
+    pub outage_10min: Stat,
+    /// ... 30 min.
+    pub outage_30min: Stat,
 }
 
 fn walk(scenario: Scenario, distance_m: f64, gait: Gait, seed: u64, module: u64) -> WalkSpec {
@@ -120,6 +148,127 @@ fn walk(scenario: Scenario, distance_m: f64, gait: Gait, seed: u64, module: u64)
     s.module_seed = Some(module);
     s.gps_outages = false;
     s
+}
+
+/// The fusion's uses of the Doppler velocity compared by the study.
+fn doppler_uses() -> [(&'static str, FusionConfig); 4] {
+    let c = |speed, bearing| FusionConfig {
+        doppler_speed: speed,
+        doppler_bearing: bearing,
+        ..FusionConfig::default()
+    };
+    [
+        ("position", c(false, false)),
+        ("+speed", c(true, false)),
+        ("+course", c(false, true)),
+        ("+both", c(true, true)),
+    ]
+}
+
+/// True heading error of the fused track at stride `i` (its stride direction vs the truth's),
+/// rad.
+fn heading_error(w: &SimWalk, r: &FusionResult, i: usize) -> f64 {
+    let k = (i.max(3) - 3)..=i;
+    let (a, b) = (&r.points[*k.start()], &r.points[*k.end()]);
+    let d = [
+        b.position_m[0] - a.position_m[0],
+        b.position_m[1] - a.position_m[1],
+    ];
+    let origin_shift = |p: &plasys_core::learn::FusedPoint| {
+        p.geo
+            .map(|g| geodetic_to_enu(w.gps_origin, [g.lat_deg, g.lon_deg, g.alt_m]))
+    };
+    let (Some(pa), Some(pb)) = (origin_shift(a), origin_shift(b)) else {
+        return f64::NAN;
+    };
+    let (ta, tb) = (truth_at(w, a.t_s), truth_at(w, b.t_s));
+    let g = [tb[0] - ta[0], tb[1] - ta[1]];
+    let e = [pb[0] - pa[0], pb[1] - pa[1]];
+    let _ = d;
+    (e[0] * g[1] - e[1] * g[0]).atan2(e[0] * g[0] + e[1] * g[1])
+}
+
+/// What each Doppler variant and use does for calibration (5 minutes of open-sky GPS, default
+/// priors) and for the outage after 2 minutes of GPS (no profile), over `walks` walks.
+pub fn doppler_study(
+    walks: u64,
+    module: u64,
+    progress: &dyn Fn(&str),
+) -> Result<Vec<DopplerRow>> {
+    let mut rows = Vec::new();
+    for q in DopplerQuality::ALL {
+        progress(&format!("doppler study: {q}"));
+        // Per use: sigma, scale error, heading error, 10 and 30 min outage.
+        let mut acc: Vec<[Vec<f64>; 5]> = (0..4).map(|_| Default::default()).collect();
+        for seed in 1..=walks {
+            // Calibration: 5 minutes of a 1 km open-sky walk.
+            let mut spec = walk(Scenario::Outdoor, 1000.0, Gait::Normal, 500 + seed, module);
+            spec.gps_quality.doppler = q;
+            let (w, s, _) = simulate_and_navigate(&spec)?;
+            let t_end = s.track.first().map_or(0.0, |p| p.t_s) + 300.0;
+            let track: Vec<_> = s.track.iter().copied().filter(|p| p.t_s <= t_end).collect();
+            let ins: f64 = track
+                .windows(2)
+                .map(|p| {
+                    (p[1].position_m[0] - p[0].position_m[0])
+                        .hypot(p[1].position_m[1] - p[0].position_m[1])
+                })
+                .sum();
+            let (t0, t1) = (
+                track.first().map_or(0.0, |p| p.t_s),
+                track.last().map_or(0.0, |p| p.t_s),
+            );
+            let true_scale = truth_distance(&w, t0, t1) / ins.max(1.0) - 1.0;
+            let fixes: Vec<GpsFix> = w.gps.iter().copied().filter(|f| f.t_s <= t_end).collect();
+            // The outage walk (as the protocol's test walks).
+            let dist = 1.35 * (GPS_BEFORE_S + 31.0 * 60.0);
+            let mut ospec = walk(Scenario::Outdoor, dist, Gait::Normal, seed, module);
+            ospec.gps_quality.doppler = q;
+            let (ow, os, _) = simulate_and_navigate(&ospec)?;
+            let ofixes: Vec<GpsFix> = ow
+                .gps
+                .iter()
+                .copied()
+                .filter(|f| f.t_s <= GPS_BEFORE_S)
+                .collect();
+            let t_last = ofixes.last().map_or(0.0, |f| f.t_s);
+            for (u, (_, cfg)) in doppler_uses().iter().enumerate() {
+                let r = fuse_trip(cfg, Priors::default(), &track, &fixes, false)?;
+                acc[u][0].push(100.0 * r.estimate.scale.sigma);
+                acc[u][1].push(100.0 * (r.estimate.scale.value - true_scale).abs());
+                let r = fuse_trip(cfg, Priors::default(), &os.track, &ofixes, false)?;
+                let i = r.points.partition_point(|p| p.t_s <= t_last);
+                if i > 0 {
+                    acc[u][2].push(heading_error(&ow, &r, i - 1).to_degrees().abs());
+                }
+                for (k, m) in [(3, 10.0), (4, 30.0)] {
+                    let t = t_last + m * 60.0;
+                    let i = r.points.partition_point(|p| p.t_s <= t);
+                    if i == 0 || r.points[i - 1].t_s < t - 5.0 {
+                        continue;
+                    }
+                    let d = truth_distance(&ow, t_last, r.points[i - 1].t_s);
+                    acc[u][k].push(100.0 * fused_error(&ow, &r, i - 1) / d);
+                }
+            }
+        }
+        for (u, (name, _)) in doppler_uses().iter().enumerate() {
+            if q == DopplerQuality::None && u > 0 {
+                continue; // nothing to use
+            }
+            let [sig, err, head, o10, o30] = std::mem::take(&mut acc[u]);
+            rows.push(DopplerRow {
+                quality: q.to_string(),
+                used: (*name).to_string(),
+                scale_sigma_5min_pct: stat(sig).median_pct,
+                scale_error_5min: stat(err),
+                heading_error_deg: stat(head),
+                outage_10min: stat(o10),
+                outage_30min: stat(o30),
+            });
+        }
+    }
+    Ok(rows)
 }
 
 fn simulate_and_navigate(spec: &WalkSpec) -> Result<(SimWalk, NavSummary, f64)> {
@@ -360,6 +509,7 @@ pub fn evaluate(walks: u64, module: u64, progress: &dyn Fn(&str)) -> Result<Lear
             100.0 * (s.distance_m - w.truth.distance_m) / w.truth.distance_m,
         ));
     }
+    let doppler = doppler_study(walks.min(10), module, progress)?;
     walk_rw.retain(|x| x.is_finite());
     let ins_heading_walk_rad_per_sqrt_s =
         (walk_rw.iter().map(|x| x * x).sum::<f64>() / walk_rw.len().max(1) as f64).sqrt();
@@ -384,6 +534,7 @@ pub fn evaluate(walks: u64, module: u64, progress: &dyn Fn(&str)) -> Result<Lear
         steps_calibrated_pct,
         fusion_cost_pct: 100.0 * fus_s / nav_s.max(1e-9),
         ins_heading_walk_rad_per_sqrt_s,
+        doppler,
     })
 }
 
@@ -510,4 +661,20 @@ pub fn print(r: &LearningResults) {
         "  INS heading random walk (unlearnable): {:.2e} rad/sqrt(s)",
         r.ins_heading_walk_rad_per_sqrt_s
     );
+    println!("  Doppler | used     | scale sigma 5 min | |scale err| 5 min med / p95 | heading err at outage med / p95 | 10 min outage med / p95 | 30 min med");
+    for d in &r.doppler {
+        println!(
+            "  {:<7} | {:<8} | {:>6.3} %          | {:>6.3} % / {:>6.3} %         | {:>5.2} / {:>5.2} deg                | {:>5.2} % / {:>5.2} %        | {:>5.2} %",
+            d.quality,
+            d.used,
+            d.scale_sigma_5min_pct,
+            d.scale_error_5min.median_pct,
+            d.scale_error_5min.p95_pct,
+            d.heading_error_deg.median_pct,
+            d.heading_error_deg.p95_pct,
+            d.outage_10min.median_pct,
+            d.outage_10min.p95_pct,
+            d.outage_30min.median_pct
+        );
+    }
 }

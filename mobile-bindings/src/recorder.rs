@@ -223,6 +223,7 @@ impl Recorder {
             lon_deg,
             alt_m,
             h_acc_m,
+            velocity: None,
         })
     }
 
@@ -451,6 +452,7 @@ mod tests {
             lon_deg: 11.0 + t_s * 1e-5,
             alt_m: 500.0,
             h_acc_m: 4.0,
+            velocity: None,
         };
         // Out of order, one unusable, one far beyond the walk (never reached).
         let fixes = vec![fix(4.0), fix(1.0), fix(f64::NAN), fix(2.0), fix(3600.0)];

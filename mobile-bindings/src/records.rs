@@ -117,6 +117,7 @@ impl From<GpsFixRecord> for GpsFix {
             lon_deg: f.lon_deg,
             alt_m: f.alt_m,
             h_acc_m: f.h_acc_m,
+            velocity: None,
         }
     }
 }

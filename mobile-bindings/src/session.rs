@@ -417,6 +417,7 @@ impl LiveSession {
             lon_deg,
             alt_m,
             h_acc_m,
+            velocity: None,
         });
     }
 

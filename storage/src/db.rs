@@ -962,6 +962,7 @@ pub(crate) fn gps_fixes_conn(conn: &Connection, id: TripId) -> Result<Vec<GpsFix
                 lon_deg: r.get(2)?,
                 alt_m: r.get(3)?,
                 h_acc_m: r.get(4)?,
+                velocity: None,
             })
         })?
         .collect::<rusqlite::Result<_>>()?;

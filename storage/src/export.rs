@@ -741,6 +741,7 @@ mod tests {
             lon_deg: 13.0,
             alt_m: 40.0,
             h_acc_m: 4.0,
+            velocity: None,
         }];
         for t in [20.0, 40.0, 60.0] {
             let (lat, lon, _) = place_true.to_geo([1.2 * t, 0.0, 0.0]);
@@ -750,6 +751,7 @@ mod tests {
                 lon_deg: lon,
                 alt_m: 40.0,
                 h_acc_m: 5.0,
+                velocity: None,
             });
         }
         // A bad fix (accuracy 80 m) first must not become the anchor.
@@ -761,6 +763,7 @@ mod tests {
                 lon_deg: 10.0,
                 alt_m: 0.0,
                 h_acc_m: 80.0,
+                velocity: None,
             },
         );
         let p = Placement::resolve(&pts, &gps, &ExportOptions::default()).expect("placed");
@@ -809,6 +812,7 @@ mod tests {
                 lon_deg: g.lon_deg,
                 alt_m: 50.0,
                 h_acc_m: 3.0,
+                velocity: None,
             });
         }
         let p = Placement::resolve(&pts, &gps, &ExportOptions::default()).expect("placed");

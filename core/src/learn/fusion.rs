@@ -13,7 +13,9 @@
 //!
 //! Prediction over a stride with INS increment `d` (m, INS frame), heading change `dpsi` and
 //! duration `dt`: `theta += omega dt + kappa dpsi`, `p += (1 + s) R(theta) d`, `b *= exp(-dt/tau)`.
-//! A GPS fix measures `p + b + v dt_since_stride` with white noise.
+//! A GPS fix measures `p + b + v dt_since_stride` with white noise. Its Doppler velocity, when
+//! it has one, measures the walking speed `(1 + s) |d| / dt` (the scale) and, walking straight
+//! and fast enough on a track laid on Earth, the course `theta + atan2(d)` (the heading).
 //!
 //! Heading vs north is unobservable without GPS: until the INS track is long enough to lay on
 //! the fixes ([`FusionConfig::align_min_extent_m`]) the filter runs in the INS frame
@@ -28,7 +30,7 @@ use super::gate::{self, GateConfig, GateCounts, GateDecision, RejectReason};
 use super::profile::CadenceBand;
 use crate::geo::{GeoPoint, LocalFrame};
 use crate::nav::StrideRecord;
-use crate::types::GpsFix;
+use crate::types::{GpsFix, GpsVelocity};
 
 /// Number of states.
 pub const N: usize = 8;
@@ -122,6 +124,26 @@ pub struct FusionConfig {
     pub drift_walk_rad_s_per_sqrt_s: f64,
     /// Keep the per-stride filter history for [`Fusion::smooth`].
     pub keep_history: bool,
+    /// Use the fixes' Doppler speed as a measurement of the distance scale.
+    pub doppler_speed: bool,
+    /// Use the fixes' Doppler course as a heading measurement (walking straight and fast
+    /// enough, once the track is on Earth).
+    pub doppler_bearing: bool,
+    /// Slowest Doppler and stride speed for a speed measurement, m/s.
+    pub speed_min_mps: f64,
+    /// Slowest Doppler and stride speed for a course measurement, m/s.
+    pub bearing_min_speed_mps: f64,
+    /// Largest heading change over each of the last two strides for a course measurement, rad.
+    pub bearing_max_turn_rad: f64,
+    /// Poorest reported course accuracy used, degrees.
+    pub bearing_max_acc_deg: f64,
+    /// Chi-square threshold of the 1-D Doppler speed and course tests.
+    pub doppler_chi2: f64,
+    /// The stride's speed vs the body's at the fix (gait variation within a stride), 1 sigma as
+    /// a fraction of the speed.
+    pub stride_speed_noise_frac: f64,
+    /// The stride's direction vs the body's course at the fix, 1 sigma, rad.
+    pub stride_course_noise_rad: f64,
 }
 
 impl Default for FusionConfig {
@@ -136,6 +158,15 @@ impl Default for FusionConfig {
             heading_walk_rad_per_sqrt_s: 2.5e-3,
             drift_walk_rad_s_per_sqrt_s: 2e-7,
             keep_history: false,
+            doppler_speed: true,
+            doppler_bearing: true,
+            speed_min_mps: 0.5,
+            bearing_min_speed_mps: 0.9,
+            bearing_max_turn_rad: 4f64.to_radians(),
+            bearing_max_acc_deg: 15.0,
+            doppler_chi2: 10.8,
+            stride_speed_noise_frac: 0.04,
+            stride_course_noise_rad: 2f64.to_radians(),
         }
     }
 }
@@ -196,7 +227,54 @@ impl FusionConfig {
             self.drift_walk_rad_s_per_sqrt_s,
             self.drift_walk_rad_s_per_sqrt_s >= 0.0,
             ">= 0",
-        )
+        )?;
+        for (field, v, ok, exp) in [
+            (
+                "speed_min_mps",
+                self.speed_min_mps,
+                self.speed_min_mps >= 0.0,
+                ">= 0",
+            ),
+            (
+                "bearing_min_speed_mps",
+                self.bearing_min_speed_mps,
+                self.bearing_min_speed_mps > 0.0,
+                "> 0",
+            ),
+            (
+                "bearing_max_turn_rad",
+                self.bearing_max_turn_rad,
+                self.bearing_max_turn_rad >= 0.0,
+                ">= 0",
+            ),
+            (
+                "bearing_max_acc_deg",
+                self.bearing_max_acc_deg,
+                self.bearing_max_acc_deg > 0.0 && self.bearing_max_acc_deg <= 180.0,
+                "0 < acc <= 180",
+            ),
+            (
+                "doppler_chi2",
+                self.doppler_chi2,
+                self.doppler_chi2 > 0.0,
+                "> 0",
+            ),
+            (
+                "stride_speed_noise_frac",
+                self.stride_speed_noise_frac,
+                self.stride_speed_noise_frac >= 0.0,
+                ">= 0",
+            ),
+            (
+                "stride_course_noise_rad",
+                self.stride_course_noise_rad,
+                self.stride_course_noise_rad >= 0.0,
+                ">= 0",
+            ),
+        ] {
+            c(field, v, ok, exp)?;
+        }
+        Ok(())
     }
 }
 
@@ -321,6 +399,54 @@ pub struct Fusion {
     band_counts: [u32; 4],
     step_samples: Vec<StepSample>,
     sigma_gps_ema: f64,
+    /// The last stride in the INS frame: its course (rad), its speed with the band's prior
+    /// scale (m/s, before the scale state) and the heading changes of the last two strides.
+    last_ins_course_rad: f64,
+    last_ins_speed_mps: f64,
+    last_turns_rad: [f64; 2],
+}
+
+/// A fix's Doppler velocity with its accuracies filled in and checked: `None` when a number is
+/// not finite or out of range (speed 0-50 m/s, accuracies above 0 and at most 50 m/s / 180
+/// degrees). Missing accuracies are taken as a poor receiver's: 0.3 m/s, and the course's from
+/// it and the speed.
+struct CheckedVelocity {
+    speed_mps: f64,
+    speed_acc_mps: f64,
+    /// Course (degrees clockwise from north) and its accuracy (degrees).
+    bearing: Option<(f64, f64)>,
+}
+
+fn checked_velocity(v: &GpsVelocity) -> Option<CheckedVelocity> {
+    const DEFAULT_SPEED_ACC_MPS: f64 = 0.3;
+    let ok = |x: f64, lo: f64, hi: f64| x.is_finite() && x > lo && x <= hi;
+    if !(v.speed_mps.is_finite() && (0.0..=50.0).contains(&v.speed_mps)) {
+        return None;
+    }
+    let speed_acc_mps = match v.speed_acc_mps {
+        Some(a) if ok(a, 0.0, 50.0) => a,
+        Some(_) => return None,
+        None => DEFAULT_SPEED_ACC_MPS,
+    };
+    let bearing = match v.bearing_deg {
+        None => None,
+        Some(b) if !(b.is_finite() && (-360.0..=360.0).contains(&b)) => return None,
+        Some(b) => {
+            let acc = match v.bearing_acc_deg {
+                Some(a) if ok(a, 0.0, 180.0) => a,
+                Some(_) => return None,
+                None => (speed_acc_mps / v.speed_mps.max(1e-3))
+                    .atan()
+                    .to_degrees(),
+            };
+            Some((b, acc))
+        }
+    };
+    Some(CheckedVelocity {
+        speed_mps: v.speed_mps,
+        speed_acc_mps,
+        bearing,
+    })
 }
 
 fn rot(a: f64, v: [f64; 2]) -> [f64; 2] {
@@ -396,6 +522,9 @@ impl Fusion {
             band_counts: [0; 4],
             step_samples: Vec::new(),
             sigma_gps_ema: 3.0,
+            last_ins_course_rad: 0.0,
+            last_ins_speed_mps: 0.0,
+            last_turns_rad: [f64::INFINITY; 2],
         })
     }
 
@@ -600,6 +729,14 @@ impl Fusion {
         self.p = f * self.p * f.transpose() + q;
         self.symmetrize();
 
+        self.last_ins_course_rad = d[1].atan2(d[0]);
+        self.last_ins_speed_mps = k_band * len / dt;
+        self.last_turns_rad = [self.last_turns_rad[1], dpsi.abs()];
+        if !(0.6..=2.5).contains(&dt) {
+            // A pause or a lost stride: the last stride says nothing of the walk now.
+            self.last_turns_rad = [f64::INFINITY; 2];
+            self.last_ins_speed_mps = 0.0;
+        }
         let step_len = (de * de + dn * dn).sqrt();
         self.distance_m += step_len;
         self.last_step = ([de, dn], dt);
@@ -647,6 +784,14 @@ impl Fusion {
             GateDecision::Accepted { .. } | GateDecision::Reanchored => self.counts.accepted += 1,
             GateDecision::Rejected { reason } => self.counts.count_reject(reason),
             GateDecision::Pending => {}
+        }
+        // The Doppler velocity of a fix whose position is used (a rejected fix changes
+        // nothing).
+        if let (Some(v), false) = (
+            fix.velocity,
+            matches!(decision, GateDecision::Rejected { .. }),
+        ) {
+            self.doppler(fix.t_s, &v);
         }
         if let Some(i) = self.history.len().checked_sub(1) {
             self.history[i].x_filt = self.x;
@@ -702,6 +847,81 @@ impl Fusion {
             return GateDecision::Pending;
         }
         self.update(pf)
+    }
+
+    /// The fix's Doppler speed (scale) and course (heading), each gated on its own.
+    fn doppler(&mut self, t_s: f64, v: &GpsVelocity) {
+        let c = &mut self.counts.doppler;
+        c.seen += 1;
+        let Some(v) = checked_velocity(v) else {
+            c.invalid += 1;
+            return;
+        };
+        let Some(last) = self.last_ins else {
+            c.speed_skipped += 1;
+            c.bearing_skipped += 1;
+            return;
+        };
+        // The stride the fix falls in: the last one, unless the walker stopped since.
+        let stale = t_s - last.t_s > self.last_step.1.max(0.6) + 1.0;
+        let ins_speed = self.last_ins_speed_mps;
+        if self.cfg.doppler_speed {
+            if stale || ins_speed < self.cfg.speed_min_mps || v.speed_mps < self.cfg.speed_min_mps
+            {
+                self.counts.doppler.speed_skipped += 1;
+            } else {
+                let k = 1.0 + self.x[SCALE];
+                let zhat = k * ins_speed;
+                let r = v.speed_acc_mps.powi(2) + (self.cfg.stride_speed_noise_frac * zhat).powi(2);
+                let mut h = SMatrix::<f64, 1, N>::zeros();
+                h[(0, SCALE)] = ins_speed;
+                match self.update1(h, v.speed_mps - zhat, r) {
+                    true => self.counts.doppler.speed_used += 1,
+                    false => self.counts.doppler.speed_rejected += 1,
+                }
+            }
+        }
+        if self.cfg.doppler_bearing {
+            let straight = self
+                .last_turns_rad
+                .iter()
+                .all(|a| *a <= self.cfg.bearing_max_turn_rad);
+            let usable = self.anchored
+                && !stale
+                && straight
+                && ins_speed >= self.cfg.bearing_min_speed_mps
+                && v.speed_mps >= self.cfg.bearing_min_speed_mps;
+            match v.bearing {
+                Some((b_deg, acc_deg)) if usable && acc_deg <= self.cfg.bearing_max_acc_deg => {
+                    // Degrees clockwise from north -> radians counter-clockwise from east.
+                    let course = std::f64::consts::FRAC_PI_2 - b_deg.to_radians();
+                    let zhat = self.x[HEADING] + self.last_ins_course_rad;
+                    let r = acc_deg.to_radians().powi(2) + self.cfg.stride_course_noise_rad.powi(2);
+                    let mut h = SMatrix::<f64, 1, N>::zeros();
+                    h[(0, HEADING)] = 1.0;
+                    match self.update1(h, wrap_pi(course - zhat), r) {
+                        true => self.counts.doppler.bearing_used += 1,
+                        false => self.counts.doppler.bearing_rejected += 1,
+                    }
+                }
+                _ => self.counts.doppler.bearing_skipped += 1,
+            }
+        }
+    }
+
+    /// A scalar measurement with innovation `nu` and variance `r`, gated by its chi-square.
+    /// Returns whether it was used.
+    fn update1(&mut self, h: SMatrix<f64, 1, N>, nu: f64, r: f64) -> bool {
+        let s = (h * self.p * h.transpose())[(0, 0)] + r;
+        if !(s > 0.0 && nu.is_finite()) || nu * nu / s > self.cfg.doppler_chi2 {
+            return false;
+        }
+        let k = self.p * h.transpose() / s;
+        self.x += k * nu;
+        let ikh = Mat8::identity() - k * h;
+        self.p = ikh * self.p * ikh.transpose() + k * k.transpose() * r;
+        self.symmetrize();
+        true
     }
 
     fn accept_bookkeeping(&mut self, f: &PendingFix) {

@@ -176,6 +176,31 @@ pub struct GateCounts {
     pub reanchors: u32,
     /// Fixes still pending (received before the track could be anchored and not yet decided).
     pub pending: u32,
+    /// What the fusion did with the fixes' Doppler speed and course.
+    #[serde(default)]
+    pub doppler: DopplerCounts,
+}
+
+/// The decisions on the Doppler velocity carried by fixes (speed as a scale measurement,
+/// course as a heading measurement), counted.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct DopplerCounts {
+    /// Fixes that carried a velocity (of those that passed the position gate's checks 1-3).
+    pub seen: u32,
+    /// Velocity with a number not finite or out of range, or an absurd accuracy: ignored.
+    pub invalid: u32,
+    /// Speeds used as a scale measurement.
+    pub speed_used: u32,
+    /// Speeds not used: walking too slowly, or no stride to compare with.
+    pub speed_skipped: u32,
+    /// Speeds rejected by their chi-square test against the stride speed.
+    pub speed_rejected: u32,
+    /// Courses used as a heading measurement.
+    pub bearing_used: u32,
+    /// Courses not used: too slow, turning, accuracy too poor, or the track not yet on Earth.
+    pub bearing_skipped: u32,
+    /// Courses rejected by their chi-square test against the stride direction.
+    pub bearing_rejected: u32,
 }
 
 impl GateCounts {
@@ -261,6 +286,7 @@ mod tests {
             lon_deg: 8.0,
             alt_m: 100.0,
             h_acc_m: h,
+            velocity: None,
         }
     }
 

@@ -1,20 +1,25 @@
 //! The GPS file of `plasys simulate` and `plasys replay --gps`:
-//! `t_s,lat_deg,lon_deg,alt_m,h_acc_m[,speed_mps,bearing_deg]`, `t_s` on the recording's clock,
-//! `h_acc_m` the 68 % horizontal accuracy radius (Android's `getAccuracy()`).
+//! `t_s,lat_deg,lon_deg,alt_m,h_acc_m[,speed_mps,bearing_deg[,speed_acc_mps,bearing_acc_deg]]`,
+//! `t_s` on the recording's clock, `h_acc_m` the 68 % horizontal accuracy radius (Android's
+//! `getAccuracy()`); the Doppler speed (m/s), course (degrees clockwise from north) and their
+//! 68 % accuracies (Android's `getSpeedAccuracyMetersPerSecond()`, `getBearingAccuracyDegrees()`)
+//! are optional columns, and an optional field may be empty (no course when standing).
 //!
 //! A foreign header or a field that is not a number is an error naming the line; numbers that
 //! cannot be a fix (NaN, out of range, non-positive accuracy) are read as they are and rejected,
-//! counted, by the gate. Speed and bearing are read and checked for numbers but not used yet.
+//! counted, by the gate; a speed or course that cannot be one is ignored and counted by the
+//! fusion ([`super::DopplerCounts`]).
 
 use std::io::Read;
 
 use super::error::LearnError;
-use crate::types::GpsFix;
+use crate::types::{GpsFix, GpsVelocity};
 
 /// The columns, in order.
 pub const COLUMNS: [&str; 5] = ["t_s", "lat_deg", "lon_deg", "alt_m", "h_acc_m"];
 /// Optional trailing columns.
-pub const OPTIONAL_COLUMNS: [&str; 2] = ["speed_mps", "bearing_deg"];
+pub const OPTIONAL_COLUMNS: [&str; 4] =
+    ["speed_mps", "bearing_deg", "speed_acc_mps", "bearing_acc_deg"];
 
 /// Reads a GPS file.
 pub fn read_gps_csv(reader: impl Read) -> Result<Vec<GpsFix>, LearnError> {
@@ -54,19 +59,34 @@ pub fn read_gps_csv(reader: impl Read) -> Result<Vec<GpsFix>, LearnError> {
             line,
             reason: e.to_string(),
         })?;
-        let mut v = [0.0f64; 7];
-        for (j, field) in rec.iter().enumerate().take(7) {
-            v[j] = field.parse::<f64>().map_err(|_| LearnError::GpsFile {
+        let mut v = [None::<f64>; COLUMNS.len() + OPTIONAL_COLUMNS.len()];
+        for (j, field) in rec.iter().enumerate().take(v.len()) {
+            if j >= expected && field.is_empty() {
+                continue;
+            }
+            v[j] = Some(field.parse::<f64>().map_err(|_| LearnError::GpsFile {
                 line,
                 reason: format!("{} = {field:?} is not a number", names[j]),
-            })?;
+            })?);
         }
+        let required = |j: usize| {
+            v[j].ok_or_else(|| LearnError::GpsFile {
+                line,
+                reason: format!("{} is empty", names[j]),
+            })
+        };
         out.push(GpsFix {
-            t_s: v[0],
-            lat_deg: v[1],
-            lon_deg: v[2],
-            alt_m: v[3],
-            h_acc_m: v[4],
+            t_s: required(0)?,
+            lat_deg: required(1)?,
+            lon_deg: required(2)?,
+            alt_m: required(3)?,
+            h_acc_m: required(4)?,
+            velocity: v[5].map(|speed_mps| GpsVelocity {
+                speed_mps,
+                bearing_deg: v[6],
+                speed_acc_mps: v[7],
+                bearing_acc_deg: v[8],
+            }),
         });
     }
     Ok(out)
@@ -108,7 +128,19 @@ mod tests {
         assert_eq!(f[0].h_acc_m, 3.2);
         let b =
             "t_s,lat_deg,lon_deg,alt_m,h_acc_m,speed_mps,bearing_deg\n1,41.1,-8.6,100,3,1.3,90\n";
-        assert_eq!(read_gps_csv(b.as_bytes()).expect("test value").len(), 1);
+        let f = read_gps_csv(b.as_bytes()).expect("test value");
+        let v = f[0].velocity.expect("speed read");
+        assert_eq!((v.speed_mps, v.bearing_deg, v.speed_acc_mps), (1.3, Some(90.0), None));
+        let c = "t_s,lat_deg,lon_deg,alt_m,h_acc_m,speed_mps,bearing_deg,speed_acc_mps,bearing_acc_deg\n\
+                 1,41.1,-8.6,100,3,1.3,90,0.1,4.5\n2,41.1,-8.6,100,3,0.1,,0.1,\n";
+        let f = read_gps_csv(c.as_bytes()).expect("test value");
+        let v = f[0].velocity.expect("speed read");
+        assert_eq!((v.speed_acc_mps, v.bearing_acc_deg), (Some(0.1), Some(4.5)));
+        let v = f[1].velocity.expect("speed read");
+        assert_eq!((v.bearing_deg, v.bearing_acc_deg), (None, None));
+        // A required field may not be empty.
+        let d = "t_s,lat_deg,lon_deg,alt_m,h_acc_m\n1,,-8.6,100,3\n";
+        assert!(read_gps_csv(d.as_bytes()).is_err());
     }
 
     #[test]
@@ -140,6 +172,7 @@ mod tests {
             lon_deg: 8.0,
             alt_m: 0.0,
             h_acc_m: 3.0,
+            velocity: None,
         }];
         let e = check_overlap(&f, 0.0, 600.0).expect_err("must fail");
         assert!(matches!(e, LearnError::NoTimeOverlap { .. }), "{e}");

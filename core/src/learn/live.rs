@@ -415,6 +415,7 @@ mod tests {
                 lon_deg: g.lon_deg,
                 alt_m: g.alt_m,
                 h_acc_m: 3.0,
+                velocity: None,
             }
         };
         let mut lf =

@@ -165,6 +165,7 @@ mod tests {
             lon_deg: 7.0,
             alt_m: 200.0,
             h_acc_m: 4.0,
+            velocity: None,
         }
     }
 

@@ -44,7 +44,7 @@ pub use fusion::{
     fuse_trip, ErrorEstimate, Estimate, FusedPoint, Fusion, FusionConfig, FusionResult, Priors,
     StepSample,
 };
-pub use gate::{GateConfig, GateCounts, GateDecision, RejectReason};
+pub use gate::{DopplerCounts, GateConfig, GateCounts, GateDecision, RejectReason};
 pub use live::{
     fused_summary, FusionPhase, LiveFusion, LiveFusionConfig, LiveFusionEvent, LiveFusionStatus,
     LivePoint,

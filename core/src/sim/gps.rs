@@ -15,6 +15,15 @@
 //!   changes every 60-200 s (street by street), which the reported accuracy does not include;
 //! - **outages**: random ones (outdoor), explicit windows, and an on/off duty cycle.
 //!
+//! With each fix, optionally, the receiver's **Doppler velocity** ([`DopplerQuality`]): speed
+//! and course over ground with their accuracies, as Android reports them. Doppler is much
+//! better than differenced positions: its error is small and nearly white (a white part plus a
+//! weak 3 s Gauss-Markov), it knows nothing of the position's multipath bias; the velocity is
+//! the body's (the walker's mean over about a stride, 3 s window), not the foot's. The course
+//! is meaningless when slow: its accuracy is the speed error over the speed (up to 180
+//! degrees), and below 0.2 m/s there is none. The poor variant adds Doppler outliers (0.5-2
+//! m/s, 3 % of fixes) that the reported accuracy does not know.
+//!
 //! Geodesy (ENU <-> WGS84) is [`crate::geo`]'s.
 
 use rand::Rng;
@@ -23,7 +32,7 @@ use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 
 use crate::geo::{GeoPoint, LocalFrame};
-use crate::types::GpsFix;
+use crate::types::{GpsFix, GpsVelocity};
 
 fn normal(rng: &mut ChaCha20Rng) -> f64 {
     StandardNormal.sample(rng)
@@ -56,6 +65,58 @@ pub fn geodetic_to_enu(origin: [f64; 3], p: [f64; 3]) -> [f64; 3] {
     })
 }
 
+/// The receiver's Doppler velocity with each fix: a family of variants.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DopplerQuality {
+    /// No speed or course with the fixes (an old receiver, or a file without the columns).
+    None,
+    /// A good phone receiver under open sky: 0.08 m/s per axis.
+    #[default]
+    Good,
+    /// A poor one (cheap antenna, in a pocket): 0.3 m/s per axis, 3 % Doppler outliers.
+    Poor,
+}
+
+impl DopplerQuality {
+    /// Every variant, for evaluations.
+    pub const ALL: [DopplerQuality; 3] = [Self::None, Self::Good, Self::Poor];
+
+    /// 1-sigma per axis of the velocity error, m/s, and the outlier rate.
+    fn params(self) -> Option<(f64, f64)> {
+        match self {
+            Self::None => None,
+            Self::Good => Some((0.08, 0.0)),
+            Self::Poor => Some((0.3, 0.03)),
+        }
+    }
+
+    /// The name used on the command line and in reports.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::None => "none",
+            Self::Good => "good",
+            Self::Poor => "poor",
+        }
+    }
+}
+
+impl std::fmt::Display for DopplerQuality {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl std::str::FromStr for DopplerQuality {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        Self::ALL
+            .into_iter()
+            .find(|d| d.as_str() == s)
+            .ok_or_else(|| format!("{s:?}: expected none, good or poor"))
+    }
+}
+
 /// How good the simulated GPS is. [`GpsQuality::default`] is an ordinary phone under open sky.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
@@ -77,6 +138,8 @@ pub struct GpsQuality {
     pub outages_s: Vec<[f64; 2]>,
     /// Duty cycle `[on_s, off_s]`: GPS for `on_s`, then none for `off_s`, repeating from t = 0.
     pub duty_s: Option<[f64; 2]>,
+    /// The Doppler speed and course reported with each fix.
+    pub doppler: DopplerQuality,
 }
 
 impl Default for GpsQuality {
@@ -90,6 +153,7 @@ impl Default for GpsQuality {
             urban_canyon_m: 0.0,
             outages_s: Vec::new(),
             duty_s: None,
+            doppler: DopplerQuality::default(),
         }
     }
 }
@@ -169,6 +233,12 @@ pub(crate) fn simulate_gps(
     q: &GpsQuality,
     truth_enu: impl Fn(f64) -> [f64; 3],
 ) -> GpsRun {
+    // The Doppler model draws from its own stream: the position errors stay those of the same
+    // seed without Doppler.
+    let mut vrng = rng.clone();
+    vrng.set_stream(rng.get_stream() ^ 0x446f_7070_6c65_72);
+    let doppler = q.doppler.params();
+    let mut verr = [0.0f64; 2];
     let drawn_sigma = rng.random_range(1.2..3.0);
     let sigma_h = q.sigma_m.unwrap_or(drawn_sigma); // per axis, m
     let sigma_v = 1.6 * sigma_h;
@@ -278,17 +348,74 @@ pub(crate) fn simulate_gps(
             // Reported horizontal accuracy (68 % radius, as Android's getAccuracy()): the radial
             // error scale of the correlated error, itself uncertain; urban-canyon bias unknown.
             let h_acc_m = (sigma_h * 1.51 * degrade * rng.random_range(0.8..1.25)).max(0.5);
+            let velocity = doppler.map(|(sv, outlier_rate)| {
+                doppler_velocity(&mut vrng, &mut verr, sv * degrade, outlier_rate, |t| {
+                    truth_enu(t)
+                }, t)
+            });
             run.fixes.push(GpsFix {
                 t_s: t,
                 lat_deg: llh[0],
                 lon_deg: llh[1],
                 alt_m: llh[2],
                 h_acc_m,
+                velocity,
             });
         }
         t += 1.0;
     }
     run
+}
+
+/// One Doppler velocity at `t`: the body's velocity (the foot's mean over a 3 s window, about
+/// two strides) plus the receiver's error (`verr`: the weak correlated part, carried between
+/// fixes), as speed and course with their reported (68 %) accuracies.
+fn doppler_velocity(
+    rng: &mut ChaCha20Rng,
+    verr: &mut [f64; 2],
+    sigma_mps: f64,
+    outlier_rate: f64,
+    truth_enu: impl Fn(f64) -> [f64; 3],
+    t: f64,
+) -> GpsVelocity {
+    const HALF_WINDOW_S: f64 = 1.5;
+    let (a, b) = (truth_enu(t + HALF_WINDOW_S), truth_enu(t - HALF_WINDOW_S));
+    let body = [
+        (a[0] - b[0]) / (2.0 * HALF_WINDOW_S),
+        (a[1] - b[1]) / (2.0 * HALF_WINDOW_S),
+    ];
+    // 70 % of the variance white, 30 % a 3 s Gauss-Markov: nearly uncorrelated fix to fix.
+    let (sw, sc) = (sigma_mps * 0.7f64.sqrt(), sigma_mps * 0.3f64.sqrt());
+    let ac = (-1.0f64 / 3.0).exp();
+    let bc = (1.0 - ac * ac).sqrt();
+    let mut v = [0.0; 2];
+    for k in 0..2 {
+        verr[k] = ac * verr[k] + bc * sc * normal(rng);
+        v[k] = body[k] + verr[k] + sw * normal(rng);
+    }
+    if outlier_rate > 0.0 && rng.random_bool(outlier_rate) {
+        let m = rng.random_range(0.5..2.0);
+        let az = rng.random_range(0.0..std::f64::consts::TAU);
+        v[0] += m * az.cos();
+        v[1] += m * az.sin();
+    }
+    let speed_mps = v[0].hypot(v[1]);
+    let reported = sigma_mps * rng.random_range(0.8..1.25);
+    let speed_acc_mps = Some(reported.max(0.05));
+    let (bearing_deg, bearing_acc_deg) = if speed_mps >= 0.2 {
+        // East/north -> degrees clockwise from north.
+        let b = v[0].atan2(v[1]).to_degrees().rem_euclid(360.0);
+        let acc = (reported / speed_mps).atan().to_degrees().min(180.0);
+        (Some(b), Some(acc.max(0.5)))
+    } else {
+        (None, None)
+    };
+    GpsVelocity {
+        speed_mps,
+        speed_acc_mps,
+        bearing_deg,
+        bearing_acc_deg,
+    }
 }
 
 #[cfg(test)]

@@ -69,6 +69,7 @@ pub fn finished_trip(db: &mut Database, started_at: f64, frames: u64, strides: u
         lon_deg: 11.0,
         alt_m: 500.0,
         h_acc_m: 5.0,
+        velocity: None,
     })
     .expect("gps");
     let id = w.trip_id();
