@@ -218,7 +218,16 @@ pub fn doppler_study(
                 track.first().map_or(0.0, |p| p.t_s),
                 track.last().map_or(0.0, |p| p.t_s),
             );
-            let true_scale = truth_distance(&w, t0, t1) / ins.max(1.0) - 1.0;
+            // The truth's chord lengths between the same stride times (what the scale scales).
+            let chords: f64 = track
+                .windows(2)
+                .map(|p| {
+                    let (a, b) = (truth_at(&w, p[0].t_s), truth_at(&w, p[1].t_s));
+                    (b[0] - a[0]).hypot(b[1] - a[1])
+                })
+                .sum();
+            let _ = (t0, t1);
+            let true_scale = chords / ins.max(1.0) - 1.0;
             let fixes: Vec<GpsFix> = w.gps.iter().copied().filter(|f| f.t_s <= t_end).collect();
             // The outage walk (as the protocol's test walks).
             let dist = 1.35 * (GPS_BEFORE_S + 31.0 * 60.0);

@@ -162,11 +162,11 @@ impl Default for FusionConfig {
             doppler_bearing: true,
             speed_min_mps: 0.5,
             bearing_min_speed_mps: 0.9,
-            bearing_max_turn_rad: 4f64.to_radians(),
+            bearing_max_turn_rad: 1.5f64.to_radians(),
             bearing_max_acc_deg: 15.0,
             doppler_chi2: 10.8,
             stride_speed_noise_frac: 0.04,
-            stride_course_noise_rad: 2f64.to_radians(),
+            stride_course_noise_rad: 3f64.to_radians(),
         }
     }
 }
@@ -872,10 +872,13 @@ impl Fusion {
             } else {
                 let k = 1.0 + self.x[SCALE];
                 let zhat = k * ins_speed;
+                // A receiver's speed is the norm of a noisy velocity: the noise across the
+                // motion adds sigma^2 / (2 v) on average (2.5 % for 0.3 m/s at 1.35 m/s).
+                let z = v.speed_mps - v.speed_acc_mps.powi(2) / (2.0 * v.speed_mps.max(0.3));
                 let r = v.speed_acc_mps.powi(2) + (self.cfg.stride_speed_noise_frac * zhat).powi(2);
                 let mut h = SMatrix::<f64, 1, N>::zeros();
                 h[(0, SCALE)] = ins_speed;
-                match self.update1(h, v.speed_mps - zhat, r) {
+                match self.update1(h, z - zhat, r) {
                     true => self.counts.doppler.speed_used += 1,
                     false => self.counts.doppler.speed_rejected += 1,
                 }
