@@ -213,6 +213,36 @@ fn print_sim(r: &SimResults) {
             w.stride_count_error
         );
     }
+    print_low_pass(r);
+}
+
+fn print_low_pass(r: &SimResults) {
+    if r.low_pass.is_empty() {
+        return;
+    }
+    println!("== Simulator: the sensor low-pass family (ekf; the tables above use the default, thesis) ==");
+    println!("  protocol mean |distance error| % (exact strides); longer walks: distance err % / end err %");
+    for row in &r.low_pass {
+        let mut line = format!("  {:<8} {:>4.0} Hz", row.low_pass, row.rate_hz);
+        for c in &row.protocol {
+            line += &format!(
+                " {:>5.2} ({:>2}/{:<2})",
+                c.mean_abs_distance_error_pct, c.exact_strides, c.walks
+            );
+        }
+        line += " |";
+        for w in &row.long_walks {
+            line += &format!(
+                " {} {}: {:+.2}/{:.2} ({:+})",
+                w.scenario,
+                w.gait,
+                w.distance_error_pct,
+                w.end_error_pct_of_distance,
+                w.stride_count_error
+            );
+        }
+        println!("{line}");
+    }
 }
 
 fn print_real(label: &str, r: &real::RealResults) {

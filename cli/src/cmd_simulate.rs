@@ -81,6 +81,11 @@ pub struct WalkArgs {
     /// The Doppler speed and course with each GPS fix: none, good or poor.
     #[arg(long, default_value_t = sim::gps::DopplerQuality::Good)]
     pub gps_doppler: sim::gps::DopplerQuality,
+    /// The sensors' low-pass filter: thesis (L3G4200D LPF2 12.5 Hz, ADXL345 bandwidth half the
+    /// rate; the PLASYS module), none (the signals point-sampled, impacts aliased), lpf2-25
+    /// (the L3G4200D's 25 Hz setting), dlpf-42 (an MPU-6050-class 42/44 Hz digital low-pass).
+    #[arg(long, default_value = "thesis")]
+    pub low_pass: sim::LowPass,
 }
 
 fn parse_window(s: &str) -> Result<[f64; 2], String> {
@@ -119,6 +124,7 @@ impl WalkArgs {
         spec.sensor_errors = !self.ideal;
         spec.force_sensors = !self.no_fsr;
         spec.module_seed = self.module_seed;
+        spec.low_pass = self.low_pass;
         if let Some(o) = self.gps_outages {
             spec.gps_outages = o;
         }

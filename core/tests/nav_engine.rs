@@ -2,7 +2,7 @@
 //! streaming = batch, gaps and bad samples, rate independence, every method dispatches.
 
 use plasys_core::nav::{navigate, Method, NavConfig, NavError, NavEvent, Navigator, StanceKind};
-use plasys_core::sim::{simulate, Gait, Scenario, WalkSpec};
+use plasys_core::sim::{simulate, Gait, LowPass, Scenario, WalkSpec};
 use plasys_core::ImuSample;
 
 fn walk(
@@ -331,13 +331,13 @@ fn the_still_periods_gravity_excess_is_learnt_as_accelerometer_offset() {
             .enumerate()
         {
             for k in 0..6u64 {
-                let w = walk(
-                    Scenario::Straight,
-                    10.0,
-                    gait,
-                    7000 + 100 * gi as u64 + k,
-                    100.0,
-                );
+                // Point-sampled sensors: this is about the accelerometer's offset, and the
+                // thesis module's low-pass delays the gyroscope against the accelerometer,
+                // which shortens the strides (docs/navigation-log.md, 2026-12-18).
+                let mut spec =
+                    WalkSpec::new(Scenario::Straight, 10.0, gait, 7000 + 100 * gi as u64 + k);
+                spec.low_pass = LowPass::None;
+                let w = simulate(&spec).expect("valid spec");
                 let s = navigate(cfg, &w.samples).expect("navigates");
                 assert_eq!(s.strides, w.truth.strides, "{gait} seed {k}: stride count");
                 sum += (s.distance_m - w.truth.distance_m).abs() / w.truth.distance_m;

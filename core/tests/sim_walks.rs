@@ -4,7 +4,7 @@
 use plasys_core::sim::gps::geodetic_to_enu;
 use plasys_core::sim::sensors::{max_counts, quantize};
 use plasys_core::sim::{
-    simulate, Gait, Scenario, SimError, SimWalk, WalkSpec, STAIR_RISER_M, STAIR_TREAD_M,
+    simulate, Gait, LowPass, Scenario, SimError, SimWalk, WalkSpec, STAIR_RISER_M, STAIR_TREAD_M,
 };
 use plasys_core::types::STANDARD_GRAVITY_MPS2;
 
@@ -263,9 +263,11 @@ fn accelerometer_saturates_at_its_range() {
     assert_eq!(quantize(-40.0, 0.0039, 4102), -4102);
     assert_eq!(quantize(0.0039 * 10.4, 0.0039, 4102), 10);
     assert_eq!(quantize(f64::NAN, 0.0039, 4102), 0);
-    // Hard heel strikes while running clip at +-16 g.
+    // Hard heel strikes while running clip at +-16 g (point-sampled: a low-pass smooths the
+    // clipped peak below full scale).
     let mut spec = short(Scenario::Straight, 20.0, Gait::Run, 6);
     spec.impact_scale = 3.0;
+    spec.low_pass = LowPass::None;
     let w = walk(&spec);
     let clipped = w
         .raw
@@ -670,8 +672,15 @@ fn raw_digest(w: &SimWalk) -> u64 {
 /// Pins the default 10 m straight normal walk of seed 1. Evaluations on the simulator are
 /// only comparable while this holds: if a deliberate model change breaks it, update the
 /// numbers here and say so in the commit message (accuracy numbers measured before change).
+/// 18 Dec 2026: the default became the thesis module's sensor low-pass; the walk without a
+/// low-pass keeps the digest of the simulator before (the point-sampled model is unchanged).
 #[test]
 fn golden_default_walk_is_unchanged() {
+    let mut spec = WalkSpec::new(Scenario::Straight, 10.0, Gait::Normal, 1);
+    spec.low_pass = LowPass::None;
+    let w = walk(&spec);
+    assert_eq!(w.raw.len(), GOLDEN_SAMPLES);
+    assert_eq!(raw_digest(&w), GOLDEN_DIGEST_NO_LOW_PASS);
     let w = walk(&WalkSpec::new(Scenario::Straight, 10.0, Gait::Normal, 1));
     let t = &w.truth;
     println!(
@@ -688,8 +697,10 @@ fn golden_default_walk_is_unchanged() {
 }
 /// Samples of the golden walk.
 const GOLDEN_SAMPLES: usize = 1347;
-/// [`raw_digest`] of the golden walk.
-const GOLDEN_DIGEST: u64 = 0x676c_f89d_fe33_7e51;
+/// [`raw_digest`] of the golden walk (thesis low-pass, the default since 18 Dec 2026).
+const GOLDEN_DIGEST: u64 = 0x1ff9_8cfe_2852_cd6f;
+/// [`raw_digest`] of the golden walk without a low-pass (the default before 18 Dec 2026).
+const GOLDEN_DIGEST_NO_LOW_PASS: u64 = 0x676c_f89d_fe33_7e51;
 
 // ---------------------------------------------------------------- gyro error sources
 
@@ -698,7 +709,9 @@ const GOLDEN_DIGEST: u64 = 0x676c_f89d_fe33_7e51;
 #[test]
 fn gyro_error_sources_switch_only_the_gyro() {
     use plasys_core::sim::GyroErrorSources;
-    let spec = short(Scenario::Turns, 12.0, Gait::Normal, 7);
+    let mut spec = short(Scenario::Turns, 12.0, Gait::Normal, 7);
+    // Point-sampled, so that the perfect gyro reads the ideal rate (a low-pass delays it).
+    spec.low_pass = LowPass::None;
     let all = walk(&spec);
     let mut perfect = spec.clone();
     perfect.gyro_errors = GyroErrorSources::NONE;
@@ -729,4 +742,133 @@ fn gyro_error_sources_switch_only_the_gyro() {
     // With every source on, the gyro reads its bias at rest.
     let e = all.truth.sensor_errors.expect("errors on");
     assert!(e.gyro_bias_rad_s.iter().any(|b| b.abs() > lsb));
+}
+
+// ---------------------------------------------------------------- sensor low-pass
+
+fn with_low_pass(lp: LowPass, impact_scale: f64) -> SimWalk {
+    let mut spec = short(Scenario::Straight, 12.0, Gait::Fast, 77);
+    spec.low_pass = lp;
+    spec.impact_scale = impact_scale;
+    walk(&spec)
+}
+
+/// What the heel-strike impacts add to the gyro samples of a low-pass variant (the same walk
+/// with and without impacts), sum of squares in the 60 ms after each heel strike.
+fn impact_energy(lp: LowPass) -> f64 {
+    let w = with_low_pass(lp, 1.0);
+    let quiet = with_low_pass(lp, 0.0);
+    let mut e = 0.0;
+    for (s, i) in w.samples.iter().zip(&quiet.samples) {
+        if w.truth
+            .heel_strike_s
+            .iter()
+            .any(|h| (0.0..0.06).contains(&(s.t_s - h)))
+        {
+            e += (0..3)
+                .map(|k| (s.gyro_rad_s[k] - i.gyro_rad_s[k]).powi(2))
+                .sum::<f64>();
+        }
+    }
+    e
+}
+
+#[test]
+fn the_thesis_low_pass_is_the_default_and_cuts_the_heel_strike_ring() {
+    assert_eq!(
+        WalkSpec::new(Scenario::Loop, 10.0, Gait::Normal, 1).low_pass,
+        LowPass::Thesis
+    );
+    let none = with_low_pass(LowPass::None, 1.0);
+    let thesis = with_low_pass(LowPass::Thesis, 1.0);
+    assert_eq!(thesis.truth.low_pass, LowPass::Thesis);
+    let (en, et, ed) = (
+        impact_energy(LowPass::None),
+        impact_energy(LowPass::Thesis),
+        impact_energy(LowPass::Dlpf42Hz),
+    );
+    // The 35 Hz ring is cut by the 12.5 Hz filter, less by the 42 Hz one.
+    assert!(et < 0.3 * en, "thesis {et} vs none {en}");
+    assert!(ed < en && ed > et, "dlpf-42 {ed}, thesis {et}, none {en}");
+    // Everything that is not the IMU is the same walk.
+    assert_eq!(none.truth.stance_s, thesis.truth.stance_s);
+    assert_eq!(none.gps, thesis.gps);
+    let fsr = |w: &SimWalk| -> Vec<(u16, u16)> {
+        w.raw.iter().map(|r| (r.fsr_heel, r.fsr_toe)).collect()
+    };
+    assert_eq!(fsr(&none), fsr(&thesis));
+    // Still at the start, the filtered gyro reads the same bias as the unfiltered one.
+    let mean = |w: &SimWalk| -> [f64; 3] {
+        let n = 100;
+        let mut m = [0.0; 3];
+        for s in &w.samples[..n] {
+            for (mk, g) in m.iter_mut().zip(s.gyro_rad_s) {
+                *mk += g / n as f64;
+            }
+        }
+        m
+    };
+    let (a, b) = (mean(&none), mean(&thesis));
+    for k in 0..3 {
+        assert!((a[k] - b[k]).abs() < 2e-3, "axis {k}: {} vs {}", a[k], b[k]);
+    }
+}
+
+#[test]
+fn a_filtered_gyro_lags_the_motion_by_the_filter_delay() {
+    let mut spec = short(Scenario::Straight, 12.0, Gait::Normal, 5);
+    spec.impact_scale = 0.0;
+    spec.low_pass = LowPass::Thesis;
+    let w = walk(&spec);
+    // Best lag (samples) of the measured gyro against the ideal one: the 12.5 Hz
+    // second-order Butterworth delays the stride's rotation by ~18 ms, two samples at 100 Hz.
+    let err_at = |lag: usize| -> f64 {
+        w.samples[lag..]
+            .iter()
+            .zip(&w.ideal)
+            .map(|(s, i)| {
+                (0..3)
+                    .map(|k| (s.gyro_rad_s[k] - i.gyro_rad_s[k]).powi(2))
+                    .sum::<f64>()
+            })
+            .sum()
+    };
+    let best = (0..6)
+        .min_by(|a, b| err_at(*a).total_cmp(&err_at(*b)))
+        .unwrap_or(0);
+    assert_eq!(
+        best,
+        2,
+        "lags: {:?}",
+        (0..6).map(err_at).collect::<Vec<_>>()
+    );
+    let mut none = spec.clone();
+    none.low_pass = LowPass::None;
+    let w0 = walk(&none);
+    let err0: f64 = w0
+        .samples
+        .iter()
+        .zip(&w0.ideal)
+        .map(|(s, i)| {
+            (0..3)
+                .map(|k| (s.gyro_rad_s[k] - i.gyro_rad_s[k]).powi(2))
+                .sum::<f64>()
+        })
+        .sum();
+    assert!(
+        err0 < err_at(0),
+        "unfiltered is not delayed: {err0} vs {}",
+        err_at(0)
+    );
+}
+
+#[test]
+fn low_pass_names_parse_and_unknown_ones_are_rejected() {
+    for lp in LowPass::ALL {
+        assert_eq!(lp.to_string().parse::<LowPass>(), Ok(lp));
+    }
+    assert!(matches!(
+        "lpf-3".parse::<LowPass>(),
+        Err(SimError::UnknownLowPass { .. })
+    ));
 }

@@ -9,7 +9,7 @@
 use nalgebra::{Rotation3, UnitQuaternion};
 use plasys_core::nav::ekf::wrap_pi;
 use plasys_core::nav::{NavConfig, Navigator};
-use plasys_core::sim::{simulate, Gait, GyroErrorSources, Scenario, SimWalk, WalkSpec};
+use plasys_core::sim::{simulate, Gait, GyroErrorSources, LowPass, Scenario, SimWalk, WalkSpec};
 use serde::Serialize;
 
 use crate::EvalError;
@@ -21,8 +21,53 @@ pub const LOOP_M: f64 = 5000.0;
 /// Times after the first foot-flat at which the yaw error is reported, s.
 pub const HORIZONS_S: [f64; 6] = [60.0, 300.0, 600.0, 1200.0, 1800.0, 3000.0];
 
+/// One run of the experiment: the gyroscope's error sources, the heel-strike impacts (a 35 Hz
+/// damped oscillation of the module, in both sensors) on or off, the sensors' low-pass.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct HeadingVariant {
+    /// Name of the gyroscope variant.
+    pub gyro: &'static str,
+    /// The gyroscope's error sources that are on.
+    pub sources: GyroErrorSources,
+    /// Heel-strike impacts simulated.
+    pub impacts: bool,
+    /// The sensors' low-pass.
+    pub low_pass: LowPass,
+}
+
+/// The variants: every gyroscope variant of [`gyro_variants`] with the default low-pass (the
+/// thesis module's), then the perfect and the default gyroscope with every other low-pass.
+pub fn variants() -> Vec<HeadingVariant> {
+    let mut v: Vec<HeadingVariant> = gyro_variants()
+        .into_iter()
+        .map(|(gyro, sources, impacts)| HeadingVariant {
+            gyro,
+            sources,
+            impacts,
+            low_pass: LowPass::default(),
+        })
+        .collect();
+    for lp in LowPass::ALL {
+        if lp == LowPass::default() {
+            continue;
+        }
+        for (gyro, sources) in [
+            ("perfect gyro", GyroErrorSources::NONE),
+            ("all (default sim)", GyroErrorSources::ALL),
+        ] {
+            v.push(HeadingVariant {
+                gyro,
+                sources,
+                impacts: true,
+                low_pass: lp,
+            });
+        }
+    }
+    v
+}
+
 /// The gyroscope variants: a name, the error sources that are on, and whether the heel-strike
-/// impacts (a 35 Hz damped oscillation of the module, in both sensors) are simulated.
+/// impacts are simulated.
 pub fn gyro_variants() -> Vec<(&'static str, GyroErrorSources, bool)> {
     let none = GyroErrorSources::NONE;
     let mut v: Vec<(&'static str, GyroErrorSources, bool)> = vec![
@@ -64,6 +109,8 @@ pub fn gyro_variants() -> Vec<(&'static str, GyroErrorSources, bool)> {
 pub struct HeadingRow {
     /// Gyroscope variant (and whether the heel-strike impacts are on).
     pub gyro: String,
+    /// The sensors' low-pass variant.
+    pub low_pass: String,
     /// Walks run.
     pub walks: u32,
     /// RMS over the walks of the yaw error at each of [`HORIZONS_S`], rad (NaN past a walk's
@@ -210,15 +257,20 @@ pub fn evaluate(
 ) -> Result<HeadingReport, EvalError> {
     let seeds = &WALK_SEEDS[..walks.clamp(1, WALK_SEEDS.len())];
     let mut rows = Vec::new();
-    for (name, gyro, impacts) in gyro_variants() {
+    for var in variants() {
+        let name = var.gyro;
         let mut at_h: Vec<Vec<f64>> = vec![Vec::new(); HORIZONS_S.len()];
         let (mut walks_q, mut drifts, mut closure, mut strides) =
             (Vec::new(), Vec::new(), Vec::new(), Vec::new());
         for &seed in seeds {
-            tick(&format!("{name}, loop seed {seed}"));
+            tick(&format!(
+                "{name}, low-pass {}, loop seed {seed}",
+                var.low_pass
+            ));
             let mut spec = WalkSpec::new(Scenario::Loop, LOOP_M, Gait::Normal, seed);
-            spec.gyro_errors = gyro;
-            if !impacts {
+            spec.gyro_errors = var.sources;
+            spec.low_pass = var.low_pass;
+            if !var.impacts {
                 spec.impact_scale = 0.0;
             }
             spec.gps = false;
@@ -244,6 +296,7 @@ pub fn evaluate(
         }
         rows.push(HeadingRow {
             gyro: name.to_owned(),
+            low_pass: var.low_pass.to_string(),
             walks: seeds.len() as u32,
             rms_yaw_error_rad: at_h.iter().map(|v| rms(v)).collect(),
             heading_walk_rad_per_sqrt_s: rms(&walks_q),
@@ -263,7 +316,7 @@ pub fn print(r: &HeadingReport) {
     println!(
         "== Heading: yaw error growth on {LOOP_M} m loops (normal pace), per gyroscope error =="
     );
-    print!("  {:<24}", "gyro");
+    print!("  {:<24} {:<8}", "gyro", "low-pass");
     for h in &r.horizons_s {
         print!(" {:>9}", format!("{:.0} s", h));
     }
@@ -272,7 +325,7 @@ pub fn print(r: &HeadingReport) {
         "q rad/rs", "drift d/h"
     );
     for row in &r.rows {
-        print!("  {:<24}", row.gyro);
+        print!("  {:<24} {:<8}", row.gyro, row.low_pass);
         for v in &row.rms_yaw_error_rad {
             print!(" {:>8.2}d", v.to_degrees());
         }

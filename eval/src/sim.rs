@@ -3,7 +3,7 @@
 
 use plasys_core::nav::thesis::ThesisMethod;
 use plasys_core::nav::{navigate, Activity, Method, NavConfig, StanceKind};
-use plasys_core::sim::{simulate, ForceModel, Gait, Scenario, SimWalk, WalkSpec};
+use plasys_core::sim::{simulate, ForceModel, Gait, LowPass, Scenario, SimWalk, WalkSpec};
 use serde::Serialize;
 
 use crate::EvalError;
@@ -63,6 +63,33 @@ pub struct SimResults {
     pub force_sensors: Vec<ForceCell>,
     /// Activity per stride against the simulator's truth.
     pub activity: ActivityResults,
+    /// The family of sensor low-pass filters ([`LOW_PASS_CASES`]): the EKF on the thesis
+    /// protocol and the longer walks with each (the tables above use the default, the thesis
+    /// module's).
+    pub low_pass: Vec<LowPassRow>,
+}
+
+/// The sensor low-pass variants `plasys eval` reports on: the filter and the output rate, Hz
+/// (the last a higher-rate module without a filter, like the x-io recordings' 400 Hz).
+pub const LOW_PASS_CASES: [(LowPass, f64); 5] = [
+    (LowPass::None, 100.0),
+    (LowPass::Thesis, 100.0),
+    (LowPass::Lpf2At25Hz, 100.0),
+    (LowPass::Dlpf42Hz, 100.0),
+    (LowPass::None, 400.0),
+];
+
+/// The EKF with one sensor low-pass variant: the thesis protocol and the longer walks.
+#[derive(Debug, Clone, Serialize)]
+pub struct LowPassRow {
+    /// The low-pass variant's name.
+    pub low_pass: String,
+    /// Output rate, Hz.
+    pub rate_hz: f64,
+    /// The protocol, one cell per gait of [`GAITS`] (method ekf).
+    pub protocol: Vec<ProtocolCell>,
+    /// The longer walks (method ekf).
+    pub long_walks: Vec<LongWalk>,
 }
 
 /// Activity per stride (EKF) against labels from the simulator's truth: stairs when the true
@@ -292,6 +319,7 @@ pub fn ticks() -> u64 {
         + LONG_WALKS.len() as u64
         + ForceModel::family().len() as u64
         + ACTIVITY_WALKS.len() as u64
+        + LOW_PASS_CASES.len() as u64
 }
 
 fn sim(spec: &WalkSpec) -> Result<SimWalk, EvalError> {
@@ -304,27 +332,26 @@ fn sim(spec: &WalkSpec) -> Result<SimWalk, EvalError> {
     })
 }
 
-/// Runs the simulated protocol (every method, or only the EKF with `ekf_only`); `tick` is
-/// called with the name of each walk before it runs. A method that fails on a walk is counted
-/// in [`ProtocolCell::failed`], not an error.
-pub fn evaluate(
+/// The thesis protocol and the longer walks with methods `ms`, every walk's spec passed
+/// through `adjust` first.
+fn protocol_and_long_walks(
     cfg: &NavConfig,
-    ekf_only: bool,
-    mut tick: impl FnMut(&str),
-) -> Result<SimResults, EvalError> {
-    let mut out = SimResults::default();
-    let ms = if ekf_only {
-        vec![Method::Ekf]
-    } else {
-        methods()
-    };
+    ms: &[Method],
+    long_methods: &[Method],
+    adjust: impl Fn(&mut WalkSpec),
+    tick: &mut impl FnMut(&str),
+) -> Result<(Vec<ProtocolCell>, Vec<LongWalk>), EvalError> {
+    let mut protocol = Vec::new();
+    let mut long_walks = Vec::new();
     for (gi, gait) in GAITS.into_iter().enumerate() {
         // sums per method: (sum abs err, exact, n, failed)
         let mut acc = vec![(0.0f64, 0u32, 0u32, 0u32); ms.len()];
         for k in 0..WALKS_PER_GAIT {
             tick(&format!("{gait} #{k}"));
             let seed = 1000 * (gi as u64 + 1) + k;
-            let walk = sim(&WalkSpec::new(Scenario::Straight, 10.0, gait, seed))?;
+            let mut spec = WalkSpec::new(Scenario::Straight, 10.0, gait, seed);
+            adjust(&mut spec);
+            let walk = sim(&spec)?;
             let truth = walk.truth.distance_m;
             for (mi, m) in ms.iter().enumerate() {
                 let c = NavConfig {
@@ -346,7 +373,7 @@ pub fn evaluate(
         }
         for (mi, m) in ms.iter().enumerate() {
             let (sum, exact, n, failed) = acc[mi];
-            out.protocol.push(ProtocolCell {
+            protocol.push(ProtocolCell {
                 method: m.name().into(),
                 gait: gait.to_string(),
                 mean_abs_distance_error_pct: if n > 0 { sum / n as f64 } else { f64::NAN },
@@ -359,19 +386,11 @@ pub fn evaluate(
     }
     for (sc, d, gait, seed) in LONG_WALKS {
         tick(&format!("{sc} {d} m {gait}"));
-        let walk = sim(&WalkSpec::new(sc, d, gait, seed))?;
+        let mut spec = WalkSpec::new(sc, d, gait, seed);
+        adjust(&mut spec);
+        let walk = sim(&spec)?;
         let truth = walk.truth.distance_m;
         let tr = walk.truth.displacement_m;
-        let long_methods: &[Method] = if ekf_only {
-            &[Method::Ekf]
-        } else {
-            &[
-                Method::Ekf,
-                Method::EkfSmoothed,
-                Method::KalmanZuptAupt,
-                Method::StepsThesis,
-            ]
-        };
         for &m in long_methods {
             let c = NavConfig {
                 method: m,
@@ -389,7 +408,7 @@ pub fn evaluate(
                 } else {
                     (ours_d - true_d).abs()
                 };
-                out.long_walks.push(LongWalk {
+                long_walks.push(LongWalk {
                     scenario: sc.to_string(),
                     gait: gait.to_string(),
                     method: m.name().into(),
@@ -402,7 +421,56 @@ pub fn evaluate(
             }
         }
     }
+    Ok((protocol, long_walks))
+}
+
+/// Runs the simulated protocol (every method, or only the EKF with `ekf_only`); `tick` is
+/// called with the name of each walk before it runs. A method that fails on a walk is counted
+/// in [`ProtocolCell::failed`], not an error. Then the force-sensor family, the activity table
+/// and the low-pass family ([`LOW_PASS_CASES`], EKF only).
+pub fn evaluate(
+    cfg: &NavConfig,
+    ekf_only: bool,
+    mut tick: impl FnMut(&str),
+) -> Result<SimResults, EvalError> {
+    let mut out = SimResults::default();
+    let ms = if ekf_only {
+        vec![Method::Ekf]
+    } else {
+        methods()
+    };
+    let long_methods: &[Method] = if ekf_only {
+        &[Method::Ekf]
+    } else {
+        &[
+            Method::Ekf,
+            Method::EkfSmoothed,
+            Method::KalmanZuptAupt,
+            Method::StepsThesis,
+        ]
+    };
+    (out.protocol, out.long_walks) =
+        protocol_and_long_walks(cfg, &ms, long_methods, |_| {}, &mut tick)?;
     out.force_sensors = evaluate_force_family(cfg, ekf_only, &mut tick)?;
     out.activity = evaluate_activity(cfg, &mut tick)?;
+    for (lp, rate_hz) in LOW_PASS_CASES {
+        tick(&format!("low-pass {lp} at {rate_hz} Hz"));
+        let (protocol, long_walks) = protocol_and_long_walks(
+            cfg,
+            &[Method::Ekf],
+            &[Method::Ekf],
+            |spec| {
+                spec.low_pass = lp;
+                spec.rate_hz = rate_hz;
+            },
+            &mut |_| {},
+        )?;
+        out.low_pass.push(LowPassRow {
+            low_pass: lp.to_string(),
+            rate_hz,
+            protocol,
+            long_walks,
+        });
+    }
     Ok(out)
 }

@@ -1,11 +1,12 @@
 //! The heading experiment measures the navigator's yaw error, not its own artefacts.
 
 use plasys_core::nav::NavConfig;
-use plasys_core::sim::{simulate, Gait, GyroErrorSources, Scenario, WalkSpec};
+use plasys_core::sim::{simulate, Gait, GyroErrorSources, LowPass, Scenario, WalkSpec};
 use plasys_eval::heading::yaw_trace;
 
 fn loop_walk(errors: bool, impacts: bool) -> plasys_core::sim::SimWalk {
     let mut spec = WalkSpec::new(Scenario::Loop, 120.0, Gait::Normal, 11);
+    spec.low_pass = LowPass::None;
     spec.gps = false;
     spec.sensor_errors = errors;
     spec.gyro_errors = GyroErrorSources::NONE;
@@ -16,7 +17,8 @@ fn loop_walk(errors: bool, impacts: bool) -> plasys_core::sim::SimWalk {
 }
 
 /// Ideal signals: the yaw error is measured at every foot-flat and stays near zero; a
-/// perfect gyroscope with the heel-strike impacts drifts more than without them.
+/// perfect gyroscope with the heel-strike impacts point-sampled (no low-pass) drifts more than
+/// without them.
 #[test]
 fn yaw_error_is_near_zero_on_ideal_signals_and_impacts_add_to_it() {
     let cfg = NavConfig::default();
@@ -41,4 +43,9 @@ fn yaw_error_is_near_zero_on_ideal_signals_and_impacts_add_to_it() {
     let with = rms(&loop_walk(true, true));
     let without = rms(&loop_walk(true, false));
     assert!(with > without, "impacts {with} rad vs none {without} rad");
+    let filtered = rms(&loop_walk_lp(true, true, LowPass::Thesis));
+    assert!(
+        filtered < with,
+        "thesis low-pass {filtered} rad vs none {with} rad"
+    );
 }

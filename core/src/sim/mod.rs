@@ -16,6 +16,7 @@ pub mod force;
 mod gait;
 pub mod gps;
 mod jet;
+pub mod lowpass;
 mod motion;
 mod path;
 pub mod sensors;
@@ -33,6 +34,7 @@ use crate::types::{GpsFix, ImuSample};
 
 pub use force::{ForceBehaviour, ForceModel, LoadProfile};
 pub use gait::{STAIR_RISER_M, STAIR_TREAD_M};
+pub use lowpass::LowPass;
 use motion::{rot_zyx_t, FootGeometry, Motion, StrideMotion};
 pub use sensors::{ForceSensor, GyroErrorSources, SensorErrors};
 
@@ -204,6 +206,12 @@ pub enum SimError {
         /// The name given.
         got: String,
     },
+    /// Unknown sensor low-pass name.
+    #[error("unknown low-pass {got:?}, expected one of none, thesis, lpf2-25, dlpf-42")]
+    UnknownLowPass {
+        /// The name given.
+        got: String,
+    },
 }
 
 /// What to simulate.
@@ -259,6 +267,11 @@ pub struct WalkSpec {
     /// Which gyroscope errors are on (all by default; only with `sensor_errors`).
     #[serde(default)]
     pub gyro_errors: GyroErrorSources,
+    /// The sensors' low-pass filters (default: the thesis module's L3G4200D LPF2 12.5 Hz and
+    /// ADXL345 bandwidth; `LowPass::None` point-samples the signals). Only with
+    /// `sensor_errors`.
+    #[serde(default)]
+    pub low_pass: LowPass,
 }
 
 impl WalkSpec {
@@ -284,6 +297,7 @@ impl WalkSpec {
             module_seed: None,
             gps_quality: gps::GpsQuality::default(),
             gyro_errors: GyroErrorSources::ALL,
+            low_pass: LowPass::default(),
         }
     }
 
@@ -411,6 +425,8 @@ pub struct Truth {
     pub gps_sigma_m: f64,
     /// The module seed (`None`: errors from the walk seed).
     pub module_seed: Option<u64>,
+    /// The sensors' low-pass filters the samples went through (`none` without sensor errors).
+    pub low_pass: LowPass,
 }
 
 impl Truth {
@@ -595,12 +611,31 @@ pub fn simulate(spec: &WalkSpec) -> Result<SimWalk, SimError> {
         ForceSensor::draw(&mut sensor_params_rng, adc_bits, spec.sensor_errors),
     ];
     let impacts = draw_impacts(spec, &gp, &motion);
+    // With a low-pass the sensors run at an internal multiple of the output rate (white noise
+    // at that rate has the same density, so its per-sample sigma grows by sqrt(oversampling)).
+    let oversampling = if spec.sensor_errors {
+        spec.low_pass.oversampling(spec.rate_hz)
+    } else {
+        1
+    };
+    let internal_rate_hz = spec.rate_hz * oversampling as f64;
+    let internal_errors = {
+        let mut e = errors.clone();
+        if oversampling > 1 {
+            let k = (oversampling as f64).sqrt();
+            e.gyro_noise_rad_s *= k;
+            e.accel_noise_mps2 = e.accel_noise_mps2.map(|n| n * k);
+        }
+        e
+    };
     let mut sensor = sensors::SensorState::new(
-        errors.clone(),
+        internal_errors,
         rng_stream(spec.seed, stream::ACCEL),
         rng_stream(spec.seed, stream::GYRO),
-        spec.rate_hz,
+        internal_rate_hz,
     );
+    let mut accel_filter: Option<lowpass::AxisFilters> = None;
+    let mut gyro_filter: Option<lowpass::AxisFilters> = None;
     let mut fsr_rng = rng_stream(spec.seed, stream::FSR);
     let fm = spec.force_model;
     let fsr_behaviour = [fm.behaviour.channel(0), fm.behaviour.channel(1)];
@@ -611,6 +646,8 @@ pub fn simulate(spec: &WalkSpec) -> Result<SimWalk, SimError> {
         device_info.gyro_scale_dps_per_lsb,
     );
     let g0 = crate::types::STANDARD_GRAVITY_MPS2;
+    let accel_range_mps2 = f64::from(device_info.accel_range_g) * g0;
+    let gyro_range_rad_s = f64::from(device_info.gyro_range_dps).to_radians();
 
     let mut raw = Vec::with_capacity(n_samples);
     let mut samples = Vec::with_capacity(n_samples);
@@ -640,24 +677,66 @@ pub fn simulate(spec: &WalkSpec) -> Result<SimWalk, SimError> {
         ideal.push(ideal_sample);
 
         let (accel_meas, gyro_meas) = if spec.sensor_errors {
-            while next_impact < impacts.len()
-                && impacts[next_impact].t_s + sensors::Impact::LENGTH_S < t
-            {
-                next_impact += 1;
-            }
-            let mut fa = k.specific_force_f;
-            let mut wa = k.omega_f;
-            for imp in impacts[next_impact..].iter().take_while(|imp| imp.t_s <= t) {
-                let sh = imp.shape(t);
-                for j in 0..3 {
-                    fa[j] += sh * imp.accel_f[j];
-                    wa[j] += sh * imp.gyro_f[j];
+            // The sensors' continuous signal (motion, impacts, errors) at time `tj`.
+            let mut measure = |tj: f64, kj: &motion::Kinematics| {
+                while next_impact < impacts.len()
+                    && impacts[next_impact].t_s + sensors::Impact::LENGTH_S < tj
+                {
+                    next_impact += 1;
                 }
+                let mut fa = kj.specific_force_f;
+                let mut wa = kj.omega_f;
+                for imp in impacts[next_impact..]
+                    .iter()
+                    .take_while(|imp| imp.t_s <= tj)
+                {
+                    let sh = imp.shape(tj);
+                    for j in 0..3 {
+                        fa[j] += sh * imp.accel_f[j];
+                        wa[j] += sh * imp.gyro_f[j];
+                    }
+                }
+                (
+                    sensor.accel(rot_zyx_t(mount, fa)),
+                    sensor.gyro(rot_zyx_t(mount, wa)),
+                )
+            };
+            if oversampling == 1 {
+                measure(t, &k)
+            } else {
+                // The internal samples since the last output, filtered; the output is the
+                // filter's value at this sample's time.
+                let last = i * oversampling;
+                let first = if i == 0 { 0 } else { last - oversampling + 1 };
+                let mut out = ([0.0; 3], [0.0; 3]);
+                for j in first..=last {
+                    let (a, w) = if j == last {
+                        measure(t, &k)
+                    } else {
+                        let tj = j as f64 / internal_rate_hz;
+                        measure(tj, &motion.eval(tj))
+                    };
+                    // The ADC clips before the digital filter.
+                    let a = a.map(|x| x.clamp(-accel_range_mps2, accel_range_mps2));
+                    let w = w.map(|x| x.clamp(-gyro_range_rad_s, gyro_range_rad_s));
+                    let fa = accel_filter.get_or_insert_with(|| {
+                        lowpass::AxisFilters::new(
+                            spec.low_pass.accel_cutoff_hz(spec.rate_hz),
+                            internal_rate_hz,
+                            a,
+                        )
+                    });
+                    let fw = gyro_filter.get_or_insert_with(|| {
+                        lowpass::AxisFilters::new(
+                            spec.low_pass.gyro_cutoff_hz(spec.rate_hz),
+                            internal_rate_hz,
+                            w,
+                        )
+                    });
+                    out = (fa.step(a), fw.step(w));
+                }
+                out
             }
-            (
-                sensor.accel(rot_zyx_t(mount, fa)),
-                sensor.gyro(rot_zyx_t(mount, wa)),
-            )
         } else {
             (f_s, w_s)
         };
@@ -886,5 +965,10 @@ fn build_truth(
         gps_outlier_t_s: gps_run.outlier_t_s.clone(),
         gps_sigma_m: gps_run.sigma_m,
         module_seed: spec.module_seed,
+        low_pass: if spec.sensor_errors {
+            spec.low_pass
+        } else {
+            LowPass::None
+        },
     }
 }

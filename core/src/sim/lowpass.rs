@@ -1,0 +1,213 @@
+//! The module's sensor low-pass filters: what a MEMS part does to its signal before (or while)
+//! it produces a sample at the output data rate. The thesis's L3G4200D runs its digital LPF2
+//! (12.5 Hz at 100 Hz ODR) before its samples; the ADXL345's digital filter has a bandwidth of
+//! half its output rate. Without them (`LowPass::None`) the simulator point-samples the
+//! continuous signal, heel-strike impacts included, which aliases them.
+//!
+//! Model: the continuous signals (motion, impacts, errors, noise) are evaluated at an internal
+//! rate of at least [`INTERNAL_RATE_MIN_HZ`] (an integer multiple of the output rate), each axis
+//! is filtered by a second-order Butterworth low-pass (bilinear transform, pre-warped) at the
+//! part's cut-off, and every `oversampling`-th filtered value is the output sample. The filter
+//! delays the signal (group delay at DC `sqrt(2) / (2 pi fc)`: 18 ms at 12.5 Hz), so a filtered
+//! gyroscope lags the accelerometer as it does on the real part.
+
+use std::fmt;
+use std::str::FromStr;
+
+use serde::{Deserialize, Serialize};
+
+use super::SimError;
+
+/// Lowest internal rate of a filtered simulation, Hz (the 35 Hz impact has ~23 samples per
+/// period there).
+pub const INTERNAL_RATE_MIN_HZ: f64 = 800.0;
+
+/// The sensor low-pass of the simulated module (a family of parts; default: the thesis's).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum LowPass {
+    /// No filter: the continuous signal point-sampled at the output rate (the simulator before
+    /// 18 Dec 2026).
+    #[serde(rename = "none")]
+    None,
+    /// The thesis module: L3G4200D LPF2 at 12.5 Hz (its setting at 100 Hz ODR), ADXL345
+    /// bandwidth half the output rate.
+    #[default]
+    #[serde(rename = "thesis")]
+    Thesis,
+    /// The L3G4200D at its other 100 Hz setting (LPF2 25 Hz), ADXL345 as in the thesis.
+    #[serde(rename = "lpf2-25")]
+    Lpf2At25Hz,
+    /// An MPU-6050-class digital low-pass (DLPF_CFG 3): gyroscope 42 Hz, accelerometer 44 Hz.
+    #[serde(rename = "dlpf-42")]
+    Dlpf42Hz,
+}
+
+impl LowPass {
+    /// Every variant.
+    pub const ALL: [LowPass; 4] = [
+        LowPass::None,
+        LowPass::Thesis,
+        LowPass::Lpf2At25Hz,
+        LowPass::Dlpf42Hz,
+    ];
+
+    /// The name used on the command line and in JSON.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            LowPass::None => "none",
+            LowPass::Thesis => "thesis",
+            LowPass::Lpf2At25Hz => "lpf2-25",
+            LowPass::Dlpf42Hz => "dlpf-42",
+        }
+    }
+
+    /// The gyroscope's cut-off (-3 dB), Hz, at output rate `rate_hz` (`None`: unfiltered).
+    pub fn gyro_cutoff_hz(self, _rate_hz: f64) -> Option<f64> {
+        match self {
+            LowPass::None => None,
+            LowPass::Thesis => Some(12.5),
+            LowPass::Lpf2At25Hz => Some(25.0),
+            LowPass::Dlpf42Hz => Some(42.0),
+        }
+    }
+
+    /// The accelerometer's cut-off (-3 dB), Hz, at output rate `rate_hz` (`None`: unfiltered).
+    pub fn accel_cutoff_hz(self, rate_hz: f64) -> Option<f64> {
+        match self {
+            LowPass::None => None,
+            LowPass::Thesis | LowPass::Lpf2At25Hz => Some(0.5 * rate_hz),
+            LowPass::Dlpf42Hz => Some(44.0),
+        }
+    }
+
+    /// Internal samples per output sample at `rate_hz` (1 without a filter).
+    pub fn oversampling(self, rate_hz: f64) -> usize {
+        if self == LowPass::None {
+            1
+        } else {
+            (INTERNAL_RATE_MIN_HZ / rate_hz).ceil().max(1.0) as usize
+        }
+    }
+}
+
+impl fmt::Display for LowPass {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl FromStr for LowPass {
+    type Err = SimError;
+    fn from_str(s: &str) -> Result<Self, SimError> {
+        LowPass::ALL
+            .into_iter()
+            .find(|x| x.as_str().eq_ignore_ascii_case(s.trim()))
+            .ok_or_else(|| SimError::UnknownLowPass { got: s.to_owned() })
+    }
+}
+
+/// A second-order Butterworth low-pass (direct form II transposed), one per axis.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Biquad {
+    b0: f64,
+    b1: f64,
+    b2: f64,
+    a1: f64,
+    a2: f64,
+    z1: f64,
+    z2: f64,
+}
+
+impl Biquad {
+    /// Cut-off `cutoff_hz` at sample rate `rate_hz` (the cut-off is clamped below Nyquist),
+    /// started in the steady state of a constant input `x0`.
+    pub(crate) fn butterworth(cutoff_hz: f64, rate_hz: f64, x0: f64) -> Self {
+        let fc = cutoff_hz.clamp(1e-3, 0.45 * rate_hz);
+        let k = (std::f64::consts::PI * fc / rate_hz).tan();
+        let s2 = std::f64::consts::SQRT_2;
+        let norm = 1.0 / (1.0 + s2 * k + k * k);
+        let b0 = k * k * norm;
+        let a1 = 2.0 * (k * k - 1.0) * norm;
+        let a2 = (1.0 - s2 * k + k * k) * norm;
+        Self {
+            b0,
+            b1: 2.0 * b0,
+            b2: b0,
+            a1,
+            a2,
+            z1: (1.0 - b0) * x0,
+            z2: (b0 - a2) * x0,
+        }
+    }
+
+    /// Filters one sample.
+    pub(crate) fn step(&mut self, x: f64) -> f64 {
+        let y = self.b0 * x + self.z1;
+        self.z1 = self.b1 * x - self.a1 * y + self.z2;
+        self.z2 = self.b2 * x - self.a2 * y;
+        y
+    }
+}
+
+/// The filters of one three-axis sensor (or none).
+pub(crate) struct AxisFilters(Option<[Biquad; 3]>);
+
+impl AxisFilters {
+    pub(crate) fn new(cutoff_hz: Option<f64>, internal_rate_hz: f64, x0: [f64; 3]) -> Self {
+        Self(cutoff_hz.map(|c| x0.map(|x| Biquad::butterworth(c, internal_rate_hz, x))))
+    }
+
+    pub(crate) fn step(&mut self, x: [f64; 3]) -> [f64; 3] {
+        match &mut self.0 {
+            None => x,
+            Some(f) => std::array::from_fn(|i| f[i].step(x[i])),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn gain_at(freq_hz: f64, cutoff_hz: f64, rate_hz: f64) -> f64 {
+        let mut f = Biquad::butterworth(cutoff_hz, rate_hz, 0.0);
+        let n = (rate_hz * 4.0) as usize;
+        let mut peak: f64 = 0.0;
+        for i in 0..n {
+            let t = i as f64 / rate_hz;
+            let y = f.step((2.0 * std::f64::consts::PI * freq_hz * t).sin());
+            if i > n / 2 {
+                peak = peak.max(y.abs());
+            }
+        }
+        peak
+    }
+
+    #[test]
+    fn butterworth_has_unit_dc_gain_and_minus_3_db_at_the_cutoff() {
+        let mut f = Biquad::butterworth(12.5, 800.0, 2.0);
+        for _ in 0..100 {
+            assert!((f.step(2.0) - 2.0).abs() < 1e-12);
+        }
+        let g = gain_at(12.5, 12.5, 800.0);
+        assert!((g - 0.5f64.sqrt()).abs() < 0.01, "{g}");
+        // The 35 Hz heel-strike ring is cut to ~1/8 by the thesis gyroscope's filter.
+        let g35 = gain_at(35.0, 12.5, 800.0);
+        assert!(g35 < 0.15 && g35 > 0.08, "{g35}");
+        assert!(gain_at(2.0, 12.5, 800.0) > 0.99);
+    }
+
+    #[test]
+    fn names_round_trip() {
+        for v in LowPass::ALL {
+            assert_eq!(v.as_str().parse::<LowPass>().ok(), Some(v));
+            let j = serde_json::to_string(&v).unwrap_or_default();
+            assert_eq!(j, format!("\"{}\"", v.as_str()));
+        }
+        assert!("lpf9".parse::<LowPass>().is_err());
+        assert_eq!(LowPass::default(), LowPass::Thesis);
+        assert_eq!(LowPass::None.oversampling(100.0), 1);
+        assert_eq!(LowPass::Thesis.oversampling(100.0), 8);
+        assert_eq!(LowPass::Thesis.oversampling(400.0), 2);
+    }
+}
