@@ -119,6 +119,24 @@ pub struct LearningResults {
     pub ins_heading_walk_rad_per_sqrt_s: f64,
     /// What the Doppler speed and course do, per receiver variant and use.
     pub doppler: Vec<DopplerRow>,
+    /// The fused distance against the INS's, per walk length and GPS quality.
+    pub distance: Vec<DistanceRow>,
+}
+
+/// Distance error of the INS alone and of the fusion, on walks of one length with GPS
+/// throughout (default priors), over the study's walk seeds.
+#[derive(Clone, Debug, Serialize)]
+pub struct DistanceRow {
+    /// Walk length, m.
+    pub length_m: f64,
+    /// GPS: "sigma S m, doppler Q".
+    pub gps: String,
+    /// |INS distance - truth|, % (median / p95).
+    pub ins: Stat,
+    /// |fused - truth| with the distance weighted by the scale's evidence, %.
+    pub fused: Stat,
+    /// |fused - truth| with each stride's scale summed (the old running distance), %.
+    pub fused_running: Stat,
 }
 
 /// One receiver variant and use of its Doppler velocity, over the study's walks.
@@ -148,6 +166,54 @@ fn walk(scenario: Scenario, distance_m: f64, gait: Gait, seed: u64, module: u64)
     s.module_seed = Some(module);
     s.gps_outages = false;
     s
+}
+
+/// Walk lengths of the distance study, m.
+pub const DISTANCE_LENGTHS_M: [f64; 4] = [60.0, 300.0, 1000.0, 5000.0];
+
+/// The fused distance vs the INS's: walks of each length, GPS throughout at a good (1.2 m) and
+/// a poor (4 m) sigma, with and without Doppler, `walks` seeds each (fewer for 5 km).
+pub fn distance_study(
+    walks: u64,
+    module: u64,
+    progress: &dyn Fn(&str),
+) -> Result<Vec<DistanceRow>> {
+    let mut rows = Vec::new();
+    for length_m in DISTANCE_LENGTHS_M {
+        progress(&format!("distance study: {length_m} m"));
+        for (sigma, q) in [
+            (1.2, DopplerQuality::Good),
+            (4.0, DopplerQuality::None),
+            (4.0, DopplerQuality::Poor),
+        ] {
+            let n = if length_m > 2000.0 { walks.min(4) } else { walks };
+            let (mut ins, mut fused, mut running) = (Vec::new(), Vec::new(), Vec::new());
+            for seed in 1..=n {
+                let mut spec = walk(Scenario::Outdoor, length_m, Gait::Normal, 700 + seed, module);
+                spec.gps_quality.sigma_m = Some(sigma);
+                spec.gps_quality.doppler = q;
+                let (w, s, _) = simulate_and_navigate(&spec)?;
+                let truth = w.truth.distance_m.max(1.0);
+                ins.push(100.0 * (s.distance_m - truth).abs() / truth);
+                for (cfg_evidence, out) in [(true, &mut fused), (false, &mut running)] {
+                    let cfg = FusionConfig {
+                        distance_by_evidence: cfg_evidence,
+                        ..FusionConfig::default()
+                    };
+                    let r = fuse_trip(&cfg, Priors::default(), &s.track, &w.gps, false)?;
+                    out.push(100.0 * (r.distance_m - truth).abs() / truth);
+                }
+            }
+            rows.push(DistanceRow {
+                length_m,
+                gps: format!("sigma {sigma} m, doppler {q}"),
+                ins: stat(ins),
+                fused: stat(fused),
+                fused_running: stat(running),
+            });
+        }
+    }
+    Ok(rows)
 }
 
 /// The fusion's uses of the Doppler velocity compared by the study.
@@ -519,6 +585,7 @@ pub fn evaluate(walks: u64, module: u64, progress: &dyn Fn(&str)) -> Result<Lear
         ));
     }
     let doppler = doppler_study(walks.min(10), module, progress)?;
+    let distance = distance_study(walks.min(8), module, progress)?;
     walk_rw.retain(|x| x.is_finite());
     let ins_heading_walk_rad_per_sqrt_s =
         (walk_rw.iter().map(|x| x * x).sum::<f64>() / walk_rw.len().max(1) as f64).sqrt();
@@ -544,6 +611,7 @@ pub fn evaluate(walks: u64, module: u64, progress: &dyn Fn(&str)) -> Result<Lear
         fusion_cost_pct: 100.0 * fus_s / nav_s.max(1e-9),
         ins_heading_walk_rad_per_sqrt_s,
         doppler,
+        distance,
     })
 }
 
@@ -684,6 +752,20 @@ pub fn print(r: &LearningResults) {
             d.outage_10min.median_pct,
             d.outage_10min.p95_pct,
             d.outage_30min.median_pct
+        );
+    }
+    println!("  distance | GPS                     | INS alone med / p95 | fused (evidence) med / p95 | fused (running) med / p95");
+    for d in &r.distance {
+        println!(
+            "  {:>6.0} m | {:<23} | {:>5.2} % / {:>5.2} %   | {:>5.2} % / {:>5.2} %          | {:>5.2} % / {:>5.2} %",
+            d.length_m,
+            d.gps,
+            d.ins.median_pct,
+            d.ins.p95_pct,
+            d.fused.median_pct,
+            d.fused.p95_pct,
+            d.fused_running.median_pct,
+            d.fused_running.p95_pct
         );
     }
 }

@@ -144,6 +144,12 @@ pub struct FusionConfig {
     pub stride_speed_noise_frac: f64,
     /// The stride's direction vs the body's course at the fix, 1 sigma, rad.
     pub stride_course_noise_rad: f64,
+    /// The reported distance moves off the INS's (with the priors' band scales) only as far as
+    /// the trip's evidence supports: the INS distance times `1 + w s` with the current scale
+    /// `s` and `w = 1 - sigma_s^2 / sigma_prior^2` (0 with no evidence, 1 once the scale is
+    /// known much better than the prior). Off: each stride's length with the scale of its time,
+    /// summed.
+    pub distance_by_evidence: bool,
 }
 
 impl Default for FusionConfig {
@@ -167,6 +173,7 @@ impl Default for FusionConfig {
             doppler_chi2: 10.8,
             stride_speed_noise_frac: 0.04,
             stride_course_noise_rad: 3f64.to_radians(),
+            distance_by_evidence: true,
         }
     }
 }
@@ -404,6 +411,8 @@ pub struct Fusion {
     last_ins_course_rad: f64,
     last_ins_speed_mps: f64,
     last_turns_rad: [f64; 2],
+    /// Distance of the INS with the priors' band scales, m.
+    ins_band_distance_m: f64,
 }
 
 /// A fix's Doppler velocity with its accuracies filled in and checked: `None` when a number is
@@ -525,6 +534,7 @@ impl Fusion {
             last_ins_course_rad: 0.0,
             last_ins_speed_mps: 0.0,
             last_turns_rad: [f64::INFINITY; 2],
+            ins_band_distance_m: 0.0,
         })
     }
 
@@ -550,9 +560,21 @@ impl Fusion {
         self.gps_distance_m
     }
 
-    /// Distance walked so far (corrected), m.
+    /// Distance walked so far (corrected), m: see [`FusionConfig::distance_by_evidence`].
     pub fn distance_m(&self) -> f64 {
-        self.distance_m
+        if !self.cfg.distance_by_evidence {
+            return self.distance_m;
+        }
+        let prior_var = self
+            .priors
+            .scale_by_band
+            .iter()
+            .map(|e| e.sigma)
+            .fold(0.0, f64::max)
+            .powi(2)
+            .max(1e-10);
+        let w = (1.0 - self.p[(SCALE, SCALE)] / prior_var).clamp(0.0, 1.0);
+        self.ins_band_distance_m * (1.0 + w * self.x[SCALE])
     }
 
     /// Longest straight stretch walked with good GPS so far, m.
@@ -739,6 +761,7 @@ impl Fusion {
         }
         let step_len = (de * de + dn * dn).sqrt();
         self.distance_m += step_len;
+        self.ins_band_distance_m += k_band * len;
         self.last_step = ([de, dn], dt);
         let good = self.gps_good_now(s.t_s);
         if good {
@@ -1259,12 +1282,13 @@ impl Fusion {
     pub fn finish(self) -> FusionResult {
         let estimate = self.estimate();
         let counts = self.counts();
+        let distance_m = self.distance_m();
         FusionResult {
             estimate,
             counts,
             frame: if self.anchored { self.frame } else { None },
             gps_distance_m: self.gps_distance_m,
-            distance_m: self.distance_m,
+            distance_m,
             longest_straight_gps_m: self.longest_straight_gps_m,
             step_samples: self.step_samples,
             profile_applied: self.priors.from_profile,
