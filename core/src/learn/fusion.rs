@@ -164,7 +164,7 @@ impl Default for FusionConfig {
             heading_walk_rad_per_sqrt_s: 2.5e-3,
             drift_walk_rad_s_per_sqrt_s: 2e-7,
             keep_history: false,
-            doppler_speed: true,
+            doppler_speed: false,
             doppler_bearing: true,
             speed_min_mps: 0.5,
             bearing_min_speed_mps: 0.9,
@@ -881,8 +881,8 @@ impl Fusion {
             return;
         };
         let Some(last) = self.last_ins else {
-            c.speed_skipped += 1;
-            c.bearing_skipped += 1;
+            c.speed_skipped += u32::from(self.cfg.doppler_speed);
+            c.bearing_skipped += u32::from(self.cfg.doppler_bearing);
             return;
         };
         // The stride the fix falls in: the last one, unless the walker stopped since.

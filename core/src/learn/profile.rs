@@ -176,9 +176,17 @@ impl StepModel {
         self.sigma_b_m_s = inv[1][1].max(0.0).sqrt();
     }
 
-    /// Folds in one walk's steps. Each walk counts as at most 20 independent steps of 3 cm
-    /// (its steps are strongly correlated through the scale), so one walk cannot freeze it.
+    /// Folds in one walk's steps: one point per cadence band (the band's mean cadence and mean
+    /// step length, at least 20 steps), worth 20 independent steps of 3 cm (its steps are
+    /// strongly correlated through the scale, so one walk cannot freeze the model). Single
+    /// strides are not fitted one by one: within a walk the walker's speed is nearly constant,
+    /// so a stride that lasts longer is longer (length = speed / cadence), and that timing
+    /// jitter, not the way step length follows cadence from pace to pace, would set the slope
+    /// (one normal-pace walk gave b = 0.31 and +8 to +12 % at slow pace). A walk at one pace
+    /// thus moves `a + b c` at its cadence and leaves the slope to the prior; walks at other
+    /// paces (other bands, or other means) learn it.
     pub fn update(&mut self, samples: &[StepSample], metres: f64, forgetting: f64) {
+        const MIN_STEPS: usize = 20;
         let good: Vec<&StepSample> = samples
             .iter()
             .filter(|s| {
@@ -188,10 +196,22 @@ impl StepModel {
                     && (0.1..2.0).contains(&s.step_length_m)
             })
             .collect();
-        if good.is_empty() {
+        let mut bands = [(0usize, 0.0f64, 0.0f64); 4];
+        for s in &good {
+            let b = &mut bands[CadenceBand::of(s.cadence_steps_per_s).index()];
+            b.0 += 1;
+            b.1 += s.cadence_steps_per_s;
+            b.2 += s.step_length_m;
+        }
+        let points: Vec<(f64, f64, usize)> = bands
+            .iter()
+            .filter(|b| b.0 >= MIN_STEPS)
+            .map(|b| (b.1 / b.0 as f64, b.2 / b.0 as f64, b.0))
+            .collect();
+        if points.is_empty() {
             return;
         }
-        let w = 20.0 / good.len().max(20) as f64 / 0.03f64.powi(2);
+        let total: usize = points.iter().map(|p| p.2).sum();
         for row in &mut self.info {
             for v in row {
                 *v *= forgetting;
@@ -200,14 +220,15 @@ impl StepModel {
         for v in &mut self.info_vec {
             *v *= forgetting;
         }
-        for s in good {
-            let c = s.cadence_steps_per_s;
+        for (c, len, n) in points {
+            // The walk's 20 steps' worth shared among its bands by their steps.
+            let w = MIN_STEPS as f64 * n as f64 / total as f64 / 0.03f64.powi(2);
             self.info[0][0] += w;
             self.info[0][1] += w * c;
             self.info[1][0] += w * c;
             self.info[1][1] += w * c * c;
-            self.info_vec[0] += w * s.step_length_m;
-            self.info_vec[1] += w * c * s.step_length_m;
+            self.info_vec[0] += w * len;
+            self.info_vec[1] += w * c * len;
         }
         self.walks += 1;
         self.metres += metres;
@@ -664,5 +685,27 @@ mod tests {
             let e = (m.step_length_m(c) - truth(c)).abs() / truth(c);
             assert!(e < 0.01, "cadence {c}: {e}");
         }
+    }
+
+    #[test]
+    fn stride_timing_jitter_within_a_walk_does_not_set_the_slope() {
+        // One walk at a constant 1.35 m/s, cadence jittering +-6 % stride to stride: each step
+        // is speed / cadence, a slope of about -0.4 within the walk that says nothing of how
+        // the walker's step follows cadence from pace to pace.
+        let mut m = StepModel::default();
+        let prior_b = m.b_m_s;
+        let samples: Vec<StepSample> = (0..400)
+            .map(|i| {
+                let c = 1.83 * (1.0 + 0.06 * ((i as f64) * 0.7).sin());
+                StepSample {
+                    cadence_steps_per_s: c,
+                    step_length_m: 1.35 / c,
+                }
+            })
+            .collect();
+        m.update(&samples, 600.0, 0.85);
+        assert!((m.b_m_s - prior_b).abs() < 0.03, "slope {}", m.b_m_s);
+        let mean_len = samples.iter().map(|s| s.step_length_m).sum::<f64>() / 400.0;
+        assert!((m.step_length_m(1.83) - mean_len).abs() < 0.01);
     }
 }
