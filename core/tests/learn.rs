@@ -356,3 +356,200 @@ fn fixes_held_before_anchoring_stay_bounded() {
     let c = f.counts();
     assert_eq!(c.seen, c.pending + c.alignment_outlier, "{c:?}");
 }
+
+fn walk_doppler(
+    distance_m: f64,
+    seed: u64,
+    doppler: sim::gps::DopplerQuality,
+) -> (SimWalk, NavSummary) {
+    let mut spec = WalkSpec::new(Scenario::Outdoor, distance_m, Gait::Normal, seed);
+    spec.module_seed = Some(7);
+    spec.gps_outages = false;
+    spec.gps_quality.sigma_m = Some(2.0);
+    spec.gps_quality.doppler = doppler;
+    let w = sim::simulate(&spec).expect("sim");
+    let s = navigate(&NavConfig::default(), &w.samples).expect("nav");
+    (w, s)
+}
+
+#[test]
+fn doppler_variants_are_realistic_and_leave_the_positions_alone() {
+    use sim::gps::DopplerQuality;
+    let (none, _) = walk_doppler(300.0, 21, DopplerQuality::None);
+    let (good, _) = walk_doppler(300.0, 21, DopplerQuality::Good);
+    let (poor, _) = walk_doppler(300.0, 21, DopplerQuality::Poor);
+    assert!(none.gps.iter().all(|f| f.velocity.is_none()));
+    // The same seed's positions, with or without Doppler.
+    assert_eq!(none.gps.len(), good.gps.len());
+    for (a, b) in none.gps.iter().zip(&good.gps) {
+        assert_eq!((a.t_s, a.lat_deg, a.lon_deg), (b.t_s, b.lat_deg, b.lon_deg));
+    }
+    // Speed error against the truth's mean speed around the fix (3 s), while walking.
+    let speed_rms = |w: &SimWalk| {
+        let e: Vec<f64> = w
+            .gps
+            .iter()
+            .filter_map(|f| {
+                let v = f.velocity?;
+                let (a, b) = (truth_at(w, f.t_s - 1.5), truth_at(w, f.t_s + 1.5));
+                let truth = (b[0] - a[0]).hypot(b[1] - a[1]) / 3.0;
+                (truth > 1.0).then_some(v.speed_mps - truth)
+            })
+            .collect();
+        assert!(e.len() > 100, "{}", e.len());
+        rms(&e)
+    };
+    let (g, p) = (speed_rms(&good), speed_rms(&poor));
+    assert!(g < 0.15, "good speed rms {g}");
+    assert!(p > 2.0 * g && p < 0.8, "poor speed rms {p} vs good {g}");
+    // The course's reported accuracy follows the speed's: a few degrees for a good receiver
+    // at walking speed, none when standing.
+    let acc: Vec<f64> = good
+        .gps
+        .iter()
+        .filter_map(|f| f.velocity?.bearing_acc_deg)
+        .collect();
+    let mut sorted = acc.clone();
+    sorted.sort_by(f64::total_cmp);
+    let med = sorted[sorted.len() / 2];
+    assert!((1.0..8.0).contains(&med), "course accuracy median {med}");
+}
+
+#[test]
+fn doppler_course_is_used_gated_and_bad_velocities_are_counted() {
+    use plasys_core::GpsVelocity;
+    let (w, s) = walk_doppler(600.0, 22, sim::gps::DopplerQuality::Good);
+    let r = fuse_trip(
+        &FusionConfig::default(),
+        Priors::default(),
+        &s.track,
+        &w.gps,
+        false,
+    )
+    .expect("fuse");
+    let c = r.counts.doppler;
+    assert!(c.bearing_used > 50, "{c:?}");
+    assert!(
+        c.bearing_skipped > 0,
+        "turns and the start are skipped: {c:?}"
+    );
+    assert_eq!(c.speed_used, 0, "speed is off by default: {c:?}");
+    assert!(
+        c.bearing_rejected * 10 < c.bearing_used,
+        "few courses fail their test: {c:?}"
+    );
+    // Every kind of bad velocity: counted, never used, never a panic, and the track is the one
+    // without any velocity.
+    let bad = [
+        GpsVelocity {
+            speed_mps: f64::NAN,
+            speed_acc_mps: Some(0.1),
+            bearing_deg: Some(10.0),
+            bearing_acc_deg: Some(3.0),
+        },
+        GpsVelocity {
+            speed_mps: 1.3,
+            speed_acc_mps: Some(-1.0),
+            bearing_deg: Some(10.0),
+            bearing_acc_deg: Some(3.0),
+        },
+        GpsVelocity {
+            speed_mps: 1.3,
+            speed_acc_mps: Some(0.1),
+            bearing_deg: Some(f64::INFINITY),
+            bearing_acc_deg: Some(3.0),
+        },
+        GpsVelocity {
+            speed_mps: 1.3,
+            speed_acc_mps: Some(0.1),
+            bearing_deg: Some(10.0),
+            bearing_acc_deg: Some(1e9),
+        },
+        GpsVelocity {
+            speed_mps: 400.0,
+            speed_acc_mps: Some(0.1),
+            bearing_deg: None,
+            bearing_acc_deg: None,
+        },
+    ];
+    let fixes: Vec<GpsFix> = w
+        .gps
+        .iter()
+        .enumerate()
+        .map(|(i, f)| GpsFix {
+            velocity: Some(bad[i % bad.len()]),
+            ..*f
+        })
+        .collect();
+    let plain: Vec<GpsFix> = w
+        .gps
+        .iter()
+        .map(|f| GpsFix {
+            velocity: None,
+            ..*f
+        })
+        .collect();
+    let cfg = FusionConfig {
+        doppler_speed: true,
+        ..FusionConfig::default()
+    };
+    let rb = fuse_trip(&cfg, Priors::default(), &s.track, &fixes, false).expect("fuse");
+    let rp = fuse_trip(&cfg, Priors::default(), &s.track, &plain, false).expect("fuse");
+    let c = rb.counts.doppler;
+    assert_eq!(c.invalid, c.seen, "{c:?}");
+    assert_eq!(c.speed_used + c.bearing_used, 0);
+    assert_eq!(rb.points.len(), rp.points.len());
+    for (a, b) in rb.points.iter().zip(&rp.points) {
+        assert_eq!(a.position_m, b.position_m);
+    }
+}
+
+#[test]
+fn fused_distance_moves_off_the_ins_only_with_evidence() {
+    // No GPS and no profile: no evidence, the distance is the INS's exactly.
+    let (w, s) = walk(300.0, 23, 0.0);
+    let r = fuse_trip(
+        &FusionConfig::default(),
+        Priors::default(),
+        &s.track,
+        &[],
+        false,
+    )
+    .expect("fuse");
+    let ins: f64 = s
+        .track
+        .windows(2)
+        .map(|p| {
+            (p[1].position_m[0] - p[0].position_m[0]).hypot(p[1].position_m[1] - p[0].position_m[1])
+        })
+        .sum();
+    assert!(
+        (r.distance_m - ins).abs() < 1e-9 * ins,
+        "{} vs {ins}",
+        r.distance_m
+    );
+    // A 60 m walk with GPS: the fusion may not make the distance worse than the foot's by more
+    // than the scale's own uncertainty allows, over several walks.
+    let mut worse = 0;
+    for seed in 30..36 {
+        let (w, s) = walk(60.0, seed, 0.01);
+        let r = fuse_trip(
+            &FusionConfig::default(),
+            Priors::default(),
+            &s.track,
+            &w.gps,
+            false,
+        )
+        .expect("fuse");
+        let truth = w.truth.distance_m;
+        let (ins, fused) = ((s.distance_m - truth).abs(), (r.distance_m - truth).abs());
+        if fused > ins + 0.005 * truth {
+            worse += 1;
+        }
+    }
+    assert!(
+        worse <= 1,
+        "{worse} of 6 short walks worse than the foot by > 0.5 %"
+    );
+    let _ = w;
+}

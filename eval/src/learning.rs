@@ -110,7 +110,8 @@ pub struct LearningResults {
     pub outliers50_gps_rms_m: f64,
     /// ... gate counts.
     pub outliers50_counts: GateCounts,
-    /// `steps-calibrated` distance error after the calibration walk, % per gait (slow, fast).
+    /// `steps-calibrated` distance error after the calibration walk, % per gait (slow, normal,
+    /// fast).
     pub steps_calibrated_pct: Vec<(String, f64)>,
     /// Fusion time / navigation time over the test walks, %.
     pub fusion_cost_pct: f64,
@@ -186,10 +187,20 @@ pub fn distance_study(
             (4.0, DopplerQuality::None),
             (4.0, DopplerQuality::Poor),
         ] {
-            let n = if length_m > 2000.0 { walks.min(4) } else { walks };
+            let n = if length_m > 2000.0 {
+                walks.min(4)
+            } else {
+                walks
+            };
             let (mut ins, mut fused, mut running) = (Vec::new(), Vec::new(), Vec::new());
             for seed in 1..=n {
-                let mut spec = walk(Scenario::Outdoor, length_m, Gait::Normal, 700 + seed, module);
+                let mut spec = walk(
+                    Scenario::Outdoor,
+                    length_m,
+                    Gait::Normal,
+                    700 + seed,
+                    module,
+                );
                 spec.gps_quality.sigma_m = Some(sigma);
                 spec.gps_quality.doppler = q;
                 let (w, s, _) = simulate_and_navigate(&spec)?;
@@ -256,11 +267,7 @@ fn heading_error(w: &SimWalk, r: &FusionResult, i: usize) -> f64 {
 
 /// What each Doppler variant and use does for calibration (5 minutes of open-sky GPS, default
 /// priors) and for the outage after 2 minutes of GPS (no profile), over `walks` walks.
-pub fn doppler_study(
-    walks: u64,
-    module: u64,
-    progress: &dyn Fn(&str),
-) -> Result<Vec<DopplerRow>> {
+pub fn doppler_study(walks: u64, module: u64, progress: &dyn Fn(&str)) -> Result<Vec<DopplerRow>> {
     let mut rows = Vec::new();
     for q in DopplerQuality::ALL {
         progress(&format!("doppler study: {q}"));
@@ -569,7 +576,7 @@ pub fn evaluate(walks: u64, module: u64, progress: &dyn Fn(&str)) -> Result<Lear
     // steps-calibrated at other paces.
     progress("steps-calibrated");
     let mut steps_calibrated_pct = Vec::new();
-    for gait in [Gait::Slow, Gait::Fast] {
+    for gait in [Gait::Slow, Gait::Normal, Gait::Fast] {
         let spec = walk(Scenario::Outdoor, 600.0, gait, 300, module);
         let w = sim::simulate(&spec)?;
         let mut c = NavConfig {

@@ -345,7 +345,8 @@ pub struct FusionResult {
     pub distance_m: f64,
     /// Longest straight stretch walked with good GPS (heading change < 10 degrees), m.
     pub longest_straight_gps_m: f64,
-    /// The steps behind the step-length model (strides walked with good GPS).
+    /// The steps behind the step-length model (strides walked with good GPS; their lengths
+    /// with the trip's scale at the end).
     pub step_samples: Vec<StepSample>,
     /// Whether the priors came from a profile.
     pub profile_applied: bool,
@@ -444,9 +445,7 @@ fn checked_velocity(v: &GpsVelocity) -> Option<CheckedVelocity> {
             let acc = match v.bearing_acc_deg {
                 Some(a) if ok(a, 0.0, 180.0) => a,
                 Some(_) => return None,
-                None => (speed_acc_mps / v.speed_mps.max(1e-3))
-                    .atan()
-                    .to_degrees(),
+                None => (speed_acc_mps / v.speed_mps.max(1e-3)).atan().to_degrees(),
             };
             Some((b, acc))
         }
@@ -767,9 +766,11 @@ impl Fusion {
         if good {
             self.gps_distance_m += step_len;
             if moving && (0.6..=2.5).contains(&dt) {
+                // The INS step with the band's prior scale; the trip's scale is applied at the
+                // end (`finish`), when it is known best, not the scale of the stride's time.
                 self.step_samples.push(StepSample {
                     cadence_steps_per_s: cadence,
-                    step_length_m: 0.5 * step_len,
+                    step_length_m: 0.5 * k_band * len,
                 });
             }
         }
@@ -889,8 +890,7 @@ impl Fusion {
         let stale = t_s - last.t_s > self.last_step.1.max(0.6) + 1.0;
         let ins_speed = self.last_ins_speed_mps;
         if self.cfg.doppler_speed {
-            if stale || ins_speed < self.cfg.speed_min_mps || v.speed_mps < self.cfg.speed_min_mps
-            {
+            if stale || ins_speed < self.cfg.speed_min_mps || v.speed_mps < self.cfg.speed_min_mps {
                 self.counts.doppler.speed_skipped += 1;
             } else {
                 let k = 1.0 + self.x[SCALE];
@@ -1290,7 +1290,16 @@ impl Fusion {
             gps_distance_m: self.gps_distance_m,
             distance_m,
             longest_straight_gps_m: self.longest_straight_gps_m,
-            step_samples: self.step_samples,
+            step_samples: {
+                let k = 1.0 + self.x[SCALE];
+                self.step_samples
+                    .into_iter()
+                    .map(|s| StepSample {
+                        step_length_m: k * s.step_length_m,
+                        ..s
+                    })
+                    .collect()
+            },
             profile_applied: self.priors.from_profile,
             points: self.points,
         }

@@ -18,8 +18,12 @@ use crate::types::{GpsFix, GpsVelocity};
 /// The columns, in order.
 pub const COLUMNS: [&str; 5] = ["t_s", "lat_deg", "lon_deg", "alt_m", "h_acc_m"];
 /// Optional trailing columns.
-pub const OPTIONAL_COLUMNS: [&str; 4] =
-    ["speed_mps", "bearing_deg", "speed_acc_mps", "bearing_acc_deg"];
+pub const OPTIONAL_COLUMNS: [&str; 4] = [
+    "speed_mps",
+    "bearing_deg",
+    "speed_acc_mps",
+    "bearing_acc_deg",
+];
 
 /// Reads a GPS file.
 pub fn read_gps_csv(reader: impl Read) -> Result<Vec<GpsFix>, LearnError> {
@@ -130,7 +134,10 @@ mod tests {
             "t_s,lat_deg,lon_deg,alt_m,h_acc_m,speed_mps,bearing_deg\n1,41.1,-8.6,100,3,1.3,90\n";
         let f = read_gps_csv(b.as_bytes()).expect("test value");
         let v = f[0].velocity.expect("speed read");
-        assert_eq!((v.speed_mps, v.bearing_deg, v.speed_acc_mps), (1.3, Some(90.0), None));
+        assert_eq!(
+            (v.speed_mps, v.bearing_deg, v.speed_acc_mps),
+            (1.3, Some(90.0), None)
+        );
         let c = "t_s,lat_deg,lon_deg,alt_m,h_acc_m,speed_mps,bearing_deg,speed_acc_mps,bearing_acc_deg\n\
                  1,41.1,-8.6,100,3,1.3,90,0.1,4.5\n2,41.1,-8.6,100,3,0.1,,0.1,\n";
         let f = read_gps_csv(c.as_bytes()).expect("test value");

@@ -349,9 +349,14 @@ pub(crate) fn simulate_gps(
             // error scale of the correlated error, itself uncertain; urban-canyon bias unknown.
             let h_acc_m = (sigma_h * 1.51 * degrade * rng.random_range(0.8..1.25)).max(0.5);
             let velocity = doppler.map(|(sv, outlier_rate)| {
-                doppler_velocity(&mut vrng, &mut verr, sv * degrade, outlier_rate, |t| {
-                    truth_enu(t)
-                }, t)
+                doppler_velocity(
+                    &mut vrng,
+                    &mut verr,
+                    sv * degrade,
+                    outlier_rate,
+                    |t| truth_enu(t),
+                    t,
+                )
             });
             run.fixes.push(GpsFix {
                 t_s: t,
