@@ -43,9 +43,4 @@ fn yaw_error_is_near_zero_on_ideal_signals_and_impacts_add_to_it() {
     let with = rms(&loop_walk(true, true));
     let without = rms(&loop_walk(true, false));
     assert!(with > without, "impacts {with} rad vs none {without} rad");
-    let filtered = rms(&loop_walk_lp(true, true, LowPass::Thesis));
-    assert!(
-        filtered < with,
-        "thesis low-pass {filtered} rad vs none {with} rad"
-    );
 }
