@@ -236,7 +236,7 @@ pub(crate) fn simulate_gps(
     // The Doppler model draws from its own stream: the position errors stay those of the same
     // seed without Doppler.
     let mut vrng = rng.clone();
-    vrng.set_stream(rng.get_stream() ^ 0x446f_7070_6c65_72);
+    vrng.set_stream(rng.get_stream() ^ 0x0044_6f70_706c_6572);
     let doppler = q.doppler.params();
     let mut verr = [0.0f64; 2];
     let drawn_sigma = rng.random_range(1.2..3.0);
@@ -354,7 +354,7 @@ pub(crate) fn simulate_gps(
                     &mut verr,
                     sv * degrade,
                     outlier_rate,
-                    |t| truth_enu(t),
+                    &truth_enu,
                     t,
                 )
             });
