@@ -516,13 +516,16 @@ fn fused_distance_moves_off_the_ins_only_with_evidence() {
         false,
     )
     .expect("fuse");
-    let ins: f64 = s
-        .track
-        .windows(2)
-        .map(|p| {
-            (p[1].position_m[0] - p[0].position_m[0]).hypot(p[1].position_m[1] - p[0].position_m[1])
-        })
-        .sum();
+    // The INS's strides, the walk from the navigator's origin to its first stride included.
+    let first = s.track[0].position_m[0].hypot(s.track[0].position_m[1]);
+    let ins: f64 = first
+        + s.track
+            .windows(2)
+            .map(|p| {
+                (p[1].position_m[0] - p[0].position_m[0])
+                    .hypot(p[1].position_m[1] - p[0].position_m[1])
+            })
+            .sum::<f64>();
     assert!(
         (r.distance_m - ins).abs() < 1e-9 * ins,
         "{} vs {ins}",

@@ -669,6 +669,16 @@ impl Fusion {
                 self.last_ins = Some(*s);
                 self.x[POS_E] = 0.0;
                 self.x[POS_N] = 0.0;
+                // The walk up to the first stride (the navigator's track starts at its origin):
+                // in the distance, not in the filter (nothing to predict from). Leaving it out
+                // cost every fused distance one stride (the phone demo's 60 m walk: 58.67 m
+                // fused against the foot's 60.07 m).
+                let first = s.position_m[0].hypot(s.position_m[1]);
+                if first.is_finite() && first < 5.0 {
+                    let k = 1.0 + self.priors.scale_by_band[CadenceBand::Normal.index()].value;
+                    self.distance_m += k * first;
+                    self.ins_band_distance_m += k * first;
+                }
                 Mat8::identity()
             }
             Some(prev) => self.predict(&prev, s),
