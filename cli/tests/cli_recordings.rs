@@ -60,7 +60,10 @@ fn simulate_writes_recording_frames_gps_and_truth() {
     );
     assert_eq!(truth["displacement_m"].as_array().expect("e,n,u").len(), 3);
     let gps = std::fs::read_to_string(out.join("gps.csv")).expect("gps");
-    assert!(gps.starts_with("t_s,lat_deg,lon_deg,alt_m,h_acc_m\n"));
+    // With the default receiver's Doppler speed and course (`--gps-doppler good`).
+    assert!(gps.starts_with(
+        "t_s,lat_deg,lon_deg,alt_m,h_acc_m,speed_mps,bearing_deg,speed_acc_mps,bearing_acc_deg\n"
+    ));
     assert!(gps.lines().count() > 5);
 }
 
