@@ -426,6 +426,7 @@ impl LiveSession {
             lon_deg,
             alt_m,
             h_acc_m,
+            velocity: None,
         });
     }
 

@@ -13,7 +13,9 @@
 //!
 //! Prediction over a stride with INS increment `d` (m, INS frame), heading change `dpsi` and
 //! duration `dt`: `theta += omega dt + kappa dpsi`, `p += (1 + s) R(theta) d`, `b *= exp(-dt/tau)`.
-//! A GPS fix measures `p + b + v dt_since_stride` with white noise.
+//! A GPS fix measures `p + b + v dt_since_stride` with white noise. Its Doppler velocity, when
+//! it has one, measures the walking speed `(1 + s) |d| / dt` (the scale) and, walking straight
+//! and fast enough on a track laid on Earth, the course `theta + atan2(d)` (the heading).
 //!
 //! Heading vs north is unobservable without GPS: until the INS track is long enough to lay on
 //! the fixes ([`FusionConfig::align_min_extent_m`]) the filter runs in the INS frame
@@ -28,7 +30,7 @@ use super::gate::{self, GateConfig, GateCounts, GateDecision, RejectReason};
 use super::profile::CadenceBand;
 use crate::geo::{GeoPoint, LocalFrame};
 use crate::nav::StrideRecord;
-use crate::types::GpsFix;
+use crate::types::{GpsFix, GpsVelocity};
 
 /// Number of states.
 pub const N: usize = 8;
@@ -122,6 +124,32 @@ pub struct FusionConfig {
     pub drift_walk_rad_s_per_sqrt_s: f64,
     /// Keep the per-stride filter history for [`Fusion::smooth`].
     pub keep_history: bool,
+    /// Use the fixes' Doppler speed as a measurement of the distance scale.
+    pub doppler_speed: bool,
+    /// Use the fixes' Doppler course as a heading measurement (walking straight and fast
+    /// enough, once the track is on Earth).
+    pub doppler_bearing: bool,
+    /// Slowest Doppler and stride speed for a speed measurement, m/s.
+    pub speed_min_mps: f64,
+    /// Slowest Doppler and stride speed for a course measurement, m/s.
+    pub bearing_min_speed_mps: f64,
+    /// Largest heading change over each of the last two strides for a course measurement, rad.
+    pub bearing_max_turn_rad: f64,
+    /// Poorest reported course accuracy used, degrees.
+    pub bearing_max_acc_deg: f64,
+    /// Chi-square threshold of the 1-D Doppler speed and course tests.
+    pub doppler_chi2: f64,
+    /// The stride's speed vs the body's at the fix (gait variation within a stride), 1 sigma as
+    /// a fraction of the speed.
+    pub stride_speed_noise_frac: f64,
+    /// The stride's direction vs the body's course at the fix, 1 sigma, rad.
+    pub stride_course_noise_rad: f64,
+    /// The reported distance moves off the INS's (with the priors' band scales) only as far as
+    /// the trip's evidence supports: the INS distance times `1 + w s` with the current scale
+    /// `s` and `w = 1 - sigma_s^2 / sigma_prior^2` (0 with no evidence, 1 once the scale is
+    /// known much better than the prior). Off: each stride's length with the scale of its time,
+    /// summed.
+    pub distance_by_evidence: bool,
 }
 
 impl Default for FusionConfig {
@@ -136,6 +164,16 @@ impl Default for FusionConfig {
             heading_walk_rad_per_sqrt_s: 2.5e-3,
             drift_walk_rad_s_per_sqrt_s: 2e-7,
             keep_history: false,
+            doppler_speed: false,
+            doppler_bearing: true,
+            speed_min_mps: 0.5,
+            bearing_min_speed_mps: 0.9,
+            bearing_max_turn_rad: 1.5f64.to_radians(),
+            bearing_max_acc_deg: 15.0,
+            doppler_chi2: 10.8,
+            stride_speed_noise_frac: 0.04,
+            stride_course_noise_rad: 3f64.to_radians(),
+            distance_by_evidence: true,
         }
     }
 }
@@ -196,7 +234,54 @@ impl FusionConfig {
             self.drift_walk_rad_s_per_sqrt_s,
             self.drift_walk_rad_s_per_sqrt_s >= 0.0,
             ">= 0",
-        )
+        )?;
+        for (field, v, ok, exp) in [
+            (
+                "speed_min_mps",
+                self.speed_min_mps,
+                self.speed_min_mps >= 0.0,
+                ">= 0",
+            ),
+            (
+                "bearing_min_speed_mps",
+                self.bearing_min_speed_mps,
+                self.bearing_min_speed_mps > 0.0,
+                "> 0",
+            ),
+            (
+                "bearing_max_turn_rad",
+                self.bearing_max_turn_rad,
+                self.bearing_max_turn_rad >= 0.0,
+                ">= 0",
+            ),
+            (
+                "bearing_max_acc_deg",
+                self.bearing_max_acc_deg,
+                self.bearing_max_acc_deg > 0.0 && self.bearing_max_acc_deg <= 180.0,
+                "0 < acc <= 180",
+            ),
+            (
+                "doppler_chi2",
+                self.doppler_chi2,
+                self.doppler_chi2 > 0.0,
+                "> 0",
+            ),
+            (
+                "stride_speed_noise_frac",
+                self.stride_speed_noise_frac,
+                self.stride_speed_noise_frac >= 0.0,
+                ">= 0",
+            ),
+            (
+                "stride_course_noise_rad",
+                self.stride_course_noise_rad,
+                self.stride_course_noise_rad >= 0.0,
+                ">= 0",
+            ),
+        ] {
+            c(field, v, ok, exp)?;
+        }
+        Ok(())
     }
 }
 
@@ -260,7 +345,8 @@ pub struct FusionResult {
     pub distance_m: f64,
     /// Longest straight stretch walked with good GPS (heading change < 10 degrees), m.
     pub longest_straight_gps_m: f64,
-    /// The steps behind the step-length model (strides walked with good GPS).
+    /// The steps behind the step-length model (strides walked with good GPS; their lengths
+    /// with the trip's scale at the end).
     pub step_samples: Vec<StepSample>,
     /// Whether the priors came from a profile.
     pub profile_applied: bool,
@@ -321,6 +407,54 @@ pub struct Fusion {
     band_counts: [u32; 4],
     step_samples: Vec<StepSample>,
     sigma_gps_ema: f64,
+    /// The last stride in the INS frame: its course (rad), its speed with the band's prior
+    /// scale (m/s, before the scale state) and the heading changes of the last two strides.
+    last_ins_course_rad: f64,
+    last_ins_speed_mps: f64,
+    last_turns_rad: [f64; 2],
+    /// Distance of the INS with the priors' band scales, m.
+    ins_band_distance_m: f64,
+}
+
+/// A fix's Doppler velocity with its accuracies filled in and checked: `None` when a number is
+/// not finite or out of range (speed 0-50 m/s, accuracies above 0 and at most 50 m/s / 180
+/// degrees). Missing accuracies are taken as a poor receiver's: 0.3 m/s, and the course's from
+/// it and the speed.
+struct CheckedVelocity {
+    speed_mps: f64,
+    speed_acc_mps: f64,
+    /// Course (degrees clockwise from north) and its accuracy (degrees).
+    bearing: Option<(f64, f64)>,
+}
+
+fn checked_velocity(v: &GpsVelocity) -> Option<CheckedVelocity> {
+    const DEFAULT_SPEED_ACC_MPS: f64 = 0.3;
+    let ok = |x: f64, lo: f64, hi: f64| x.is_finite() && x > lo && x <= hi;
+    if !(v.speed_mps.is_finite() && (0.0..=50.0).contains(&v.speed_mps)) {
+        return None;
+    }
+    let speed_acc_mps = match v.speed_acc_mps {
+        Some(a) if ok(a, 0.0, 50.0) => a,
+        Some(_) => return None,
+        None => DEFAULT_SPEED_ACC_MPS,
+    };
+    let bearing = match v.bearing_deg {
+        None => None,
+        Some(b) if !(b.is_finite() && (-360.0..=360.0).contains(&b)) => return None,
+        Some(b) => {
+            let acc = match v.bearing_acc_deg {
+                Some(a) if ok(a, 0.0, 180.0) => a,
+                Some(_) => return None,
+                None => (speed_acc_mps / v.speed_mps.max(1e-3)).atan().to_degrees(),
+            };
+            Some((b, acc))
+        }
+    };
+    Some(CheckedVelocity {
+        speed_mps: v.speed_mps,
+        speed_acc_mps,
+        bearing,
+    })
 }
 
 fn rot(a: f64, v: [f64; 2]) -> [f64; 2] {
@@ -396,6 +530,10 @@ impl Fusion {
             band_counts: [0; 4],
             step_samples: Vec::new(),
             sigma_gps_ema: 3.0,
+            last_ins_course_rad: 0.0,
+            last_ins_speed_mps: 0.0,
+            last_turns_rad: [f64::INFINITY; 2],
+            ins_band_distance_m: 0.0,
         })
     }
 
@@ -421,9 +559,21 @@ impl Fusion {
         self.gps_distance_m
     }
 
-    /// Distance walked so far (corrected), m.
+    /// Distance walked so far (corrected), m: see [`FusionConfig::distance_by_evidence`].
     pub fn distance_m(&self) -> f64 {
-        self.distance_m
+        if !self.cfg.distance_by_evidence {
+            return self.distance_m;
+        }
+        let prior_var = self
+            .priors
+            .scale_by_band
+            .iter()
+            .map(|e| e.sigma)
+            .fold(0.0, f64::max)
+            .powi(2)
+            .max(1e-10);
+        let w = (1.0 - self.p[(SCALE, SCALE)] / prior_var).clamp(0.0, 1.0);
+        self.ins_band_distance_m * (1.0 + w * self.x[SCALE])
     }
 
     /// Longest straight stretch walked with good GPS so far, m.
@@ -519,6 +669,16 @@ impl Fusion {
                 self.last_ins = Some(*s);
                 self.x[POS_E] = 0.0;
                 self.x[POS_N] = 0.0;
+                // The walk up to the first stride (the navigator's track starts at its origin):
+                // in the distance, not in the filter (nothing to predict from). Leaving it out
+                // cost every fused distance one stride (the phone demo's 60 m walk: 58.67 m
+                // fused against the foot's 60.07 m).
+                let first = s.position_m[0].hypot(s.position_m[1]);
+                if first.is_finite() && first < 5.0 {
+                    let k = 1.0 + self.priors.scale_by_band[CadenceBand::Normal.index()].value;
+                    self.distance_m += k * first;
+                    self.ins_band_distance_m += k * first;
+                }
                 Mat8::identity()
             }
             Some(prev) => self.predict(&prev, s),
@@ -600,16 +760,27 @@ impl Fusion {
         self.p = f * self.p * f.transpose() + q;
         self.symmetrize();
 
+        self.last_ins_course_rad = d[1].atan2(d[0]);
+        self.last_ins_speed_mps = k_band * len / dt;
+        self.last_turns_rad = [self.last_turns_rad[1], dpsi.abs()];
+        if !(0.6..=2.5).contains(&dt) {
+            // A pause or a lost stride: the last stride says nothing of the walk now.
+            self.last_turns_rad = [f64::INFINITY; 2];
+            self.last_ins_speed_mps = 0.0;
+        }
         let step_len = (de * de + dn * dn).sqrt();
         self.distance_m += step_len;
+        self.ins_band_distance_m += k_band * len;
         self.last_step = ([de, dn], dt);
         let good = self.gps_good_now(s.t_s);
         if good {
             self.gps_distance_m += step_len;
             if moving && (0.6..=2.5).contains(&dt) {
+                // The INS step with the band's prior scale; the trip's scale is applied at the
+                // end (`finish`), when it is known best, not the scale of the stride's time.
                 self.step_samples.push(StepSample {
                     cadence_steps_per_s: cadence,
-                    step_length_m: 0.5 * step_len,
+                    step_length_m: 0.5 * k_band * len,
                 });
             }
         }
@@ -647,6 +818,14 @@ impl Fusion {
             GateDecision::Accepted { .. } | GateDecision::Reanchored => self.counts.accepted += 1,
             GateDecision::Rejected { reason } => self.counts.count_reject(reason),
             GateDecision::Pending => {}
+        }
+        // The Doppler velocity of a fix whose position is used (a rejected fix changes
+        // nothing).
+        if let (Some(v), false) = (
+            fix.velocity,
+            matches!(decision, GateDecision::Rejected { .. }),
+        ) {
+            self.doppler(fix.t_s, &v);
         }
         if let Some(i) = self.history.len().checked_sub(1) {
             self.history[i].x_filt = self.x;
@@ -702,6 +881,83 @@ impl Fusion {
             return GateDecision::Pending;
         }
         self.update(pf)
+    }
+
+    /// The fix's Doppler speed (scale) and course (heading), each gated on its own.
+    fn doppler(&mut self, t_s: f64, v: &GpsVelocity) {
+        let c = &mut self.counts.doppler;
+        c.seen += 1;
+        let Some(v) = checked_velocity(v) else {
+            c.invalid += 1;
+            return;
+        };
+        let Some(last) = self.last_ins else {
+            c.speed_skipped += u32::from(self.cfg.doppler_speed);
+            c.bearing_skipped += u32::from(self.cfg.doppler_bearing);
+            return;
+        };
+        // The stride the fix falls in: the last one, unless the walker stopped since.
+        let stale = t_s - last.t_s > self.last_step.1.max(0.6) + 1.0;
+        let ins_speed = self.last_ins_speed_mps;
+        if self.cfg.doppler_speed {
+            if stale || ins_speed < self.cfg.speed_min_mps || v.speed_mps < self.cfg.speed_min_mps {
+                self.counts.doppler.speed_skipped += 1;
+            } else {
+                let k = 1.0 + self.x[SCALE];
+                let zhat = k * ins_speed;
+                // A receiver's speed is the norm of a noisy velocity: the noise across the
+                // motion adds sigma^2 / (2 v) on average (2.5 % for 0.3 m/s at 1.35 m/s).
+                let z = v.speed_mps - v.speed_acc_mps.powi(2) / (2.0 * v.speed_mps.max(0.3));
+                let r = v.speed_acc_mps.powi(2) + (self.cfg.stride_speed_noise_frac * zhat).powi(2);
+                let mut h = SMatrix::<f64, 1, N>::zeros();
+                h[(0, SCALE)] = ins_speed;
+                match self.update1(h, z - zhat, r) {
+                    true => self.counts.doppler.speed_used += 1,
+                    false => self.counts.doppler.speed_rejected += 1,
+                }
+            }
+        }
+        if self.cfg.doppler_bearing {
+            let straight = self
+                .last_turns_rad
+                .iter()
+                .all(|a| *a <= self.cfg.bearing_max_turn_rad);
+            let usable = self.anchored
+                && !stale
+                && straight
+                && ins_speed >= self.cfg.bearing_min_speed_mps
+                && v.speed_mps >= self.cfg.bearing_min_speed_mps;
+            match v.bearing {
+                Some((b_deg, acc_deg)) if usable && acc_deg <= self.cfg.bearing_max_acc_deg => {
+                    // Degrees clockwise from north -> radians counter-clockwise from east.
+                    let course = std::f64::consts::FRAC_PI_2 - b_deg.to_radians();
+                    let zhat = self.x[HEADING] + self.last_ins_course_rad;
+                    let r = acc_deg.to_radians().powi(2) + self.cfg.stride_course_noise_rad.powi(2);
+                    let mut h = SMatrix::<f64, 1, N>::zeros();
+                    h[(0, HEADING)] = 1.0;
+                    match self.update1(h, wrap_pi(course - zhat), r) {
+                        true => self.counts.doppler.bearing_used += 1,
+                        false => self.counts.doppler.bearing_rejected += 1,
+                    }
+                }
+                _ => self.counts.doppler.bearing_skipped += 1,
+            }
+        }
+    }
+
+    /// A scalar measurement with innovation `nu` and variance `r`, gated by its chi-square.
+    /// Returns whether it was used.
+    fn update1(&mut self, h: SMatrix<f64, 1, N>, nu: f64, r: f64) -> bool {
+        let s = (h * self.p * h.transpose())[(0, 0)] + r;
+        if !(s > 0.0 && nu.is_finite()) || nu * nu / s > self.cfg.doppler_chi2 {
+            return false;
+        }
+        let k = self.p * h.transpose() / s;
+        self.x += k * nu;
+        let ikh = Mat8::identity() - k * h;
+        self.p = ikh * self.p * ikh.transpose() + k * k.transpose() * r;
+        self.symmetrize();
+        true
     }
 
     fn accept_bookkeeping(&mut self, f: &PendingFix) {
@@ -1036,14 +1292,24 @@ impl Fusion {
     pub fn finish(self) -> FusionResult {
         let estimate = self.estimate();
         let counts = self.counts();
+        let distance_m = self.distance_m();
         FusionResult {
             estimate,
             counts,
             frame: if self.anchored { self.frame } else { None },
             gps_distance_m: self.gps_distance_m,
-            distance_m: self.distance_m,
+            distance_m,
             longest_straight_gps_m: self.longest_straight_gps_m,
-            step_samples: self.step_samples,
+            step_samples: {
+                let k = 1.0 + self.x[SCALE];
+                self.step_samples
+                    .into_iter()
+                    .map(|s| StepSample {
+                        step_length_m: k * s.step_length_m,
+                        ..s
+                    })
+                    .collect()
+            },
             profile_applied: self.priors.from_profile,
             points: self.points,
         }
