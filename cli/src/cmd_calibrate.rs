@@ -161,12 +161,21 @@ fn learned_json(r: &FusionResult) -> serde_json::Value {
 }
 
 /// Runs `plasys calibrate`.
+/// The default navigation, aligned to a frame log's module (a CSV's sensors are unknown).
+fn nav_config_for(device: Option<&plasys_core::protocol::DeviceInfo>) -> NavConfig {
+    match device {
+        Some(d) => NavConfig::default().aligned_to(d),
+        None => NavConfig::default(),
+    }
+}
+
 pub fn run(args: Args) -> anyhow::Result<()> {
     // Known distance, no GPS.
     if let Some(d) = args.known_distance_m {
         let path = args.file.as_ref().context("a recording FILE is needed")?;
-        let (samples, recorded_module) = load_recording(path, &args.import)?;
-        let s = navigate(&NavConfig::default(), &samples)?;
+        let (samples, device) = load_recording(path, &args.import)?;
+        let s = navigate(&nav_config_for(device.as_ref()), &samples)?;
+        let recorded_module = device.map(|d| d.device_id_hex());
         let walking_s = match (s.track.get(1), s.track.last()) {
             (Some(a), Some(b)) if b.t_s > a.t_s => b.t_s - a.t_s,
             _ => s.duration_s,
@@ -222,7 +231,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         spec.gps_quality.outlier_rate = args.gps_outlier_rate;
         let w = sim::simulate(&spec)?;
         // Stream the samples through the navigator as the phone would.
-        let mut nav = Navigator::new(NavConfig::default())?;
+        let mut nav = Navigator::new(NavConfig::default().aligned_to(&w.device_info))?;
         let mut strides = Vec::new();
         let mut ev = Vec::new();
         for smp in &w.samples {
@@ -251,17 +260,17 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             .gps
             .as_ref()
             .context("--gps GPS.csv is needed (or --known-distance-m D for a walk without GPS)")?;
-        let (samples, recorded_module) = load_recording(path, &args.import)?;
+        let (samples, device) = load_recording(path, &args.import)?;
         let (t0, t1) = (
             samples.first().map_or(0.0, |x| x.t_s),
             samples.last().map_or(0.0, |x| x.t_s),
         );
         let fixes = load_gps(gps_path, t0, t1)?;
-        let s = navigate(&NavConfig::default(), &samples)?;
+        let s = navigate(&nav_config_for(device.as_ref()), &samples)?;
         (
             run_walk(s.track.iter().copied(), &fixes, false)?,
             s.distance_m,
-            recorded_module,
+            device.map(|d| d.device_id_hex()),
         )
     };
     let (accepted, reason, fusion, converged_after_s) = match &outcome {

@@ -6,6 +6,7 @@ use std::path::Path;
 
 use anyhow::Context;
 
+use plasys_core::protocol::DeviceInfo;
 use plasys_core::recording::{
     check_stream, AccelUnit, ColumnMap, GyroUnit, ImportChoice, ImportOptions, Preset,
     RecordingStream, TimeUnit,
@@ -106,23 +107,24 @@ pub fn fixed(v: f64, decimals: usize) -> String {
 /// The shoe module a recording came from: its device id (16 hex digits, the profile key) when
 /// the file is a frame log (its header carries the module's device info); `None` for CSV.
 pub fn recording_module(checked: &Checked) -> Option<String> {
-    checked
-        .end
-        .log
-        .as_ref()
-        .map(|l| l.device_info.device_id_hex())
+    recording_device(checked).map(DeviceInfo::device_id_hex)
+}
+
+/// The device info of the module a frame log was recorded from (`None` for CSV).
+pub fn recording_device(checked: &Checked) -> Option<&DeviceInfo> {
+    checked.end.log.as_ref().map(|l| &l.device_info)
 }
 
 /// Every sample of a recording in memory, after the same unit checks as `replay` (refused when
 /// the units look wrong), with the recording's module ([`recording_module`]): for commands
-/// that need the whole walk at once (`calibrate`). A recording is a walk of minutes to hours
-/// (an hour at 400 Hz: about 100 MB).
+/// that need the whole walk at once (`calibrate`), and the module's device info for a frame
+/// log. A recording is a walk of minutes to hours (an hour at 400 Hz: about 100 MB).
 pub fn load_recording(
     path: &Path,
     args: &ImportArgs,
-) -> anyhow::Result<(Vec<ImuSample>, Option<String>)> {
+) -> anyhow::Result<(Vec<ImuSample>, Option<DeviceInfo>)> {
     let checked = check_recording(path, args)?;
-    let module = recording_module(&checked);
+    let module = recording_device(&checked).cloned();
     if let Some((problem, advice)) = checked.problems.first() {
         anyhow::bail!(
             "{}: the units look wrong: {problem}; {advice}",

@@ -356,7 +356,8 @@ pub fn doppler_study(walks: u64, module: u64, progress: &dyn Fn(&str)) -> Result
 fn simulate_and_navigate(spec: &WalkSpec) -> Result<(SimWalk, NavSummary, f64)> {
     let w = sim::simulate(spec)?;
     let t = Instant::now();
-    let s = navigate(&NavConfig::default(), &w.samples)?;
+    // As every path with the module's device info navigates (aligned to its sensors).
+    let s = navigate(&NavConfig::default().aligned_to(&w.device_info), &w.samples)?;
     Ok((w, s, t.elapsed().as_secs_f64()))
 }
 

@@ -297,6 +297,21 @@ impl LiveTrip {
                 }
             )));
         }
+        let optional = [
+            ("speed_mps", fix.speed_mps),
+            ("speed_acc_mps", fix.speed_acc_mps),
+            ("bearing_deg", fix.bearing_deg),
+            ("bearing_acc_deg", fix.bearing_acc_deg),
+        ];
+        if let Some((name, v)) = optional
+            .iter()
+            .find_map(|(n, v)| v.filter(|x| !x.is_finite() || *x < 0.0).map(|x| (n, x)))
+        {
+            return Err(PlasysError::invalid(format!(
+                "GPS fix at t {} s: {name} must be finite and >= 0 (or absent), got {v}",
+                fix.t_s
+            )));
+        }
         if self.recorder.push_gps(fix.into()) {
             Ok(())
         } else {
@@ -323,6 +338,10 @@ impl LiveTrip {
             lon_deg,
             alt_m,
             h_acc_m,
+            speed_mps: None,
+            speed_acc_mps: None,
+            bearing_deg: None,
+            bearing_acc_deg: None,
         })
     }
 

@@ -95,16 +95,36 @@ pub struct GpsFixRecord {
     pub alt_m: f64,
     /// Horizontal accuracy (1 sigma), m.
     pub h_acc_m: f64,
+    /// The receiver's Doppler speed over ground, m/s (Android: `getSpeed()` when
+    /// `hasSpeed()`); `None` when it reports none. The fusion uses the course below as a heading
+    /// measurement when the walker goes straight and fast enough (`docs/learning.md`).
+    #[uniffi(default = None)]
+    pub speed_mps: Option<f64>,
+    /// Speed accuracy (68 %), m/s (`getSpeedAccuracyMetersPerSecond()`).
+    #[uniffi(default = None)]
+    pub speed_acc_mps: Option<f64>,
+    /// Course over ground, degrees clockwise from north (`getBearing()` when `hasBearing()`);
+    /// only used with a speed.
+    #[uniffi(default = None)]
+    pub bearing_deg: Option<f64>,
+    /// Course accuracy (68 %), degrees (`getBearingAccuracyDegrees()`).
+    #[uniffi(default = None)]
+    pub bearing_acc_deg: Option<f64>,
 }
 
 impl From<GpsFix> for GpsFixRecord {
     fn from(f: GpsFix) -> Self {
+        let v = f.velocity;
         Self {
             t_s: f.t_s,
             lat_deg: f.lat_deg,
             lon_deg: f.lon_deg,
             alt_m: f.alt_m,
             h_acc_m: f.h_acc_m,
+            speed_mps: v.map(|v| v.speed_mps),
+            speed_acc_mps: v.and_then(|v| v.speed_acc_mps),
+            bearing_deg: v.and_then(|v| v.bearing_deg),
+            bearing_acc_deg: v.and_then(|v| v.bearing_acc_deg),
         }
     }
 }
@@ -117,7 +137,12 @@ impl From<GpsFixRecord> for GpsFix {
             lon_deg: f.lon_deg,
             alt_m: f.alt_m,
             h_acc_m: f.h_acc_m,
-            velocity: None,
+            velocity: f.speed_mps.map(|speed_mps| plasys_core::GpsVelocity {
+                speed_mps,
+                speed_acc_mps: f.speed_acc_mps,
+                bearing_deg: f.bearing_deg,
+                bearing_acc_deg: f.bearing_acc_deg,
+            }),
         }
     }
 }

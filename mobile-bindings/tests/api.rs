@@ -344,3 +344,55 @@ fn live_gps_fusion_places_the_trip_coasts_through_an_outage_and_beats_foot_navig
     );
     assert!(fused_err < 0.05 * distance_m, "{fused_err:.2} m");
 }
+
+#[test]
+fn the_phones_doppler_speed_and_course_are_stored_with_its_fix_and_bad_ones_refused() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let p = Plasys::open(dir.path().display().to_string()).expect("open");
+    let mut walk = sim_walk(10.0, 50.0, 4);
+    walk.feed_gps = false; // only the phone's fixes below
+    let trip = p
+        .start_live_trip(
+            ModuleSource::Simulated { walk },
+            Box::new(LastRef(Arc::new(Last::default()))),
+        )
+        .expect("start");
+    let fix = GpsFixRecord {
+        t_s: 1.0,
+        lat_deg: 41.178,
+        lon_deg: -8.608,
+        alt_m: 120.0,
+        h_acc_m: 4.0,
+        speed_mps: Some(1.4),
+        speed_acc_mps: Some(0.1),
+        bearing_deg: Some(87.5),
+        bearing_acc_deg: Some(6.0),
+    };
+    trip.push_gps(fix.clone()).expect("a fix with its velocity");
+    let bad = GpsFixRecord {
+        t_s: 2.0,
+        speed_mps: Some(f64::NAN),
+        ..fix.clone()
+    };
+    match trip.push_gps(bad) {
+        Err(PlasysError::InvalidInput { reason }) => {
+            assert!(
+                reason.contains("speed_mps") && reason.contains("NaN"),
+                "{reason}"
+            );
+        }
+        other => panic!("a NaN speed was not refused: {other:?}"),
+    }
+    // Without a velocity, as before.
+    trip.push_gps_now(41.1781, -8.608, 120.0, 4.0)
+        .expect("a plain fix");
+    assert!(trip.wait_walk_finished(60.0));
+    let s = trip.stop().expect("stop");
+    let stored = p.gps_fixes(s.trip_id).expect("fixes");
+    assert_eq!(stored.len(), 2, "{stored:?}");
+    let (with, plain): (Vec<_>, Vec<_>) = stored.into_iter().partition(|f| f.t_s == 1.0);
+    assert_eq!(with, vec![fix]);
+    assert_eq!(plain[0].speed_mps, None);
+    assert_eq!(plain[0].bearing_deg, None);
+    p.shutdown().expect("shutdown");
+}

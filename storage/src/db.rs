@@ -10,7 +10,7 @@ use crate::sql::{self, upsert_device_tx, BUSY_TIMEOUT};
 use crate::writer::TripWriter;
 use plasys_core::nav::{Activity, NavSummary, StrideRecord};
 use plasys_core::protocol::DeviceInfo;
-use plasys_core::GpsFix;
+use plasys_core::{GpsFix, GpsVelocity};
 use rusqlite::{params, Connection, OpenFlags, OptionalExtension, Row, Transaction};
 use std::io::Read;
 use std::path::{Path, PathBuf};
@@ -951,18 +951,28 @@ pub(crate) fn exists_tx(conn: &Connection, id: TripId) -> Result<()> {
 pub(crate) fn gps_fixes_conn(conn: &Connection, id: TripId) -> Result<Vec<GpsFix>> {
     exists_tx(conn, id)?;
     let mut stmt = conn.prepare(
-        "SELECT t_s, lat_deg, lon_deg, alt_m, h_acc_m FROM gps_fixes WHERE trip_id = ?1
-         ORDER BY t_s, id",
+        "SELECT t_s, lat_deg, lon_deg, alt_m, h_acc_m,
+                speed_mps, speed_acc_mps, bearing_deg, bearing_acc_deg
+         FROM gps_fixes WHERE trip_id = ?1 ORDER BY t_s, id",
     )?;
     let rows = stmt
         .query_map([id], |r| {
+            let speed: Option<f64> = r.get(5)?;
             Ok(GpsFix {
                 t_s: r.get(0)?,
                 lat_deg: r.get(1)?,
                 lon_deg: r.get(2)?,
                 alt_m: r.get(3)?,
                 h_acc_m: r.get(4)?,
-                velocity: None,
+                velocity: match speed {
+                    Some(speed_mps) => Some(GpsVelocity {
+                        speed_mps,
+                        speed_acc_mps: r.get(6)?,
+                        bearing_deg: r.get(7)?,
+                        bearing_acc_deg: r.get(8)?,
+                    }),
+                    None => None,
+                },
             })
         })?
         .collect::<rusqlite::Result<_>>()?;

@@ -11,7 +11,7 @@ use crate::error::{Error, Result};
 use rusqlite::Transaction;
 
 /// The schema version this build writes (`PRAGMA user_version`).
-pub const VERSION: u32 = 4;
+pub const VERSION: u32 = 5;
 
 /// `PRAGMA application_id` of a PLASYS database: ASCII "PLSY".
 pub const APPLICATION_ID: i32 = 0x504C_5359;
@@ -86,7 +86,11 @@ CREATE TABLE gps_fixes (
     lat_deg       REAL NOT NULL,
     lon_deg       REAL NOT NULL,
     alt_m         REAL NOT NULL,
-    h_acc_m       REAL NOT NULL
+    h_acc_m       REAL NOT NULL,
+    speed_mps     REAL,                          -- Doppler speed with the fix (NULL: none)
+    speed_acc_mps REAL,
+    bearing_deg   REAL,                          -- course over ground, deg from north
+    bearing_acc_deg REAL
 );
 CREATE INDEX gps_fixes_trip ON gps_fixes(trip_id, t_s);
 
@@ -194,6 +198,13 @@ CREATE TABLE profile_quarantine (
     model_json    TEXT NOT NULL,
     reason        TEXT NOT NULL
 );",
+        )?,
+        // v5: the receiver's Doppler speed and course with each GPS fix (older fixes: none).
+        4 => tx.execute_batch(
+            "ALTER TABLE gps_fixes ADD COLUMN speed_mps REAL;
+             ALTER TABLE gps_fixes ADD COLUMN speed_acc_mps REAL;
+             ALTER TABLE gps_fixes ADD COLUMN bearing_deg REAL;
+             ALTER TABLE gps_fixes ADD COLUMN bearing_acc_deg REAL;",
         )?,
         other => {
             return Err(Error::InvalidInput(format!(

@@ -83,12 +83,23 @@ pub(crate) fn insert_gps(tx: &Transaction<'_>, trip: TripId, fixes: &[GpsFix]) -
         return Ok(());
     }
     let mut stmt = tx.prepare_cached(
-        "INSERT INTO gps_fixes (trip_id, t_s, lat_deg, lon_deg, alt_m, h_acc_m)
-         VALUES (?1, ?2, ?3, ?4, ?5, ?6)",
+        "INSERT INTO gps_fixes (trip_id, t_s, lat_deg, lon_deg, alt_m, h_acc_m,
+                                speed_mps, speed_acc_mps, bearing_deg, bearing_acc_deg)
+         VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10)",
     )?;
     for f in fixes {
+        let v = f.velocity.as_ref();
         stmt.execute(params![
-            trip, f.t_s, f.lat_deg, f.lon_deg, f.alt_m, f.h_acc_m
+            trip,
+            f.t_s,
+            f.lat_deg,
+            f.lon_deg,
+            f.alt_m,
+            f.h_acc_m,
+            v.map(|v| v.speed_mps),
+            v.and_then(|v| v.speed_acc_mps),
+            v.and_then(|v| v.bearing_deg),
+            v.and_then(|v| v.bearing_acc_deg),
         ])?;
     }
     Ok(())

@@ -65,8 +65,21 @@ fn stored_frames_reprocess_to_the_live_result() {
     }
     assert_eq!(live_samples.len(), sim.samples.len());
     let cfg = NavConfig::default();
-    let live = nav::navigate(&cfg, &live_samples).expect("navigate live");
+    // As the live session does: aligned to the module's sensors from its device info
+    // (reprocessing aligns the same way).
+    let live_cfg = cfg.clone().aligned_to(&sim.device_info);
+    assert!(
+        live_cfg.filter.accel_delay_s > 0.01,
+        "the thesis module's gyro lags"
+    );
+    let live = nav::navigate(&live_cfg, &live_samples).expect("navigate live");
     w.finish(&live, 1.75e9 + 200.0).expect("finish");
+
+    // The fixes come back as they were pushed, with the receiver's Doppler speed and course.
+    let stored = db.gps_fixes(id).expect("fixes");
+    assert!(stored.len() > 10, "{}", stored.len());
+    assert!(stored.iter().all(|f| f.velocity.is_some()));
+    assert_eq!(stored, sim.gps[..stored.len()].to_vec());
 
     // Lossless: the stored frames decode to exactly the samples navigated live.
     let decoded = decode_trip(&mut db, id).expect("decode");

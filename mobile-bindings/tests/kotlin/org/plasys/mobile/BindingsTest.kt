@@ -58,6 +58,34 @@ class BindingsTest {
         dir.deleteRecursively()
     }
 
+    // The phone's Doppler speed and course go in with its fix (named, optional arguments:
+    // the five-argument call of an app written before them still compiles) and come back from
+    // history; a NaN speed is refused with the field named.
+    @Test fun thePhonesDopplerVelocityIsStoredWithItsFix() {
+        Plasys.open(dir.path).use { p ->
+            val walk = SimulatedWalk(10.0, 4UL, 50.0, false, SimulatedFaults())
+            val trip = p.startLiveTrip(ModuleSource.Simulated(walk), Counting())
+            trip.pushGps(GpsFixRecord(1.0, 41.178, -8.608, 120.0, 4.0, speedMps = 1.4, bearingDeg = 87.5, bearingAccDeg = 6.0))
+            trip.pushGps(GpsFixRecord(2.0, 41.1781, -8.608, 120.0, 4.0))
+            try {
+                trip.pushGps(GpsFixRecord(3.0, 41.1782, -8.608, 120.0, 4.0, speedMps = Double.NaN))
+                fail("a NaN speed was accepted")
+            } catch (e: PlasysException.InvalidInput) {
+                assertTrue(e.message!!, e.message!!.contains("speed_mps"))
+            }
+            assertTrue(trip.waitWalkFinished(60.0))
+            val summary = trip.stop()
+            trip.close()
+            val fixes = p.gpsFixes(summary.tripId)
+            assertEquals(2, fixes.size)
+            assertEquals(1.4, fixes[0].speedMps!!, 0.0)
+            assertEquals(87.5, fixes[0].bearingDeg!!, 0.0)
+            assertEquals(null, fixes[0].speedAccMps)
+            assertEquals(null, fixes[1].speedMps)
+            p.shutdown()
+        }
+    }
+
     @Test fun simulatedTripEndToEndThroughTheFlow() =
         runBlocking {
             PlasysClient.open(dir.path).use { client ->

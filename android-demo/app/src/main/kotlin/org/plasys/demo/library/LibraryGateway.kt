@@ -134,7 +134,7 @@ class LibraryGateway private constructor(private val client: PlasysClient) : Pla
                 // On the trip's time base: now (trip time) minus the fix's age.
                 val tS = (control.elapsedS - ageS).coerceAtLeast(0.0)
                 try {
-                    control.pushGps(GpsFixRecord(tS, fix.latDeg, fix.lonDeg, fix.altM, fix.hAccM))
+                    control.pushGps(fix.record(tS))
                 } catch (e: PlasysException) {
                     // A fix the library refuses (out of range) or after the stop: not for the user.
                 }
@@ -199,7 +199,7 @@ class LibraryGateway private constructor(private val client: PlasysClient) : Pla
                 if (ended.get()) return
                 try {
                     val tS = (trip.elapsedS() - ageS).coerceAtLeast(0.0)
-                    trip.pushGps(GpsFixRecord(tS, fix.latDeg, fix.lonDeg, fix.altM, fix.hAccM))
+                    trip.pushGps(fix.record(tS))
                 } catch (e: PlasysException) {
                     // A fix the library refuses (out of range) or after the end: not for the user.
                 }
@@ -561,3 +561,17 @@ class LibraryGateway private constructor(private val client: PlasysClient) : Pla
         }
     }
 }
+
+/** The phone's fix as the library's record at trip time [tS], with its Doppler velocity. */
+internal fun PhoneFix.record(tS: Double): GpsFixRecord =
+    GpsFixRecord(
+        tS,
+        latDeg,
+        lonDeg,
+        altM,
+        hAccM,
+        speedMps = speedMps,
+        speedAccMps = speedAccMps,
+        bearingDeg = bearingDeg,
+        bearingAccDeg = bearingAccDeg,
+    )

@@ -86,6 +86,12 @@ class GpsFeed(private val context: Context, private val onFix: (PhoneFix) -> Uni
                 lonDeg = location.longitude,
                 altM = if (location.hasAltitude()) location.altitude else 0.0,
                 hAccM = if (location.hasAccuracy()) location.accuracy.toDouble() else Double.NaN,
+                // The receiver's Doppler velocity: the library uses the course as a heading
+                // measurement on straight stretches.
+                speedMps = if (location.hasSpeed()) location.speed.toDouble() else null,
+                speedAccMps = if (location.hasSpeedAccuracy()) location.speedAccuracyMetersPerSecond.toDouble() else null,
+                bearingDeg = if (location.hasBearing()) location.bearing.toDouble() else null,
+                bearingAccDeg = if (location.hasBearingAccuracy()) location.bearingAccuracyDegrees.toDouble() else null,
             ),
         )
     }

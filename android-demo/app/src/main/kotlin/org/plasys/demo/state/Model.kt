@@ -71,6 +71,14 @@ data class PhoneFix(
     val altM: Double,
     /** Horizontal accuracy, 1 sigma, m. */
     val hAccM: Double,
+    /** Doppler speed over ground, m/s, when the fix has one. */
+    val speedMps: Double? = null,
+    /** Its accuracy (68 %), m/s, when known. */
+    val speedAccMps: Double? = null,
+    /** Course over ground, degrees from north, when the fix has one. */
+    val bearingDeg: Double? = null,
+    /** Its accuracy (68 %), degrees, when known. */
+    val bearingAccDeg: Double? = null,
 )
 
 /** The state of the link to the module, as the library reports it. */
