@@ -368,11 +368,11 @@ fn the_phones_doppler_speed_and_course_are_stored_with_its_fix_and_bad_ones_refu
         bearing_deg: Some(87.5),
         bearing_acc_deg: Some(6.0),
     };
-    trip.push_gps(fix.clone()).expect("a fix with its velocity");
+    trip.push_gps(fix).expect("a fix with its velocity");
     let bad = GpsFixRecord {
         t_s: 2.0,
         speed_mps: Some(f64::NAN),
-        ..fix.clone()
+        ..fix
     };
     match trip.push_gps(bad) {
         Err(PlasysError::InvalidInput { reason }) => {
