@@ -145,11 +145,18 @@ pub struct FusionConfig {
     /// The stride's direction vs the body's course at the fix, 1 sigma, rad.
     pub stride_course_noise_rad: f64,
     /// The reported distance moves off the INS's (with the priors' band scales) only as far as
-    /// the trip's evidence supports: the INS distance times `1 + w s` with the current scale
-    /// `s` and `w = 1 - sigma_s^2 / sigma_prior^2` (0 with no evidence, 1 once the scale is
-    /// known much better than the prior). Off: each stride's length with the scale of its time,
-    /// summed.
+    /// the trip's evidence supports: the INS distance times `1 + s_d`, where `s_d` is the
+    /// scale the GPS evidence alone gives (the filter's scale with its prior taken out),
+    /// combined with the INS distance's own accuracy `ins_distance_sigma_frac` (or the prior's,
+    /// when a profile makes it smaller) as its prior: 0 with no evidence, the filter's scale
+    /// once the evidence is much better than the INS. Off: each stride's length with the scale
+    /// of its time, summed.
     pub distance_by_evidence: bool,
+    /// The foot navigation's distance accuracy without a profile, 1 sigma, as a fraction: what
+    /// `plasys eval` measures on the simulator and on real recordings of other IMUs and walkers
+    /// (0.2-0.9 % mean error, one walk at 2.7 %). Looser than that is the scale prior the filter
+    /// estimates with (`Priors::scale_by_band`, 3 %), which lets it learn a module that is worse.
+    pub ins_distance_sigma_frac: f64,
 }
 
 impl Default for FusionConfig {
@@ -174,6 +181,7 @@ impl Default for FusionConfig {
             stride_speed_noise_frac: 0.04,
             stride_course_noise_rad: 3f64.to_radians(),
             distance_by_evidence: true,
+            ins_distance_sigma_frac: 0.01,
         }
     }
 }
@@ -193,6 +201,12 @@ impl FusionConfig {
                 })
             }
         };
+        c(
+            "ins_distance_sigma_frac",
+            self.ins_distance_sigma_frac,
+            self.ins_distance_sigma_frac > 0.0 && self.ins_distance_sigma_frac < 1.0,
+            "in (0, 1)",
+        )?;
         c(
             "align_min_extent_m",
             self.align_min_extent_m,
@@ -572,8 +586,17 @@ impl Fusion {
             .fold(0.0, f64::max)
             .powi(2)
             .max(1e-10);
-        let w = (1.0 - self.p[(SCALE, SCALE)] / prior_var).clamp(0.0, 1.0);
-        self.ins_band_distance_m * (1.0 + w * self.x[SCALE])
+        // The scale the evidence alone gives (information form: the filter's information
+        // minus its prior's), then combined with the INS distance's own accuracy as its prior.
+        let post_var = self.p[(SCALE, SCALE)].max(1e-12);
+        let evidence_info = (1.0 / post_var - 1.0 / prior_var).max(0.0);
+        if evidence_info <= 0.0 {
+            return self.ins_band_distance_m;
+        }
+        let s_evidence = self.x[SCALE] * (1.0 / post_var) / evidence_info;
+        let ins_var = self.cfg.ins_distance_sigma_frac.powi(2).min(prior_var);
+        let w = evidence_info / (evidence_info + 1.0 / ins_var);
+        self.ins_band_distance_m * (1.0 + w * s_evidence)
     }
 
     /// Longest straight stretch walked with good GPS so far, m.
