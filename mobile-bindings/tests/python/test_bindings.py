@@ -241,3 +241,25 @@ def test_live_gps_fusion_changes_state_and_places_the_trip(tmp_path):
         last = listener.of("position")[-1]
         assert last.lat_deg is not None and last.lon_deg is not None
         assert last.distance_m == summary.nav.distance_m == p.list_trips(0, 1)[0].distance_m
+
+
+def test_the_phones_doppler_speed_and_course_are_stored_with_its_fix(tmp_path):
+    with pm.open(str(tmp_path)) as p:
+        trip = p.start_live_trip(simulated(10.0, 50.0, seed=4, feed_gps=False), Recorder())
+        trip.push_gps(pm.GpsFixRecord(t_s=1.0, lat_deg=41.178, lon_deg=-8.608, alt_m=120.0,
+                                      h_acc_m=4.0, speed_mps=1.4, bearing_deg=87.5))
+        # Without a velocity, as before.
+        trip.push_gps(pm.GpsFixRecord(t_s=2.0, lat_deg=41.1781, lon_deg=-8.608, alt_m=120.0,
+                                      h_acc_m=4.0))
+        with pytest.raises(pm.PlasysError.InvalidInput) as e:
+            trip.push_gps(pm.GpsFixRecord(t_s=3.0, lat_deg=41.1782, lon_deg=-8.608, alt_m=120.0,
+                                          h_acc_m=4.0, bearing_deg=-5.0))
+        assert "bearing_deg" in str(e.value)
+        assert trip.wait_walk_finished(60.0)
+        summary = trip.stop()
+        fixes = p.gps_fixes(summary.trip_id)
+        assert [f.t_s for f in fixes] == [1.0, 2.0]
+        assert fixes[0].speed_mps == 1.4 and fixes[0].bearing_deg == 87.5
+        assert fixes[0].speed_acc_mps is None
+        assert fixes[1].speed_mps is None
+        p.shutdown()
