@@ -275,7 +275,9 @@ mod unix {
         };
         let db = fs.path().join("f.db");
         drop(plasys_storage::Database::open(&db).expect("create"));
-        fs.fill(150);
+        // Room for the trip to start (its first commits and the WAL index), not for the walk:
+        // the disk fills during the recording (with 150 KB the trip sometimes could not start).
+        fs.fill(250);
         let t0 = Instant::now();
         let out = plasys()
             .args([
@@ -376,7 +378,9 @@ mod unix {
         };
         let db = fs.path().join("f.db");
         drop(plasys_storage::Database::open(&db).expect("create"));
-        fs.fill(150);
+        // Room for the trip to start (its first commits and the WAL index), not for the walk:
+        // the disk fills during the recording (with 150 KB the trip sometimes could not start).
+        fs.fill(250);
         let mut child = plasys()
             .args([
                 "record",
@@ -393,7 +397,29 @@ mod unix {
             .stderr(Stdio::piped())
             .spawn()
             .expect("spawn");
-        std::thread::sleep(Duration::from_secs(6));
+        // Ctrl-C once the trip records (the simulated module builds its whole walk first, which
+        // takes seconds in a debug build) and the disk has had time to fill.
+        let stderr = child.stderr.take().expect("stderr");
+        let (started_tx, started_rx) = std::sync::mpsc::channel();
+        let reader = std::thread::spawn(move || {
+            use std::io::BufRead;
+            let mut all = String::new();
+            for line in std::io::BufReader::new(stderr)
+                .lines()
+                .map_while(Result::ok)
+            {
+                if line.contains("recording trip") {
+                    let _ = started_tx.send(());
+                }
+                all.push_str(&line);
+                all.push('\n');
+            }
+            all
+        });
+        started_rx
+            .recv_timeout(Duration::from_secs(120))
+            .expect("the recording starts");
+        std::thread::sleep(Duration::from_secs(3));
         let sigint = |pid: u32| {
             assert!(Command::new("kill")
                 .args(["-INT", &pid.to_string()])
@@ -424,14 +450,7 @@ mod unix {
             matches!(status.code(), Some(1 | 130)),
             "stopped with an error saying why: {status:?}"
         );
-        let mut err = String::new();
-        use std::io::Read;
-        child
-            .stderr
-            .take()
-            .expect("stderr")
-            .read_to_string(&mut err)
-            .expect("read");
+        let err = reader.join().expect("stderr reader");
         assert!(!err.contains("panicked"), "{err}");
         std::fs::remove_file(fs.path().join("fill")).expect("free");
         let d = plasys_storage::Database::open(&db).expect("reopen");
