@@ -152,7 +152,7 @@ pub fn replay_recording_with(
         ..NavConfig::default()
     };
     // Checked now; made on the first sample, aligned to a frame log's module.
-    Navigator::new(cfg.clone()).map_err(PlasysError::nav)?;
+    cfg.validate().map_err(PlasysError::nav)?;
     let mut nav: Option<Navigator> = None;
     let mut events = Vec::with_capacity(64);
     let samples = read_checked(Path::new(&path), &options, |device, s| {

@@ -204,7 +204,7 @@ impl LiveSession {
     ) -> Result<Self, ApiError> {
         // The configuration is checked before connecting; the navigator is made for the
         // module's sensors once its device info is read.
-        Navigator::new(config.nav.clone()).map_err(ApiError::nav)?;
+        config.nav.validate().map_err(ApiError::nav)?;
         let link = Link::start(transport, config.reconnect.clone()).await?;
         let module = link.module().clone();
         let device_info = link.device_info().clone();

@@ -32,6 +32,7 @@ pub use framelog::{
     is_frame_log, replay, FrameLogError, FrameLogReader, FrameLogStats, FrameLogWriter, LogRecord,
 };
 pub use notify::{notify_chunks, notify_chunks_per_frame, DEFAULT_MTU_PAYLOAD};
+pub(crate) use types::butterworth2_group_delay_s;
 pub use types::{DeviceInfo, RawSample};
 
 /// Wire protocol version of this implementation (frames and device info).

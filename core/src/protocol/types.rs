@@ -49,7 +49,7 @@ pub struct DeviceInfo {
 pub const L3G4200D_LPF2_CUTOFF_AT_100_HZ: f64 = 12.5;
 
 /// Low-frequency group delay of a 2nd-order Butterworth low-pass with cut-off `fc_hz`, s.
-fn butterworth2_group_delay_s(fc_hz: f64) -> f64 {
+pub(crate) fn butterworth2_group_delay_s(fc_hz: f64) -> f64 {
     std::f64::consts::SQRT_2 / (2.0 * std::f64::consts::PI * fc_hz)
 }
 

@@ -85,11 +85,7 @@ impl LowPass {
     /// at least 0. What a navigator's `filter.accel_delay_s` must be to align this part's
     /// sensors (13.5 ms for the thesis module at 100 Hz).
     pub fn gyro_lag_s(self, rate_hz: f64) -> f64 {
-        let delay = |fc: Option<f64>| {
-            fc.map_or(0.0, |f| {
-                std::f64::consts::SQRT_2 / (2.0 * std::f64::consts::PI * f)
-            })
-        };
+        let delay = |fc: Option<f64>| fc.map_or(0.0, crate::protocol::butterworth2_group_delay_s);
         (delay(self.gyro_cutoff_hz(rate_hz)) - delay(self.accel_cutoff_hz(rate_hz))).max(0.0)
     }
 
