@@ -6,6 +6,11 @@
 //! the attitude quaternion rotates sensor-frame vectors into it. The attitude error is expressed
 //! in the navigation frame: `R_true = exp([dθ]x) R_est`.
 //!
+//! By default ([`ZuptGyroBias::Tilt`]) the rotation about the sensor's vertical integrates a
+//! separate estimate of the gyro bias about the flat foot's vertical, learnt from the still
+//! period and ZARU only: what the zero-velocity updates take for bias turns roll and pitch, not
+//! the heading.
+//!
 //! Covariance propagation exploits the block sparsity of the transition matrix
 //! `F = I + E` where only four 3x3 blocks of `E` are non-zero (`POS<-VEL`, `VEL<-ATT`,
 //! `VEL<-BA`, `ATT<-BG`), so `F P F^T` costs a handful of 3x3 by 3x15 products instead of two

@@ -1,5 +1,5 @@
 //! Recordings: CSV import of IMU files (ours and other IMUs'), and checks of a recording
-//! before it is trusted ([`inspect`]).
+//! before it is trusted ([`inspect()`]).
 //!
 //! Importers stream ([`CsvSamples`], [`FrameLogSamples`]: one sample at a time, memory
 //! bounded whatever the file size); [`sanity`] names unit mistakes; [`source`] is how every

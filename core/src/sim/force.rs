@@ -1,7 +1,7 @@
 //! The family of force-sensor models: how a walker's foot loads the heel and toe sensors
 //! ([`LoadProfile`], the walker's weight) and how the sensors and their divider behave
 //! ([`ForceBehaviour`]). A stance detector is judged on every member of the family
-//! ([`ForceModel::FAMILY`]), not on one model that happens to share its assumptions.
+//! ([`ForceModel::family`]), not on one model that happens to share its assumptions.
 
 use serde::{Deserialize, Serialize};
 
