@@ -384,23 +384,33 @@ fn doppler_variants_are_realistic_and_leave_the_positions_alone() {
     for (a, b) in none.gps.iter().zip(&good.gps) {
         assert_eq!((a.t_s, a.lat_deg, a.lon_deg), (b.t_s, b.lat_deg, b.lon_deg));
     }
-    // Speed error against the truth's mean speed around the fix (3 s), while walking.
-    let speed_rms = |w: &SimWalk| {
+    // Speed error against the speed of the truth's body (the receiver is carried on the body,
+    // not on the stepping foot), while walking: the receiver's noise only, and unbiased.
+    let speed_err = |w: &SimWalk| {
         let e: Vec<f64> = w
             .gps
             .iter()
             .filter_map(|f| {
                 let v = f.velocity?;
-                let (a, b) = (truth_at(w, f.t_s - 1.5), truth_at(w, f.t_s + 1.5));
-                let truth = (b[0] - a[0]).hypot(b[1] - a[1]) / 3.0;
-                (truth > 1.0).then_some(v.speed_mps - truth)
+                let body = sim::gps::body_velocity_enu(
+                    |t| {
+                        let p = truth_at(w, t);
+                        [p[0], p[1], 0.0]
+                    },
+                    f.t_s,
+                );
+                let truth = body[0].hypot(body[1]);
+                let acc = v.speed_acc_mps.unwrap_or(0.3);
+                // The norm of a noisy velocity is biased up by about acc^2 / 2v.
+                (truth > 1.0).then_some(v.speed_mps - acc * acc / (2.0 * v.speed_mps) - truth)
             })
             .collect();
         assert!(e.len() > 100, "{}", e.len());
-        rms(&e)
+        (rms(&e), e.iter().sum::<f64>() / e.len() as f64)
     };
-    let (g, p) = (speed_rms(&good), speed_rms(&poor));
-    assert!(g < 0.15, "good speed rms {g}");
+    let ((g, g_mean), (p, _)) = (speed_err(&good), speed_err(&poor));
+    assert!(g < 0.12, "good speed rms {g}");
+    assert!(g_mean.abs() < 0.015, "good speed bias {g_mean}");
     assert!(p > 2.0 * g && p < 0.8, "poor speed rms {p} vs good {g}");
     // The course's reported accuracy follows the speed's: a few degrees for a good receiver
     // at walking speed, none when standing.

@@ -11,7 +11,7 @@ use std::time::Instant;
 
 use plasys_core::learn::{
     fuse_trip, CalibrationConfig, CalibrationOutcome, CalibrationWalk, Fusion, FusionConfig,
-    FusionResult, GateCounts, GateDecision, Priors, Profile,
+    FusionResult, GateCounts, GateDecision, Merged, Priors, Profile, TimeMerge,
 };
 use plasys_core::nav::{navigate, Method, NavConfig, NavSummary};
 use plasys_core::sim::{
@@ -40,6 +40,16 @@ pub struct Stat {
     pub p95_pct: f64,
     /// Walks.
     pub n: usize,
+}
+
+/// Mean of the finite values (NaN when there are none).
+fn mean(v: &[f64]) -> f64 {
+    let f: Vec<f64> = v.iter().copied().filter(|x| x.is_finite()).collect();
+    if f.is_empty() {
+        f64::NAN
+    } else {
+        f.iter().sum::<f64>() / f.len() as f64
+    }
 }
 
 fn stat(mut v: Vec<f64>) -> Stat {
@@ -84,6 +94,16 @@ pub struct LearningResults {
     pub calibration_reason: Option<String>,
     /// Seconds from start to convergence.
     pub calibration_converged_after_s: Option<f64>,
+    /// The calibration walk's learned scale and its sigma, %.
+    pub calibration_scale_pct: f64,
+    /// ... its sigma, %.
+    pub calibration_scale_sigma_pct: f64,
+    /// The walk's true scale (the truth's chord lengths between the stride times over the
+    /// INS's), %: what the learned scale should be.
+    pub calibration_true_scale_pct: f64,
+    /// The same walk cut at 5 minutes (fused with the calibration's fusion settings): scale,
+    /// sigma and true scale over those 5 minutes, %.
+    pub calibration_5min_pct: [f64; 3],
     /// Outage table.
     pub outages: Vec<OutageRow>,
     /// 5 km loop, GPS 5 min of every 15: error at the end of each 10-minute outage / distance
@@ -138,6 +158,10 @@ pub struct DistanceRow {
     pub fused: Stat,
     /// |fused - truth| with each stride's scale summed (the old running distance), %.
     pub fused_running: Stat,
+    /// Mean of (INS - truth) / truth, %: the INS's bias over the walks.
+    pub ins_bias_pct: f64,
+    /// Mean of (fused - truth) / truth, %: the fused distance's bias over the walks.
+    pub fused_bias_pct: f64,
 }
 
 /// One receiver variant and use of its Doppler velocity, over the study's walks.
@@ -153,6 +177,8 @@ pub struct DopplerRow {
     /// ... |estimated - true scale|, % (median / p95; the true scale: the truth's distance over
     /// the INS's over those 5 minutes).
     pub scale_error_5min: Stat,
+    /// ... mean of (estimated - true scale), %: the scale's bias over the walks.
+    pub scale_bias_5min_pct: f64,
     /// Heading error at the end of the 2 minutes of GPS (no profile), degrees (median / p95 in
     /// the Stat's fields).
     pub heading_error_deg: Stat,
@@ -193,6 +219,7 @@ pub fn distance_study(
                 walks
             };
             let (mut ins, mut fused, mut running) = (Vec::new(), Vec::new(), Vec::new());
+            let (mut ins_signed, mut fused_signed) = (Vec::new(), Vec::new());
             for seed in 1..=n {
                 let mut spec = walk(
                     Scenario::Outdoor,
@@ -206,6 +233,7 @@ pub fn distance_study(
                 let (w, s, _) = simulate_and_navigate(&spec)?;
                 let truth = w.truth.distance_m.max(1.0);
                 ins.push(100.0 * (s.distance_m - truth).abs() / truth);
+                ins_signed.push(100.0 * (s.distance_m - truth) / truth);
                 for (cfg_evidence, out) in [(true, &mut fused), (false, &mut running)] {
                     let cfg = FusionConfig {
                         distance_by_evidence: cfg_evidence,
@@ -213,6 +241,9 @@ pub fn distance_study(
                     };
                     let r = fuse_trip(&cfg, Priors::default(), &s.track, &w.gps, false)?;
                     out.push(100.0 * (r.distance_m - truth).abs() / truth);
+                    if cfg_evidence {
+                        fused_signed.push(100.0 * (r.distance_m - truth) / truth);
+                    }
                 }
             }
             rows.push(DistanceRow {
@@ -221,6 +252,8 @@ pub fn distance_study(
                 ins: stat(ins),
                 fused: stat(fused),
                 fused_running: stat(running),
+                ins_bias_pct: mean(&ins_signed),
+                fused_bias_pct: mean(&fused_signed),
             });
         }
     }
@@ -272,7 +305,7 @@ pub fn doppler_study(walks: u64, module: u64, progress: &dyn Fn(&str)) -> Result
     for q in DopplerQuality::ALL {
         progress(&format!("doppler study: {q}"));
         // Per use: sigma, scale error, heading error, 10 and 30 min outage.
-        let mut acc: Vec<[Vec<f64>; 5]> = (0..4).map(|_| Default::default()).collect();
+        let mut acc: Vec<[Vec<f64>; 6]> = (0..4).map(|_| Default::default()).collect();
         for seed in 1..=walks {
             // Calibration: 5 minutes of a 1 km open-sky walk.
             let mut spec = walk(Scenario::Outdoor, 1000.0, Gait::Normal, 500 + seed, module);
@@ -318,6 +351,7 @@ pub fn doppler_study(walks: u64, module: u64, progress: &dyn Fn(&str)) -> Result
                 let r = fuse_trip(cfg, Priors::default(), &track, &fixes, false)?;
                 acc[u][0].push(100.0 * r.estimate.scale.sigma);
                 acc[u][1].push(100.0 * (r.estimate.scale.value - true_scale).abs());
+                acc[u][5].push(100.0 * (r.estimate.scale.value - true_scale));
                 let r = fuse_trip(cfg, Priors::default(), &os.track, &ofixes, false)?;
                 let i = r.points.partition_point(|p| p.t_s <= t_last);
                 if i > 0 {
@@ -338,12 +372,13 @@ pub fn doppler_study(walks: u64, module: u64, progress: &dyn Fn(&str)) -> Result
             if q == DopplerQuality::None && u > 0 {
                 continue; // nothing to use
             }
-            let [sig, err, head, o10, o30] = std::mem::take(&mut acc[u]);
+            let [sig, err, head, o10, o30, bias] = std::mem::take(&mut acc[u]);
             rows.push(DopplerRow {
                 quality: q.to_string(),
                 used: (*name).to_string(),
                 scale_sigma_5min_pct: stat(sig).median_pct,
                 scale_error_5min: stat(err),
+                scale_bias_5min_pct: mean(&bias),
                 heading_error_deg: stat(head),
                 outage_10min: stat(o10),
                 outage_30min: stat(o30),
@@ -422,7 +457,19 @@ fn end_since_fix_pct(w: &SimWalk, r: &FusionResult, last_fix_t: f64) -> (f64, f6
     (100.0 * e / d.max(1.0), d)
 }
 
-fn calibrate(module: u64) -> Result<(Profile, CalibrationOutcome)> {
+/// A finished walk's strides and fixes in the order the fusion takes them ([`TimeMerge`]).
+fn in_fusion_order(track: &[plasys_core::nav::StrideRecord], fixes: &[GpsFix]) -> Vec<Merged> {
+    let mut m = TimeMerge::default();
+    for f in fixes {
+        m.push_fix(*f);
+    }
+    for s in track {
+        m.push_stride(*s);
+    }
+    std::iter::from_fn(|| m.finish()).collect()
+}
+
+fn calibrate(module: u64) -> Result<Calibrated> {
     let spec = walk(
         Scenario::Outdoor,
         1500.0,
@@ -432,15 +479,45 @@ fn calibrate(module: u64) -> Result<(Profile, CalibrationOutcome)> {
     );
     let (w, s, _) = simulate_and_navigate(&spec)?;
     let mut cal = CalibrationWalk::new(CalibrationConfig::default())?;
-    let mut j = 0;
-    for st in &s.track {
-        while j < w.gps.len() && w.gps[j].t_s <= st.t_s {
-            cal.push_fix(&w.gps[j]);
-            j += 1;
+    for item in in_fusion_order(&s.track, &w.gps) {
+        match item {
+            Merged::Fix(f) => {
+                cal.push_fix(&f);
+            }
+            Merged::Stride(st) => {
+                cal.push_stride(&st);
+            }
         }
-        cal.push_stride(st);
     }
     let outcome = cal.finish();
+    let true_scale = |t_end: f64| {
+        let track: Vec<_> = s.track.iter().filter(|p| p.t_s <= t_end).collect();
+        let (ins, chords) = track.windows(2).fold((0.0, 0.0), |(i, c), p| {
+            let (a, b) = (truth_at(&w, p[0].t_s), truth_at(&w, p[1].t_s));
+            (
+                i + (p[1].position_m[0] - p[0].position_m[0])
+                    .hypot(p[1].position_m[1] - p[0].position_m[1]),
+                c + (b[0] - a[0]).hypot(b[1] - a[1]),
+            )
+        });
+        100.0 * (chords / f64::max(ins, 1.0) - 1.0)
+    };
+    let whole = true_scale(f64::INFINITY);
+    let t5 = s.track.first().map_or(0.0, |p| p.t_s) + 300.0;
+    let track5: Vec<_> = s.track.iter().copied().filter(|p| p.t_s <= t5).collect();
+    let fixes5: Vec<GpsFix> = w.gps.iter().copied().filter(|f| f.t_s <= t5).collect();
+    let r5 = fuse_trip(
+        &CalibrationConfig::default().fusion,
+        Priors::default(),
+        &track5,
+        &fixes5,
+        false,
+    )?;
+    let at5 = [
+        100.0 * r5.estimate.scale.value,
+        100.0 * r5.estimate.scale.sigma,
+        true_scale(t5),
+    ];
     let mut profile = Profile::new();
     match &outcome {
         CalibrationOutcome::Accepted(r) => {
@@ -451,14 +528,34 @@ fn calibrate(module: u64) -> Result<(Profile, CalibrationOutcome)> {
             profile.learn(fusion);
         }
     }
-    Ok((profile, outcome))
+    Ok(Calibrated {
+        profile,
+        outcome,
+        true_scale_pct: whole,
+        at_5min_pct: at5,
+    })
+}
+
+/// What the calibration walk gave, with its truth.
+struct Calibrated {
+    profile: Profile,
+    outcome: CalibrationOutcome,
+    true_scale_pct: f64,
+    at_5min_pct: [f64; 3],
 }
 
 /// Runs the protocol over `walks` test walks.
 pub fn evaluate(walks: u64, module: u64, progress: &dyn Fn(&str)) -> Result<LearningResults> {
     let fcfg = FusionConfig::default();
     progress("calibration walk");
-    let (profile, outcome) = calibrate(module)?;
+    let cal = calibrate(module)?;
+    let (profile, outcome) = (cal.profile, cal.outcome);
+    let cal_fusion = match &outcome {
+        CalibrationOutcome::Accepted(r) => &r.fusion,
+        CalibrationOutcome::Refused { fusion, .. } => fusion,
+    };
+    let calibration_scale_pct = 100.0 * cal_fusion.estimate.scale.value;
+    let calibration_scale_sigma_pct = 100.0 * cal_fusion.estimate.scale.sigma;
     let (calibration_accepted, calibration_reason, calibration_converged_after_s) = match &outcome {
         CalibrationOutcome::Accepted(r) => (true, None, r.converged_after_s),
         CalibrationOutcome::Refused { reason, .. } => (false, Some(reason.describe()), None),
@@ -548,19 +645,21 @@ pub fn evaluate(walks: u64, module: u64, progress: &dyn Fn(&str)) -> Result<Lear
         spec.gps_quality.outlier_rate = rate;
         let (w, s, _) = simulate_and_navigate(&spec)?;
         let mut f = Fusion::new(fcfg.clone(), priors.clone())?;
-        let mut j = 0;
         let mut max_jump: f64 = 0.0;
-        for st in &s.track {
-            while j < w.gps.len() && w.gps[j].t_s <= st.t_s {
-                let before = f.position_m();
-                let d = f.push_fix(&w.gps[j]);
-                let after = f.position_m();
-                if matches!(d, GateDecision::Rejected { .. }) {
-                    max_jump = max_jump.max((after[0] - before[0]).hypot(after[1] - before[1]));
+        for item in in_fusion_order(&s.track, &w.gps) {
+            match item {
+                Merged::Fix(fix) => {
+                    let before = f.position_m();
+                    let d = f.push_fix(&fix);
+                    let after = f.position_m();
+                    if matches!(d, GateDecision::Rejected { .. }) {
+                        max_jump = max_jump.max((after[0] - before[0]).hypot(after[1] - before[1]));
+                    }
                 }
-                j += 1;
+                Merged::Stride(st) => {
+                    f.push_stride(&st);
+                }
             }
-            f.push_stride(st);
         }
         let r = f.finish();
         let e: Vec<f64> = (0..r.points.len())
@@ -603,6 +702,10 @@ pub fn evaluate(walks: u64, module: u64, progress: &dyn Fn(&str)) -> Result<Lear
         calibration_accepted,
         calibration_reason,
         calibration_converged_after_s,
+        calibration_scale_pct,
+        calibration_scale_sigma_pct,
+        calibration_true_scale_pct: cal.true_scale_pct,
+        calibration_5min_pct: cal.at_5min_pct,
         outages,
         loop_duty_end_pct,
         loop_duty_since_fix_m,
@@ -689,6 +792,17 @@ pub fn print(r: &LearningResults) {
     if let Some(t) = r.calibration_converged_after_s {
         println!("  converged after {t:.0} s");
     }
+    println!(
+        "  calibration walk scale {:+.3} % +- {:.3} %, true {:+.3} % (error {:+.3} %); at 5 min {:+.3} % +- {:.3} %, true {:+.3} % (error {:+.3} %)",
+        r.calibration_scale_pct,
+        r.calibration_scale_sigma_pct,
+        r.calibration_true_scale_pct,
+        r.calibration_scale_pct - r.calibration_true_scale_pct,
+        r.calibration_5min_pct[0],
+        r.calibration_5min_pct[1],
+        r.calibration_5min_pct[2],
+        r.calibration_5min_pct[0] - r.calibration_5min_pct[2],
+    );
     let p = &r.profile;
     for (b, v) in &p.scale_by_band {
         println!(
@@ -746,15 +860,16 @@ pub fn print(r: &LearningResults) {
         "  INS heading random walk (unlearnable): {:.2e} rad/sqrt(s)",
         r.ins_heading_walk_rad_per_sqrt_s
     );
-    println!("  Doppler | used     | scale sigma 5 min | |scale err| 5 min med / p95 | heading err at outage med / p95 | 10 min outage med / p95 | 30 min med");
+    println!("  Doppler | used     | scale sigma 5 min | |scale err| 5 min med / p95 | scale bias | heading err at outage med / p95 | 10 min outage med / p95 | 30 min med");
     for d in &r.doppler {
         println!(
-            "  {:<7} | {:<8} | {:>6.3} %          | {:>6.3} % / {:>6.3} %         | {:>5.2} / {:>5.2} deg                | {:>5.2} % / {:>5.2} %        | {:>5.2} %",
+            "  {:<7} | {:<8} | {:>6.3} %          | {:>6.3} % / {:>6.3} %         | {:>+7.3} %  | {:>5.2} / {:>5.2} deg                | {:>5.2} % / {:>5.2} %        | {:>5.2} %",
             d.quality,
             d.used,
             d.scale_sigma_5min_pct,
             d.scale_error_5min.median_pct,
             d.scale_error_5min.p95_pct,
+            d.scale_bias_5min_pct,
             d.heading_error_deg.median_pct,
             d.heading_error_deg.p95_pct,
             d.outage_10min.median_pct,
@@ -762,10 +877,10 @@ pub fn print(r: &LearningResults) {
             d.outage_30min.median_pct
         );
     }
-    println!("  distance | GPS                     | INS alone med / p95 | fused (evidence) med / p95 | fused (running) med / p95");
+    println!("  distance | GPS                     | INS alone med / p95 | fused (evidence) med / p95 | fused (running) med / p95 | bias INS / fused");
     for d in &r.distance {
         println!(
-            "  {:>6.0} m | {:<23} | {:>5.2} % / {:>5.2} %   | {:>5.2} % / {:>5.2} %          | {:>5.2} % / {:>5.2} %",
+            "  {:>6.0} m | {:<23} | {:>5.2} % / {:>5.2} %   | {:>5.2} % / {:>5.2} %          | {:>5.2} % / {:>5.2} %         | {:>+5.2} % / {:>+5.2} %",
             d.length_m,
             d.gps,
             d.ins.median_pct,
@@ -773,7 +888,9 @@ pub fn print(r: &LearningResults) {
             d.fused.median_pct,
             d.fused.p95_pct,
             d.fused_running.median_pct,
-            d.fused_running.p95_pct
+            d.fused_running.p95_pct,
+            d.ins_bias_pct,
+            d.fused_bias_pct
         );
     }
 }

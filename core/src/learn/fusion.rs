@@ -58,6 +58,9 @@ type Mat8 = SMatrix<f64, N, N>;
 /// (10 minutes at 1 Hz); older ones are counted as left out of it.
 const MAX_HELD_FIXES: usize = 600;
 
+/// The longest a stride lasts, s: a longer one was a pause and then a stride.
+const MAX_STRIDE_S: f64 = 2.5;
+
 /// A learned quantity with its 1-sigma uncertainty.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Estimate {
@@ -786,7 +789,7 @@ impl Fusion {
         self.last_ins_course_rad = d[1].atan2(d[0]);
         self.last_ins_speed_mps = k_band * len / dt;
         self.last_turns_rad = [self.last_turns_rad[1], dpsi.abs()];
-        if !(0.6..=2.5).contains(&dt) {
+        if !(0.6..=MAX_STRIDE_S).contains(&dt) {
             // A pause or a lost stride: the last stride says nothing of the walk now.
             self.last_turns_rad = [f64::INFINITY; 2];
             self.last_ins_speed_mps = 0.0;
@@ -798,7 +801,7 @@ impl Fusion {
         let good = self.gps_good_now(s.t_s);
         if good {
             self.gps_distance_m += step_len;
-            if moving && (0.6..=2.5).contains(&dt) {
+            if moving && (0.6..=MAX_STRIDE_S).contains(&dt) {
                 // The INS step with the band's prior scale; the trip's scale is applied at the
                 // end (`finish`), when it is known best, not the scale of the stride's time.
                 self.step_samples.push(StepSample {
@@ -822,14 +825,29 @@ impl Fusion {
         self.p = 0.5 * (self.p + self.p.transpose());
     }
 
-    /// INS position (current frame) at `t_s`: the last stride's, moved on at its speed.
+    /// INS position (current frame) at `t_s`: the last stride's, moved on at its speed for up
+    /// to one stride. When the next stride is overdue (no stride for more than the last one
+    /// lasted) the walker has stopped, and a stopped walker stands over the last stance, not a
+    /// stride beyond it: the offset goes back to zero over the next stride's time. (Moving on
+    /// without limit, the fixes of every stop pulled the track, and the scale, back by up to a
+    /// stride: -0.2 % on a 1 km walk with error-free fixes, docs/learning.md.)
+    ///
+    /// A fix before the last stride (the order [`super::TimeMerge`] gives: each fix after the
+    /// stride after it) is placed on that stride, between the stance before and this one; a
+    /// stride that lasted longer than [`MAX_STRIDE_S`] was a pause and then a stride, so the
+    /// foot moved only in its last [`MAX_STRIDE_S`].
     fn predicted_offset(&self, t_s: f64) -> ([f64; 2], f64) {
         let Some(last) = self.last_ins else {
             return ([0.0; 2], 0.0);
         };
         let (d, dt) = self.last_step;
-        let ahead = (t_s - last.t_s).clamp(-dt, dt);
-        let a = ahead / dt.max(1e-3);
+        let moving = dt.clamp(1e-3, MAX_STRIDE_S);
+        let ahead = t_s - last.t_s;
+        let a = if ahead <= moving {
+            ahead.max(-moving) / moving
+        } else {
+            (2.0 - ahead / moving).max(0.0)
+        };
         ([a * d[0], a * d[1]], (a * d[0]).hypot(a * d[1]))
     }
 
@@ -854,6 +872,16 @@ impl Fusion {
             self.history[i].x_filt = self.x;
             self.history[i].p_filt = self.p;
         }
+        // The fixes since the last stride correct that stride (they come after it, see
+        // `predicted_offset`): its point is the filtered one. A rejected fix changes nothing.
+        if self.anchored && !matches!(decision, GateDecision::Rejected { .. }) {
+            if let (Some(last), Some(p)) = (self.last_ins, self.points.last()) {
+                let np = self.point(p.t_s, p.up_m, last.heading_rad);
+                if let Some(p) = self.points.last_mut() {
+                    *p = np;
+                }
+            }
+        }
         decision
     }
 
@@ -862,7 +890,8 @@ impl Fusion {
         if let Err(r) = gate::check_fix(&self.cfg.gate, fix, self.last_fix_t_s) {
             return reject(r);
         }
-        if let Some(last) = self.last_ins {
+        if let (Some(last), true) = (self.last_ins, self.points.len() > 1) {
+            // (Before the first step, fixes from the still start are in time.)
             if fix.t_s < last.t_s - self.last_step.1 - 1.0 {
                 return reject(RejectReason::OutOfOrder);
             }
@@ -1438,8 +1467,8 @@ fn fit_rigid(pairs: &[(usize, [f64; 2])], fixes: &[PendingFix], inlier: &[bool])
 }
 
 /// Runs the filter over a finished trip: strides and fixes put in time order by
-/// [`super::TimeMerge`] (a fix is pushed before the first stride after it, as the live filter
-/// sees it; [`super::LiveFusion`] uses the same step). With `smooth`, the points since
+/// [`super::TimeMerge`] (a fix is pushed after the first stride at or after its time, as the
+/// live filter sees it; [`super::LiveFusion`] uses the same step). With `smooth`, the points since
 /// anchoring come from the smoother.
 pub fn fuse_trip(
     cfg: &FusionConfig,

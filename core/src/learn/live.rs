@@ -281,6 +281,14 @@ impl LiveFusion {
         match d {
             GateDecision::Accepted { .. } | GateDecision::Reanchored => {
                 self.last_accepted_t_s = Some(f.t_s);
+                // The fix corrected the newest stride (it comes after it): project from there.
+                if let (Some((_, lp)), Some(p), true) = (
+                    self.last_fused.as_mut(),
+                    self.fusion.points().last(),
+                    self.fusion.is_anchored(),
+                ) {
+                    lp.point = *p;
+                }
                 if was_anchored {
                     self.phase = FusionPhase::Fusing {
                         last_correction_m: (after[0] - before[0]).hypot(after[1] - before[1]),

@@ -15,11 +15,19 @@
 //!   changes every 60-200 s (street by street), which the reported accuracy does not include;
 //! - **outages**: random ones (outdoor), explicit windows, and an on/off duty cycle.
 //!
+//! The receiver is carried on the **body** (a phone in a pocket or a hand), not on the shoe:
+//! fixes and Doppler measure the body's path, [`body_enu`] (the foot's path through a Gaussian
+//! of [`BODY_SMOOTHING_S`]: the foot stands still for most of a stride and then swings, the
+//! body moves on smoothly). Measuring the foot itself made the Doppler speed a function of the
+//! gait phase (2 to 3 foot swings in a 3 s window: -27 % to +10 % of the mean speed, skewed)
+//! and the fusion's chi-square gate clipped its long low tail: the learned scale came out 1 %
+//! (and up to 4 % with a tight accuracy) above the truth (docs/learning.md, 18 Dec evening).
+//!
 //! With each fix, optionally, the receiver's **Doppler velocity** ([`DopplerQuality`]): speed
 //! and course over ground with their accuracies, as Android reports them. Doppler is much
 //! better than differenced positions: its error is small and nearly white (a white part plus a
 //! weak 3 s Gauss-Markov), it knows nothing of the position's multipath bias; the velocity is
-//! the body's (the walker's mean over about a stride, 3 s window), not the foot's. The course
+//! the body's ([`body_velocity_enu`]), not the foot's. The course
 //! is meaningless when slow: its accuracy is the speed error over the speed (up to 180
 //! degrees), and below 0.2 m/s there is none. The poor variant adds Doppler outliers (0.5-2
 //! m/s, 3 % of fixes) that the reported accuracy does not know.
@@ -63,6 +71,49 @@ pub fn geodetic_to_enu(origin: [f64; 3], p: [f64; 3]) -> [f64; 3] {
         lon_deg: p[1],
         alt_m: p[2],
     })
+}
+
+/// 1-sigma of the Gaussian that turns the foot's path into the body's, s. At walking cadences
+/// (a stride of 0.7-1.4 s) it leaves less than 0.5 % of the foot's stride-periodic motion
+/// (`exp(-(2 pi sigma / T)^2 / 2)`: 3e-3 at a 1.3 s stride) and lags nothing (centred).
+pub const BODY_SMOOTHING_S: f64 = 0.7;
+
+/// Kernel offsets (s) and weights of [`BODY_SMOOTHING_S`]: +-3 sigma every 50 ms.
+fn body_kernel() -> impl Iterator<Item = (f64, f64)> {
+    const STEP_S: f64 = 0.05;
+    let n = (3.0 * BODY_SMOOTHING_S / STEP_S).round() as i32;
+    (-n..=n).map(move |i| {
+        let tau = f64::from(i) * STEP_S;
+        (tau, (-0.5 * (tau / BODY_SMOOTHING_S).powi(2)).exp())
+    })
+}
+
+/// The body's position at `t` (ENU, m) from the foot's path `foot_enu`: the foot's path through
+/// a centred Gaussian of [`BODY_SMOOTHING_S`] (exact for a foot moving at constant velocity;
+/// at a foot's mid-stance it is that stance's position, the body being over the foot).
+pub fn body_enu(foot_enu: impl Fn(f64) -> [f64; 3], t: f64) -> [f64; 3] {
+    let (mut sum, mut wsum) = ([0.0; 3], 0.0);
+    for (tau, w) in body_kernel() {
+        let p = foot_enu(t + tau);
+        for k in 0..3 {
+            sum[k] += w * p[k];
+        }
+        wsum += w;
+    }
+    sum.map(|v| v / wsum)
+}
+
+/// The body's velocity at `t` (east, north, m/s): the time derivative of [`body_enu`]
+/// (derivative-of-Gaussian weights normalised so that a constant velocity is exact).
+pub fn body_velocity_enu(foot_enu: impl Fn(f64) -> [f64; 3], t: f64) -> [f64; 2] {
+    let (mut sum, mut norm) = ([0.0; 2], 0.0);
+    for (tau, w) in body_kernel() {
+        let p = foot_enu(t + tau);
+        sum[0] += w * tau * p[0];
+        sum[1] += w * tau * p[1];
+        norm += w * tau * tau;
+    }
+    [sum[0] / norm, sum[1] / norm]
 }
 
 /// The receiver's Doppler velocity with each fix: a family of variants.
@@ -224,7 +275,8 @@ pub(crate) struct GpsRun {
     pub sigma_m: f64,
 }
 
-/// Generates 1 Hz fixes over `[0, end_s]` from `truth_enu(t)`.
+/// Generates 1 Hz fixes over `[0, end_s]` of the body carrying the receiver, from the foot's
+/// path `truth_enu(t)` ([`body_enu`]).
 pub(crate) fn simulate_gps(
     rng: &mut ChaCha20Rng,
     origin: [f64; 3],
@@ -272,7 +324,7 @@ pub(crate) fn simulate_gps(
     let mut canyon = [0.0f64; 2];
     let mut canyon_until = 0.0;
     let mut last_fix_t = f64::NEG_INFINITY;
-    let mut prev_pos = truth_enu(phase);
+    let mut prev_pos = body_enu(&truth_enu, phase);
     let mut still_s = 0.0;
     let mut t = phase;
     while t <= end_s {
@@ -282,7 +334,7 @@ pub(crate) fn simulate_gps(
         for j in &mut jump {
             *j *= a;
         }
-        let p = truth_enu(t);
+        let p = body_enu(&truth_enu, t);
         let moved = (p[0] - prev_pos[0]).hypot(p[1] - prev_pos[1]);
         prev_pos = p;
         still_s = if moved < 0.1 { still_s + 1.0 } else { 0.0 };
@@ -372,8 +424,8 @@ pub(crate) fn simulate_gps(
     run
 }
 
-/// One Doppler velocity at `t`: the body's velocity (the foot's mean over a 3 s window, about
-/// two strides) plus the receiver's error (`verr`: the weak correlated part, carried between
+/// One Doppler velocity at `t`: the body's velocity ([`body_velocity_enu`]) plus the
+/// receiver's error (`verr`: the weak correlated part, carried between
 /// fixes), as speed and course with their reported (68 %) accuracies.
 fn doppler_velocity(
     rng: &mut ChaCha20Rng,
@@ -383,12 +435,7 @@ fn doppler_velocity(
     truth_enu: impl Fn(f64) -> [f64; 3],
     t: f64,
 ) -> GpsVelocity {
-    const HALF_WINDOW_S: f64 = 1.5;
-    let (a, b) = (truth_enu(t + HALF_WINDOW_S), truth_enu(t - HALF_WINDOW_S));
-    let body = [
-        (a[0] - b[0]) / (2.0 * HALF_WINDOW_S),
-        (a[1] - b[1]) / (2.0 * HALF_WINDOW_S),
-    ];
+    let body = body_velocity_enu(truth_enu, t);
     // 70 % of the variance white, 30 % a 3 s Gauss-Markov: nearly uncorrelated fix to fix.
     let (sw, sc) = (sigma_mps * 0.7f64.sqrt(), sigma_mps * 0.3f64.sqrt());
     let ac = (-1.0f64 / 3.0).exp();
@@ -496,6 +543,38 @@ mod tests {
             run.fixes.len()
         );
         assert!(run.fixes.iter().all(|f| f.t_s % 900.0 < 300.0));
+    }
+
+    /// A foot that stands for 60 % of a 1.1 s stride and swings 1.4 m in the rest.
+    fn stepping_foot(t: f64) -> [f64; 3] {
+        let (period, length) = (1.1, 1.4);
+        let k = (t / period).floor();
+        let phase = (t / period - k - 0.3).clamp(0.0, 0.4) / 0.4;
+        let s = phase - (std::f64::consts::TAU * phase).sin() / std::f64::consts::TAU;
+        [length * (k + s), 0.0, 0.0]
+    }
+
+    #[test]
+    fn the_receiver_measures_the_body_not_the_stepping_foot() {
+        let v = 1.4 / 1.1;
+        for i in 0..200 {
+            let t = 10.0 + 0.0137 * f64::from(i);
+            let b = body_velocity_enu(stepping_foot, t);
+            assert!((b[0] - v).abs() < 0.005 * v, "t {t}: {} vs {v}", b[0]);
+            // Moves on at the walking speed, over the foot at mid-stance (the foot stands at
+            // j x 1.4 m around t = j x 1.1 s).
+            let p = body_enu(stepping_foot, t)[0];
+            assert!((p - v * t).abs() < 0.02, "t {t}: {p} vs {}", v * t);
+        }
+        // The foot's own mean velocity over 3 s (what the Doppler was before) depends on the
+        // gait phase by far more.
+        let spread = (0..200)
+            .map(|i| {
+                let t = 10.0 + 0.0137 * f64::from(i);
+                (stepping_foot(t + 1.5)[0] - stepping_foot(t - 1.5)[0]) / 3.0 / v - 1.0
+            })
+            .fold(0.0f64, |m, e| m.max(e.abs()));
+        assert!(spread > 0.1, "{spread}");
     }
 
     #[test]
