@@ -34,6 +34,10 @@ pub struct GpsStatus {
     pub rejected: u32,
     /// True when the module's learned profile corrects the trip (scale, heading drift).
     pub profile_applied: bool,
+    /// How many times positions already delivered were revised (the fusion laid the track on
+    /// GPS, or put it back on GPS after an outage): when it changes, redraw the trip so far
+    /// from [`LiveTrip::fused_track`].
+    pub track_revision: u64,
 }
 
 /// What the GPS / foot-navigation fusion is doing during a live trip.
@@ -116,6 +120,7 @@ impl GpsSeen {
             accepted: self.fusion.counts.accepted,
             rejected: self.fusion.counts.rejected(),
             profile_applied: self.fusion.profile_applied,
+            track_revision: self.fusion.track_revision,
         }
     }
 }
@@ -272,6 +277,18 @@ impl LiveTrip {
     /// Trip seconds since the trip started: the time base of [`GpsFixRecord::t_s`].
     pub fn elapsed_s(&self) -> f64 {
         self.recorder.elapsed_s()
+    }
+
+    /// The fused track so far, one position per fused stride, as revised: the positions
+    /// delivered before the fusion laid the trip on GPS (or before it put it back after an
+    /// outage) are here where they are now known to be. Empty while the GPS fusion is not
+    /// active. Call it when [`GpsStatus::track_revision`] changes.
+    pub fn fused_track(&self) -> Vec<LivePosition> {
+        self.recorder
+            .fused_track()
+            .into_iter()
+            .map(Into::into)
+            .collect()
     }
 
     /// Stores a GPS fix from the phone (time on the trip's time base). Never blocks.

@@ -75,6 +75,7 @@ pub struct Recorder {
     gps: GpsFeeder,
     waiter: Option<WalkWaiter>,
     clock: crate::session::SessionClock,
+    fused_track: crate::session::FusedTrack,
     /// Trip seconds per wall second (the simulated module's pace; 1 for a real one).
     time_scale: f64,
     /// The storage failure's reason once the recording stopped for it.
@@ -124,6 +125,7 @@ impl Recorder {
             module: session.module().clone(),
             gps: session.gps_feeder(),
             clock: session.clock(),
+            fused_track: session.fused_track_handle(),
             time_scale,
             waiter,
             failure,
@@ -207,6 +209,13 @@ impl Recorder {
     /// Trip seconds since the session started (the time base of GPS fixes).
     pub fn elapsed_s(&self) -> f64 {
         self.clock.elapsed_s()
+    }
+
+    /// The fused track so far, one position per fused stride (empty while the GPS fusion is
+    /// not active), with every revision the fusion made applied (see
+    /// [`crate::session::FusedTrack`]).
+    pub fn fused_track(&self) -> Vec<crate::listener::PositionUpdate> {
+        lock(&self.fused_track).clone()
     }
 
     /// Stores a GPS fix (time on the IMU samples' base, see [`LiveSession::push_gps`]; a fix

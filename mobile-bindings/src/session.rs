@@ -157,6 +157,12 @@ enum WriterMsg {
     Finish(Box<NavSummary>, f64, Option<serde_json::Value>),
 }
 
+/// The fused track of a live trip so far, one position per stride as the listener got them
+/// (relative to the start), rebuilt whenever the fusion revises positions already handed out
+/// ([`plasys_core::learn::LiveFusionEvent::Revised`]: at anchoring and at a re-anchoring).
+/// Shared between the pipeline (writes) and the app's queries (reads).
+pub(crate) type FusedTrack = Arc<std::sync::Mutex<Vec<PositionUpdate>>>;
+
 /// A live trip in progress. Created by [`LiveSession::start`]; ends with
 /// [`LiveSession::stop`] (dropping it without stopping leaves the trip `interrupted`).
 pub struct LiveSession {
@@ -168,6 +174,7 @@ pub struct LiveSession {
     start: Instant,
     time_scale: f64,
     received: Arc<AtomicU64>,
+    fused_track: FusedTrack,
     /// Set by the writer thread when the recording had to stop (the reason). (An `Arc` keeps
     /// the session small.)
     storage_failure: Arc<tokio::sync::watch::Receiver<Option<String>>>,
@@ -280,11 +287,13 @@ impl LiveSession {
             1.0
         };
         let received = Arc::new(AtomicU64::new(0));
+        let fused_track = FusedTrack::default();
         let (cmd_tx, cmd_rx) = mpsc::unbounded_channel();
         let pipeline = Pipeline {
             trip_id,
             time_scale,
             received: Arc::clone(&received),
+            fused_track: Arc::clone(&fused_track),
             decoder: Decoder::for_device(&device_info),
             converter,
             nav: Some(nav),
@@ -334,6 +343,7 @@ impl LiveSession {
             start,
             time_scale,
             received,
+            fused_track,
             storage_failure: Arc::new(failure_rx),
             _alive: alive_tx,
         })
@@ -370,6 +380,11 @@ impl LiveSession {
     /// The counter behind [`Self::notifications_received`].
     pub(crate) fn received_counter(&self) -> Arc<AtomicU64> {
         Arc::clone(&self.received)
+    }
+
+    /// The fused track so far (see [`FusedTrack`]).
+    pub(crate) fn fused_track_handle(&self) -> FusedTrack {
+        Arc::clone(&self.fused_track)
     }
 
     /// Notifications received and processed so far.
@@ -544,6 +559,7 @@ struct Pipeline {
     trip_id: i64,
     time_scale: f64,
     received: Arc<AtomicU64>,
+    fused_track: FusedTrack,
     decoder: Decoder,
     converter: SampleConverter,
     nav: Option<Navigator>,
@@ -864,24 +880,57 @@ impl Pipeline {
                 LiveFusionEvent::Position(lp) if active => {
                     let o = origin.unwrap_or(lp.point.position_m);
                     self.last_fused_geo = lp.point.geo;
+                    let u = PositionUpdate {
+                        t_s: lp.point.t_s,
+                        position_m: [
+                            lp.point.position_m[0] - o[0],
+                            lp.point.position_m[1] - o[1],
+                            lp.point.up_m,
+                        ],
+                        sigma_m: [lp.point.sigma_m, lp.point.sigma_m, self.last_sigma_up_m],
+                        distance_m: lp.distance_m,
+                        geo: lp.point.geo,
+                    };
+                    lock_track(&self.fused_track).push(u);
                     self.publish_position(
-                        PositionUpdate {
-                            t_s: lp.point.t_s,
-                            position_m: [
-                                lp.point.position_m[0] - o[0],
-                                lp.point.position_m[1] - o[1],
-                                lp.point.up_m,
-                            ],
-                            sigma_m: [lp.point.sigma_m, lp.point.sigma_m, self.last_sigma_up_m],
-                            distance_m: lp.distance_m,
-                            geo: lp.point.geo,
-                        },
+                        u,
                         arrived.map_or_else(std::time::Instant::now, Instant::into_std),
                     );
                 }
                 LiveFusionEvent::Position(_) => {}
+                LiveFusionEvent::Revised(_) => self.rebuild_fused_track(),
             }
         }
+    }
+
+    /// Positions handed out were revised: the shared track becomes the fusion's, relative
+    /// to its start, with the distances the listener got (the distance is not revised).
+    fn rebuild_fused_track(&mut self) {
+        let Some(f) = self.fusion.as_ref() else {
+            return;
+        };
+        let Some(o) = f.start_position_m() else {
+            return;
+        };
+        let mut track = lock_track(&self.fused_track);
+        let mut last_distance_m = 0.0;
+        let rebuilt: Vec<PositionUpdate> = f
+            .track()
+            .iter()
+            .map(|p| {
+                if let Some(u) = track.iter().find(|u| u.t_s == p.t_s) {
+                    last_distance_m = u.distance_m;
+                }
+                PositionUpdate {
+                    t_s: p.t_s,
+                    position_m: [p.position_m[0] - o[0], p.position_m[1] - o[1], p.up_m],
+                    sigma_m: [p.sigma_m, p.sigma_m, self.last_sigma_up_m],
+                    distance_m: last_distance_m,
+                    geo: p.geo,
+                }
+            })
+            .collect();
+        *track = rebuilt;
     }
 
     /// The end of the fusion: the strides the navigator closed at finish go in, what is held
@@ -915,6 +964,7 @@ impl Pipeline {
                 LiveFusionEvent::Position(lp) => {
                     self.last_fused_geo = lp.point.geo.or(self.last_fused_geo);
                 }
+                LiveFusionEvent::Revised(_) => {}
             }
         }
         self.fusion_events = ev;
@@ -1140,4 +1190,8 @@ impl Pipeline {
         self.fusion_events = fev;
         self.nav_events = events;
     }
+}
+
+fn lock_track(t: &FusedTrack) -> std::sync::MutexGuard<'_, Vec<PositionUpdate>> {
+    t.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
 }

@@ -231,6 +231,7 @@ fn live_trip(
     Vec<GpsStatus>,
     Vec<LivePosition>,
     plasys_mobile::records::TripSummary,
+    Vec<LivePosition>,
 ) {
     let seen = Arc::new(FusionSeen::default());
     let trip = p
@@ -243,7 +244,7 @@ fn live_trip(
     let s = trip.stop().expect("stop");
     let statuses = seen.statuses.lock().expect("lock").clone();
     let positions = seen.positions.lock().expect("lock").clone();
-    (statuses, positions, s)
+    (statuses, positions, s, trip.fused_track())
 }
 
 #[test]
@@ -254,7 +255,7 @@ fn live_gps_fusion_places_the_trip_coasts_through_an_outage_and_beats_foot_navig
     // Good GPS for the first 150 s, then an outage to the end (about 230 s more).
     let mut walk = sim_walk(distance_m, pace, seed);
     walk.gps_until_s = Some(150.0);
-    let (statuses, positions, fused) = live_trip(&p, walk.clone());
+    let (statuses, positions, fused, track) = live_trip(&p, walk.clone());
 
     // The status sequence: waiting for good GPS, using it, then coasting once it is gone.
     let mut kinds: Vec<&str> = Vec::new();
@@ -285,6 +286,35 @@ fn live_gps_fusion_places_the_trip_coasts_through_an_outage_and_beats_foot_navig
         final_pos.lon_deg.expect("placed"),
     );
     assert!(final_pos.sigma_east_m > 0.0);
+
+    // The positions delivered before the fusion laid the trip on GPS were in the foot
+    // navigation's frame: the anchoring revised them (counted in the status), and the
+    // revised track has every fused stride on Earth, the last one where the listener saw it.
+    let revision = statuses.iter().map(|s| s.track_revision).max();
+    assert!(revision >= Some(1), "{statuses:?}");
+    let before_anchoring = positions.iter().filter(|q| q.lat_deg.is_none()).count();
+    assert!(before_anchoring > 0, "no position before anchoring");
+    // One per stride of the navigator (its first, the start, is the fusion's first).
+    assert!(
+        (track.len() as i64 - i64::from(fused.nav.strides)).abs() <= 2,
+        "{} fused strides, {} strides",
+        track.len(),
+        fused.nav.strides
+    );
+    assert!(track
+        .iter()
+        .all(|q| q.lat_deg.is_some() && q.lon_deg.is_some()));
+    assert!(track.windows(2).all(|w| w[0].t_s < w[1].t_s));
+    let last_fused = track.last().expect("track");
+    let shown = positions
+        .iter()
+        .rev()
+        .find(|q| q.t_s == last_fused.t_s)
+        .expect("the last fused stride was delivered");
+    assert!(
+        (shown.east_m - last_fused.east_m).hypot(shown.north_m - last_fused.north_m) < 1e-3,
+        "{shown:?} vs {last_fused:?}"
+    );
 
     // Truth: the same simulated walk.
     let mut spec = plasys_core::sim::WalkSpec::new(
@@ -332,8 +362,9 @@ fn live_gps_fusion_places_the_trip_coasts_through_an_outage_and_beats_foot_navig
     // Foot navigation alone: the same walk without GPS, from the true start.
     let mut alone = walk;
     alone.feed_gps = false;
-    let (st_alone, _, ins) = live_trip(&p, alone);
+    let (st_alone, _, ins, track_alone) = live_trip(&p, alone);
     assert!(!ins.fused);
+    assert!(track_alone.is_empty());
     assert!(st_alone.iter().all(|s| s.fusion == FusionState::Off));
     let d = [ins.nav.final_east_m, ins.nav.final_north_m];
     let ins_err = (d[0] - (end[1] - start[1])).hypot(d[1] - (end[2] - start[2]));

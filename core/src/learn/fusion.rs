@@ -431,6 +431,10 @@ pub struct Fusion {
     last_turns_rad: [f64; 2],
     /// Distance of the INS with the priors' band scales, m.
     ins_band_distance_m: f64,
+    /// Times the points already emitted were revised (anchoring, re-anchoring).
+    track_revision: u64,
+    /// Time of the first point the last revision moved, s.
+    revised_from_t_s: f64,
 }
 
 /// A fix's Doppler velocity with its accuracies filled in and checked: `None` when a number is
@@ -551,6 +555,8 @@ impl Fusion {
             last_ins_speed_mps: 0.0,
             last_turns_rad: [f64::INFINITY; 2],
             ins_band_distance_m: 0.0,
+            track_revision: 0,
+            revised_from_t_s: f64::NAN,
         })
     }
 
@@ -615,6 +621,19 @@ impl Fusion {
     /// Points emitted so far (anchored where possible).
     pub fn points(&self) -> &[FusedPoint] {
         &self.points
+    }
+
+    /// How many times points already emitted were revised: each anchoring (every point so
+    /// far re-expressed on Earth) and each re-anchoring (the points since the last accepted
+    /// fix moved onto the new position, see [`Fusion::push_fix`]). A live map that shows the
+    /// track so far redraws it from [`Fusion::points`] when this changes.
+    pub fn track_revision(&self) -> u64 {
+        self.track_revision
+    }
+
+    /// Time of the first point the last revision moved, s (NaN before any revision).
+    pub fn revised_from_t_s(&self) -> f64 {
+        self.revised_from_t_s
     }
 
     fn band(&self) -> CadenceBand {
@@ -1114,6 +1133,7 @@ impl Fusion {
             return;
         };
         self.counts.reanchors += 1;
+        let (t_good, before) = (self.last_accepted_t_s, self.position_m());
         // The prediction was wrong: widen position (and heading, which is what usually went
         // wrong during a long outage) and restart the GPS bias, then take the newest fix.
         let (off, _) = self.predicted_offset(last.t_s);
@@ -1146,6 +1166,37 @@ impl Fusion {
             self.x[POS_N] = last.enu[1] - off[1];
             self.accept_bookkeeping(&last);
         }
+        self.rubber_band(t_good, before);
+    }
+
+    /// After a re-anchoring: the points since the last good fix (`t_good`) were wrong by an
+    /// error that grew from zero then to the correction now (the position moved from `before`
+    /// to the state's); each takes the share of the correction its time gives (the first-order
+    /// smoother of a coasting track), and the revision is counted.
+    fn rubber_band(&mut self, t_good: f64, before: [f64; 2]) {
+        let delta = [self.x[POS_E] - before[0], self.x[POS_N] - before[1]];
+        let Some(t_end) = self.points.last().map(|p| p.t_s) else {
+            return;
+        };
+        let span = t_end - t_good;
+        if !(span > 0.0 && delta.iter().all(|d| d.is_finite())) {
+            return;
+        }
+        let frame = self.frame;
+        self.revised_from_t_s = self
+            .points
+            .iter()
+            .find(|p| p.t_s > t_good)
+            .map_or(t_end, |p| p.t_s);
+        for p in self.points.iter_mut().filter(|p| p.t_s > t_good) {
+            let a = ((p.t_s - t_good) / span).clamp(0.0, 1.0);
+            p.position_m = [
+                p.position_m[0] + a * delta[0],
+                p.position_m[1] + a * delta[1],
+            ];
+            p.geo = frame.map(|f| f.to_geo([p.position_m[0], p.position_m[1], p.up_m]));
+        }
+        self.track_revision += 1;
     }
 
     /// INS-frame (corrected) position at `t_s`, interpolated between emitted points.
@@ -1294,6 +1345,8 @@ impl Fusion {
             p.sigma_m = (p.sigma_m.powi(2) + s_pos * s_pos).sqrt();
             p.geo = frame.map(|f| f.to_geo([q[0], q[1], p.up_m]));
         }
+        self.track_revision += 1;
+        self.revised_from_t_s = self.points.first().map_or(f64::NAN, |p| p.t_s);
         // The history (for the smoother) starts at the anchoring.
         self.history.clear();
         // Decide the held fixes: inliers accepted, outliers counted; later-than-last-stride

@@ -6,7 +6,13 @@
 //! one) and reports:
 //! - a [`LivePoint`] per stride (position with its 1-sigma radius, on Earth once anchored,
 //!   and the corrected running distance), once the stride may be fused;
-//! - a [`LiveFusionStatus`] whenever the [`FusionPhase`] or the gate's counts change.
+//! - a [`LiveFusionStatus`] whenever the [`FusionPhase`] or the gate's counts change;
+//! - a [`LiveFusionEvent::Revised`] when positions already handed out changed: at anchoring
+//!   (the strides before it were in the foot navigation's frame; now every one is on Earth)
+//!   and at a re-anchoring after GPS came back far from the coasting track (the strides since
+//!   the last good fix take their share of the correction). The revised track is
+//!   [`LiveFusion::track`] (a map redraws the trip so far from it); the count is
+//!   [`LiveFusionStatus::track_revision`].
 //!
 //! Phases: `Off` (no fix received: foot navigation, corrected by the profile if one is
 //! applied), `Waiting` (fixes arrive, the track is not yet laid on them), `Fusing` (an
@@ -87,6 +93,20 @@ pub struct LiveFusionStatus {
     pub fixes_received: u64,
     /// True when the filter started from a learned profile.
     pub profile_applied: bool,
+    /// How many times positions already handed out were revised ([`LiveFusionEvent::Revised`]).
+    #[serde(default)]
+    pub track_revision: u64,
+}
+
+/// Positions already handed out were revised: redraw the trip from [`LiveFusion::track`].
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TrackRevision {
+    /// The revision count ([`LiveFusionStatus::track_revision`]).
+    pub revision: u64,
+    /// Strides in the revised track.
+    pub strides: u64,
+    /// Time of the first stride whose position changed, s.
+    pub from_t_s: f64,
 }
 
 /// A fused position, per stride.
@@ -105,6 +125,8 @@ pub enum LiveFusionEvent {
     Position(LivePoint),
     /// The phase or the counts changed.
     Status(LiveFusionStatus),
+    /// Positions handed out before were revised (see the module docs).
+    Revised(TrackRevision),
 }
 
 /// The live fusion of one trip (see the module docs).
@@ -172,7 +194,14 @@ impl LiveFusion {
             counts: self.fusion.counts(),
             fixes_received: self.merge.fixes_seen(),
             profile_applied: self.profile_applied,
+            track_revision: self.fusion.track_revision(),
         }
+    }
+
+    /// The fused track so far, one point per stride, in the filter's current frame (on Earth,
+    /// `geo`, once anchored): after a [`LiveFusionEvent::Revised`], what a map redraws.
+    pub fn track(&self) -> &[FusedPoint] {
+        self.fusion.points()
     }
 
     /// The navigator's position `ins_position_m` (its frame, at `t_s`, e.g. a sample's or a
@@ -245,6 +274,7 @@ impl LiveFusion {
                 self.merge.pop()
             };
             let Some(item) = next else { break };
+            let revision = self.fusion.track_revision();
             match item {
                 Merged::Fix(f) => self.fuse_fix(&f),
                 Merged::Stride(s) => {
@@ -267,6 +297,13 @@ impl LiveFusion {
                         out.push(LiveFusionEvent::Position(lp));
                     }
                 }
+            }
+            if self.fusion.track_revision() != revision {
+                out.push(LiveFusionEvent::Revised(TrackRevision {
+                    revision: self.fusion.track_revision(),
+                    strides: self.fusion.points().len() as u64,
+                    from_t_s: self.fusion.revised_from_t_s(),
+                }));
             }
             self.update_phase(out);
         }
@@ -403,6 +440,85 @@ mod tests {
                 floor: 0,
             })
             .collect()
+    }
+
+    #[test]
+    fn positions_handed_out_before_anchoring_or_a_reanchoring_are_revised() {
+        let frame = LocalFrame::new(GeoPoint {
+            lat_deg: 46.0,
+            lon_deg: 7.0,
+            alt_m: 500.0,
+        });
+        // True path along north-east; GPS for 60 s, none for 60 s, then back 25 m to the side
+        // of where the foot navigation (which drifted) says.
+        let fix_at = |t: f64, side_m: f64| {
+            let d = 1.4 * (t - 5.0).max(0.0);
+            let (c, s) = (0.8f64.cos(), 0.8f64.sin());
+            let g = frame.to_geo([d * c - side_m * s, d * s + side_m * c, 0.0]);
+            GpsFix {
+                t_s: t,
+                lat_deg: g.lat_deg,
+                lon_deg: g.lon_deg,
+                alt_m: g.alt_m,
+                h_acc_m: 3.0,
+                velocity: None,
+            }
+        };
+        let mut lf =
+            LiveFusion::new(LiveFusionConfig::default(), Priors::default()).expect("test value");
+        let mut out = Vec::new();
+        let mut revisions = Vec::new();
+        let mut previous: Vec<FusedPoint> = Vec::new();
+        let mut before_reanchor: Vec<FusedPoint> = Vec::new();
+        for s in &walk(200) {
+            if s.t_s < 65.0 {
+                lf.push_fix(&fix_at(s.t_s + 0.5, 0.0), &mut out);
+            } else if s.t_s >= 125.0 {
+                lf.push_fix(&fix_at(s.t_s + 0.5, 25.0), &mut out);
+            }
+            lf.push_stride(s, &mut out);
+            lf.advance(s.t_s + 0.3, &mut out);
+            for e in out.drain(..) {
+                if let LiveFusionEvent::Revised(r) = e {
+                    revisions.push(r);
+                    if r.revision == 2 {
+                        // The track as it was just before.
+                        before_reanchor.clone_from(&previous);
+                    }
+                }
+            }
+            previous = lf.track().to_vec();
+        }
+        assert!(revisions.len() >= 2, "{revisions:?}");
+        // 1: the anchoring re-expresses every stride so far on Earth.
+        let r1 = revisions[0];
+        assert_eq!(r1.revision, 1);
+        assert_eq!(r1.from_t_s, 5.0);
+        assert!(r1.strides >= 20, "{r1:?}");
+        // 2: the re-anchoring when GPS came back; the strides after the last good fix moved,
+        // more the later they are; those before did not.
+        let r2 = revisions[1];
+        assert_eq!(r2.revision, 2);
+        assert!(
+            (64.0..=70.0).contains(&r2.from_t_s),
+            "revised from {}",
+            r2.from_t_s
+        );
+        let track = lf.track();
+        assert_eq!(lf.status().track_revision, 2);
+        let moved = |t: f64| {
+            let a = track.iter().find(|p| p.t_s == t).expect("stride");
+            let b = before_reanchor.iter().rev().find(|p| p.t_s == t);
+            b.map(|b| (a.position_m[0] - b.position_m[0]).hypot(a.position_m[1] - b.position_m[1]))
+        };
+        assert!(moved(40.0).is_some_and(|m| m < 1e-9), "{:?}", moved(40.0));
+        let (m_mid, m_late) = (moved(95.0), moved(120.0));
+        assert!(
+            m_mid.zip(m_late).is_some_and(|(a, b)| a > 2.0 && b > a),
+            "{m_mid:?} {m_late:?}"
+        );
+        // The revised points carry their position on Earth.
+        assert!(track.iter().all(|p| p.geo.is_some()));
     }
 
     #[test]

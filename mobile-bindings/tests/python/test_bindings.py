@@ -241,6 +241,13 @@ def test_live_gps_fusion_changes_state_and_places_the_trip(tmp_path):
         last = listener.of("position")[-1]
         assert last.lat_deg is not None and last.lon_deg is not None
         assert last.distance_m == summary.nav.distance_m == p.list_trips(0, 1)[0].distance_m
+        # The positions delivered before the anchoring (foot navigation's frame, not on
+        # Earth) were revised: the status counts it and the fused track has them on Earth.
+        assert any(q.lat_deg is None for q in listener.of("position"))
+        assert max(st.track_revision for st in listener.of("gps_status")) >= 1
+        track = trip.fused_track()
+        assert abs(len(track) - summary.nav.strides) <= 2
+        assert all(q.lat_deg is not None and q.lon_deg is not None for q in track)
 
 
 def test_the_phones_doppler_speed_and_course_are_stored_with_its_fix(tmp_path):
