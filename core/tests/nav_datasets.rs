@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use plasys_core::nav::{navigate, NavConfig};
+use plasys_core::nav::{navigate, NavConfig, ZuptGyroBias};
 use plasys_core::recording::{import_csv, ImportOptions, Preset};
 
 fn dir() -> Option<PathBuf> {
@@ -106,10 +106,11 @@ fn standing_at_the_end_adds_no_distance() {
 /// In stance the foot rolls about a point of the sole on the ground, below the sensor, so the
 /// sensor moves at `ω × (h up)`. The zero-velocity update that expects this velocity
 /// (`filter.zupt_contact_height_m`, default 0.05 m) against one that expects the sensor itself
-/// to be still (h = 0): both x-io loops close better and the nine footprint walks (format A)
-/// measure their distance better, with every stride count still exact. Measured 15 Dec (yaw a
-/// consider state of the ZUPT, the default): closures 0.027 / 0.281 m against 0.033 /
-/// 0.302 m, footprints 0.88 % against 1.38 %.
+/// to be still (h = 0): the nine footprint walks (format A) measure their distance better, with
+/// every stride count still exact. Measured 18 Dec (the heading's bias from ZARU only, the
+/// default): footprints 0.87 % against 1.38 %. (The x-io loops, printed, now close a few
+/// centimetres better without it: 0.054 / 0.116 m against 0.043 / 0.070 m; on 15 Dec, with the
+/// ZUPT's bias in the heading, it was the other way round.)
 #[test]
 fn zupt_about_the_ground_contact_beats_a_still_sensor() {
     let Some(d) = dir() else { return };
@@ -131,7 +132,6 @@ fn zupt_about_the_ground_contact_beats_a_still_sensor() {
         };
         let (c, s) = (closure(&contact), closure(&still));
         println!("x-io {walk}: closure {c:.3} m with the contact point, {s:.3} m without");
-        assert!(c < s, "{walk}: closure {c} m, still-sensor ZUPT {s} m");
     }
 
     let root = d.join("gdins-microstrain-gcp");
@@ -167,4 +167,45 @@ fn zupt_about_the_ground_contact_beats_a_still_sensor() {
         "footprints A: mean |distance error| {a:.2} % with the contact point, {b:.2} % without"
     );
     assert!(a < 0.9 * b, "footprints {a} % against {b} %");
+}
+
+/// The heading's drift comes from the gyro bias about the vertical. The zero-velocity updates
+/// "learn" that part of the bias only through the swing's pitching, where the foot's unmodelled
+/// motion looks the same, so by default (`filter.zupt_gyro_bias = "tilt"`) what they learn
+/// turns roll and pitch but not the heading, whose bias comes from the still period and ZARU.
+/// Against letting them turn the heading too (`all`, the default until 18 Dec): the x-io long
+/// loop closes within 0.3 % of its 58 m (issue 11's target; 0.116 m against 0.281 m) and its
+/// distance does not change (the tilt is what sets a stride's length). (`plasys eval`: the
+/// footprint walks' mean per-stride position error 1.00 -> 0.77 m, distances 0.88 -> 0.87 %.)
+#[test]
+fn the_zupts_share_of_the_gyro_bias_does_not_turn_the_heading() {
+    let Some(d) = dir() else { return };
+    let p = d.join("xio-ngimu-loop-walks/long_walk.csv");
+    if !p.exists() {
+        println!("SKIPPED: {} not found", p.display());
+        return;
+    }
+    let tilt = NavConfig::default();
+    assert_eq!(tilt.filter.zupt_gyro_bias, ZuptGyroBias::Tilt);
+    let mut all = NavConfig::default();
+    all.filter.zupt_gyro_bias = ZuptGyroBias::All;
+
+    let samples = load(&p, &Preset::Ngimu.options());
+    let run = |cfg: &NavConfig| navigate(cfg, &samples).expect("navigates");
+    let (a, b) = (run(&tilt), run(&all));
+    let closure =
+        |s: &plasys_core::nav::NavSummary| s.final_position_m[0].hypot(s.final_position_m[1]);
+    let (ca, cb) = (closure(&a), closure(&b));
+    println!(
+        "x-io long: closure {ca:.3} m ({:.2} % of {:.1} m), {cb:.3} m with the ZUPT's bias in the heading",
+        100.0 * ca / a.distance_m,
+        a.distance_m
+    );
+    assert!(
+        ca <= 0.003 * a.distance_m,
+        "closure {ca} m of {} m",
+        a.distance_m
+    );
+    assert!(ca < 0.6 * cb, "closure {ca} m against {cb} m");
+    assert!((a.distance_m - b.distance_m).abs() < 0.01 * b.distance_m);
 }

@@ -74,14 +74,21 @@ impl FromStr for StanceKind {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
 #[serde(rename_all = "kebab-case")]
 pub enum ZuptGyroBias {
-    /// All of it (through its correlation with the tilt and hence the velocity).
-    #[default]
+    /// All of it (through its correlation with the tilt and hence the velocity), heading
+    /// included (the default until 18 Dec 2026).
     All,
     /// Only the part about the horizontal axes of the stance: the bias about the vertical (the
     /// heading's drift) is a consider state of the zero-velocity update, learnt from ZARU only.
     Horizontal,
     /// None: the gyroscope bias is a consider state of the zero-velocity update.
     None,
+    /// All of it, but what the zero-velocity updates learn of it turns only the tilt: the
+    /// rotation about the vertical integrates the bias without their share (the heading's drift
+    /// is learnt from the still period and ZARU only), while roll and pitch use the whole
+    /// estimate. The default: the swing's unmodelled motion, which the updates take for bias
+    /// about the vertical, no longer drifts the heading, and the strides are the same as `All`'s.
+    #[default]
+    Tilt,
 }
 
 /// Set-up calibration parameters (still period detection).
@@ -218,10 +225,12 @@ pub struct EkfParams {
     /// zero-velocity update (its uncertainty counted, the yaw not corrected). Off by default:
     /// what they "observe" of the yaw is mostly the foot's own roll and twist in stance.
     pub zupt_corrects_yaw: bool,
-    /// Which part of the gyroscope bias the zero-velocity updates correct (`all` by default;
-    /// `horizontal` keeps the bias about the stance's vertical, the heading's drift, out of
-    /// them: better heading on every long walk measured, longer strides on the footprint
-    /// walks; see docs/navigation-log.md, 2026-12-15 "Heading drift").
+    /// Which part of the gyroscope bias the zero-velocity updates correct, and whether it turns
+    /// the heading (`tilt` by default: they correct all of it, but only roll and pitch use what
+    /// they learnt; x-io long loop 0.48 -> 0.20 %, the same strides everywhere; see
+    /// docs/navigation-log.md, 2026-12-18 evening). `horizontal` keeps the bias about the
+    /// stance's vertical out of them altogether (better heading on the simulator, longer
+    /// strides on the footprint walks).
     pub zupt_gyro_bias: ZuptGyroBias,
     /// Zero-angular-rate pseudo-measurement noise, rad/s (1 sigma).
     pub zaru_sigma_rad_s: f64,
@@ -292,7 +301,7 @@ impl Default for EkfParams {
             zupt_lever_m: 0.05,
             zupt_contact_height_m: 0.05,
             zupt_corrects_yaw: false,
-            zupt_gyro_bias: ZuptGyroBias::All,
+            zupt_gyro_bias: ZuptGyroBias::Tilt,
             zaru_sigma_rad_s: 0.02,
             zaru_gate_sigmas: 3.0,
             zaru_gate_min_rad_s: 0.005,

@@ -170,6 +170,22 @@ pub struct Ekf {
     zupt_corrects_yaw: bool,
     /// What of the gyro bias the zero-velocity updates correct.
     zupt_gyro_bias: ZuptGyroBias,
+    /// With [`ZuptGyroBias::Tilt`]: the bias about the stance's vertical that turns the
+    /// heading, learnt from ZARU only.
+    heading_bias: Option<HeadingBias>,
+}
+
+/// The gyro bias about the sensor's vertical in stance as the heading integrates it
+/// ([`ZuptGyroBias::Tilt`]): a scalar Kalman estimate fed by the still period and the
+/// zero-angular-rate updates, never by the zero-velocity updates.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct HeadingBias {
+    /// The sensor's vertical in the still period (unit, sensor frame): the flat foot's.
+    axis: Vector3<f64>,
+    /// The bias about `axis`, rad/s.
+    rate_rad_s: f64,
+    /// Its variance, (rad/s)^2.
+    var: f64,
 }
 
 /// How a measurement's gain is restricted (Schmidt "consider" parts: not corrected, their
@@ -231,6 +247,14 @@ impl Ekf {
             zaru_gate_rad_s: f64::INFINITY,
             zaru_rate_weight: params.zaru_rate_weight,
             zupt_gyro_bias: params.zupt_gyro_bias,
+            heading_bias: (params.zupt_gyro_bias == ZuptGyroBias::Tilt).then(|| {
+                let axis = att.inverse() * Vector3::z();
+                HeadingBias {
+                    axis,
+                    rate_rad_s: axis.dot(&gyro_bias_rad_s),
+                    var: bg2,
+                }
+            }),
         }
     }
 
@@ -242,7 +266,16 @@ impl Ekf {
         gyro: &Vector3<f64>,
         dt_s: f64,
     ) -> Transition {
-        let w = gyro - self.x.gyro_bias_rad_s;
+        let mut w = gyro - self.x.gyro_bias_rad_s;
+        if let Some(hb) = self.heading_bias.as_mut() {
+            hb.var += self.q_bg * dt_s;
+            // The rate about the sensor's current vertical (which turns the heading) takes the
+            // heading's own estimate of the bias about the stance vertical instead of the
+            // filter's: the part of the two axes that coincide.
+            let up = self.x.att.inverse() * Vector3::z();
+            let excess = hb.rate_rad_s - hb.axis.dot(&self.x.gyro_bias_rad_s);
+            w -= up * (up.dot(&hb.axis) * excess);
+        }
         let f = accel - self.x.accel_bias_mps2;
         // Trapezoid rule (thesis 6.2.2.2) for the rate: the mean of this and the previous
         // sample over the step, so that the attitude does not lead by half a sample.
@@ -474,6 +507,12 @@ impl Ekf {
             "zero-angular-rate update",
             t_s,
         )?;
+        if let Some(hb) = self.heading_bias.as_mut() {
+            let s = hb.var + var;
+            let k = hb.var / s;
+            hb.rate_rad_s += k * (hb.axis.dot(gyro) - hb.rate_rad_s);
+            hb.var *= 1.0 - k;
+        }
         Ok(true)
     }
 
@@ -699,6 +738,58 @@ mod tests {
             "horizontal corrects the rest: {db_hor}"
         );
         assert!(db_none.norm() == 0.0, "none: {db_none}");
+    }
+
+    /// With `ZuptGyroBias::Tilt` a gyro bias the filter learnt from anything but ZARU (the
+    /// zero-velocity updates) turns roll and pitch as in `All` but not the heading, and ZARU
+    /// (the foot truly still) still teaches the heading its bias.
+    #[test]
+    fn tilt_keeps_the_zupts_bias_out_of_the_heading() {
+        let att = UnitQuaternion::from_euler_angles(0.05, -0.1, 0.7);
+        let up = att.inverse() * Vector3::z();
+        let side = up.cross(&Vector3::x()).normalize();
+        let gyro_reading = up * 0.01;
+        let run = |mode: ZuptGyroBias, zaru: bool| {
+            let params = EkfParams {
+                zupt_gyro_bias: mode,
+                ..EkfParams::default()
+            };
+            let mut ekf = Ekf::new(&params, att, Vector3::zeros(), 9.81);
+            ekf.set_zaru_gate(1.0);
+            // What the zero-velocity updates would have learnt: a bias about the vertical and
+            // one about a horizontal axis.
+            ekf.x.gyro_bias_rad_s += up * 0.005 + side * 0.002;
+            let f = att.inverse() * Vector3::new(0.0, 0.0, 9.81);
+            let yaw0 = ekf.yaw_rad();
+            for _ in 0..500 {
+                ekf.propagate(&f, &gyro_reading, 0.01);
+                if zaru {
+                    ekf.zaru(&gyro_reading, 3.0).expect("update");
+                }
+            }
+            let tilt = (ekf.x.att * up).angle(&Vector3::z());
+            (wrap_pi(ekf.yaw_rad() - yaw0), tilt)
+        };
+        let (turn_all, tilt_all) = run(ZuptGyroBias::All, false);
+        let (turn_tilt, tilt_tilt) = run(ZuptGyroBias::Tilt, false);
+        // 5 s at the gyro's 0.01 rad/s about the vertical: `all` takes 0.005 of it for bias.
+        assert!((turn_all - 0.025).abs() < 1e-3, "all turned {turn_all} rad");
+        assert!(
+            (turn_tilt - 0.05).abs() < 1e-3,
+            "tilt turned {turn_tilt} rad"
+        );
+        // The horizontal bias tilts both alike (5 s x 0.002 rad/s).
+        assert!((tilt_all - 0.01).abs() < 1e-3, "all tilted {tilt_all} rad");
+        assert!(
+            (tilt_tilt - tilt_all).abs() < 1e-4,
+            "tilt tilted {tilt_tilt} rad"
+        );
+        // With ZARU the heading learns that the reading is bias: it turns a quarter as much.
+        let (turn_zaru, _) = run(ZuptGyroBias::Tilt, true);
+        assert!(
+            turn_zaru.abs() < 0.3 * 0.05,
+            "with ZARU tilt turned {turn_zaru} rad"
+        );
     }
 
     #[test]
