@@ -847,9 +847,9 @@ impl Fusion {
     /// INS position (current frame) at `t_s`: the last stride's, moved on at its speed for up
     /// to one stride. When the next stride is overdue (no stride for more than the last one
     /// lasted) the walker has stopped, and a stopped walker stands over the last stance, not a
-    /// stride beyond it: the offset goes back to zero over the next stride's time. (Moving on
-    /// without limit, the fixes of every stop pulled the track, and the scale, back by up to a
-    /// stride: -0.2 % on a 1 km walk with error-free fixes, docs/learning.md.)
+    /// stride beyond it: the offset goes back to zero over the next stride's time. (Moved on a
+    /// whole stride, the fixes of every stop pulled the track, and the scale, back by up to a
+    /// stride; small on the simulated walks: 0.01 %, docs/learning.md.)
     ///
     /// A fix before the last stride (the order [`super::TimeMerge`] gives: each fix after the
     /// stride after it) is placed on that stride, between the stance before and this one; a
