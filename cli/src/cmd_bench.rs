@@ -151,12 +151,14 @@ fn bench_fusion(track: &[plasys_core::nav::StrideRecord]) -> anyhow::Result<(f64
     let t0 = Instant::now();
     let mut f = Fusion::new(FusionConfig::default(), Priors::default())?;
     let mut j = 0;
+    // The fusion's order (`learn::TimeMerge`): each fix right after the first stride at or
+    // after its time.
     for p in track {
+        f.push_stride(p);
         while j < fixes.len() && fixes[j].t_s <= p.t_s {
             f.push_fix(&fixes[j]);
             j += 1;
         }
-        f.push_stride(p);
     }
     let anchored = f.is_anchored();
     let counts = f.counts();

@@ -111,12 +111,14 @@ fn run_walk(
     let mut j = 0;
     let mut last_print = f64::NEG_INFINITY;
     let mut last_msgs: Vec<String> = Vec::new();
+    // The fusion's order (`learn::TimeMerge`): each fix right after the first stride at or
+    // after its time.
     for s in strides {
+        let mut p = cal.push_stride(&s);
         while j < fixes.len() && fixes[j].t_s <= s.t_s {
-            cal.push_fix(&fixes[j]);
+            p = cal.push_fix(&fixes[j]);
             j += 1;
         }
-        let p = cal.push_stride(&s);
         if live {
             let msgs: Vec<String> = p.messages.iter().map(describe).collect();
             let first = |v: &[String]| v.first().cloned().unwrap_or_default();
