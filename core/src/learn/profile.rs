@@ -4,7 +4,10 @@
 //! sigma_w)` updates a value `(p, sigma_p)` recursively with forgetting (shoes and gait change):
 //! `var = sigma_p^2 / lambda`, `K = var / (var + sigma_w^2)`, `p += K (v - p)`,
 //! `sigma_p^2 = (1 - K) var`, with `lambda` = [`Profile::forgetting`] and a floor
-//! ([`LearnedValue::update`]). Only walks with enough good GPS teach ([`Profile::learn`]).
+//! ([`LearnedValue::update`]). The heading's drift and turn gain are partly each walk's own, so
+//! a walk teaches them with that part added to its noise and the profile starts them from half
+//! the default prior ([`LearnedValue::update_shared`]): one walk's value is shrunk, several
+//! walks that agree are believed. Only walks with enough good GPS teach ([`Profile::learn`]).
 
 use std::collections::BTreeMap;
 
@@ -16,6 +19,25 @@ use super::fusion::{Estimate, FusionResult, Priors, StepSample};
 pub const PROFILE_VERSION: u32 = 1;
 /// Good-GPS metres a walk needs to teach.
 pub const MIN_TEACHING_DISTANCE_M: f64 = 150.0;
+
+/// The heading's drift and turn gain of a walk are partly the module's (gyro scale, the part of
+/// the bias its still period does not take out) and partly the walk's own (the bias random walk,
+/// the gait, the turns). How much is which is not known before several walks agree, so the
+/// default prior's variance (a trip without a profile) is split evenly: the module's part
+/// starts with half of it and each walk's own part is the other half. Returns (the module's
+/// prior, the walk's own 1-sigma). Measured 18 Dec evening: a one-walk profile's drift
+/// +5.4 +- 8.8 deg/h and turn gain +0.0087 taken whole made a 5 km loop 2.70 % instead of 0.70 %
+/// without a profile (docs/learning.md).
+fn heading_prior_split(default: Estimate) -> (Estimate, f64) {
+    let half = default.sigma * std::f64::consts::FRAC_1_SQRT_2;
+    (
+        Estimate {
+            value: default.value,
+            sigma: half,
+        },
+        half,
+    )
+}
 
 /// Cadence bands (body steps per second) with their own distance scale.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize, PartialOrd, Ord)]
@@ -107,6 +129,46 @@ impl LearnedValue {
         }
         self.walks += 1;
         self.metres += metres;
+    }
+
+    /// Folds in one walk's estimate of a value that is only partly the module's: a walk's value
+    /// is the module's plus a part of its own, `walk_sigma` (1-sigma), that the next walk will not
+    /// share. The module's part starts at `prior` (its value and 1-sigma) and each walk teaches it
+    /// with noise `sigma_w^2 + walk_sigma^2`, so a single walk's estimate is shrunk towards the
+    /// prior instead of being taken whole. `floor`: the smallest sigma kept.
+    pub fn update_shared(
+        &mut self,
+        walk: Estimate,
+        metres: f64,
+        forgetting: f64,
+        floor: f64,
+        prior: Estimate,
+        walk_sigma: f64,
+    ) {
+        if !(walk.value.is_finite() && walk.sigma.is_finite() && walk.sigma > 0.0) {
+            return;
+        }
+        let (value, var) = if self.walks == 0 {
+            (prior.value, prior.sigma.powi(2))
+        } else {
+            (self.value, self.sigma.powi(2) / forgetting)
+        };
+        let noise = walk.sigma.max(floor).powi(2) + walk_sigma.powi(2);
+        let k = var / (var + noise);
+        self.value = value + k * (walk.value - value);
+        self.sigma = ((1.0 - k) * var).sqrt().max(floor);
+        self.walks += 1;
+        self.metres += metres;
+    }
+
+    /// As a prior for a walk of a value learnt with [`LearnedValue::update_shared`]: the
+    /// module's part widened by one walk of forgetting, plus the walk's own part.
+    pub fn as_walk_prior(&self, forgetting: f64, walk_sigma: f64) -> Estimate {
+        let e = self.as_prior(forgetting);
+        Estimate {
+            value: e.value,
+            sigma: e.sigma.hypot(walk_sigma),
+        }
     }
 
     /// As a prior for the filter: the value, its sigma widened by one walk of forgetting.
@@ -355,10 +417,12 @@ impl Profile {
             }
         }
         if self.drift_rad_s.walks > 0 {
-            p.drift_rad_s = self.drift_rad_s.as_prior(self.forgetting);
+            let (_, walk) = heading_prior_split(p.drift_rad_s);
+            p.drift_rad_s = self.drift_rad_s.as_walk_prior(self.forgetting, walk);
         }
         if self.turn_gain.walks > 0 {
-            p.turn_gain = self.turn_gain.as_prior(self.forgetting);
+            let (_, walk) = heading_prior_split(p.turn_gain);
+            p.turn_gain = self.turn_gain.as_walk_prior(self.forgetting, walk);
         }
         p.from_profile = true;
         p
@@ -382,8 +446,12 @@ impl Profile {
             .entry(e.band)
             .or_insert_with(|| LearnedValue::unknown(0.0, 0.03))
             .update(e.scale, m, lambda, 5e-4);
-        self.drift_rad_s.update(e.drift_rad_s, m, lambda, 1e-6);
-        self.turn_gain.update(e.turn_gain, m, lambda, 5e-4);
+        let (drift_module, drift_walk) = heading_prior_split(Priors::default().drift_rad_s);
+        self.drift_rad_s
+            .update_shared(e.drift_rad_s, m, lambda, 1e-6, drift_module, drift_walk);
+        let (turn_module, turn_walk) = heading_prior_split(Priors::default().turn_gain);
+        self.turn_gain
+            .update_shared(e.turn_gain, m, lambda, 5e-4, turn_module, turn_walk);
         self.step_model.update(&walk.step_samples, m, lambda);
         self.walks += 1;
         self.metres += m;
@@ -562,6 +630,42 @@ pub fn module_key(device_id: &[u8; 8]) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// One walk's heading drift is partly that walk's own: a profile takes about half of a
+    /// single sure walk's value, and the module's value once several walks agree; the prior it
+    /// hands a trip keeps the walk's own part in its sigma.
+    #[test]
+    fn a_heading_value_is_shrunk_until_walks_agree() {
+        let default = Priors::default().drift_rad_s;
+        let (module, walk_sigma) = heading_prior_split(default);
+        let one_walk = Estimate {
+            value: 4e-5,
+            sigma: 1e-6,
+        };
+        let mut v = LearnedValue::unknown(0.0, default.sigma);
+        v.update_shared(one_walk, 1000.0, 0.9, 1e-6, module, walk_sigma);
+        assert!((v.value - 2e-5).abs() < 1e-6, "one walk: {}", v.value);
+        let prior = v.as_walk_prior(0.9, walk_sigma);
+        assert!(prior.sigma > walk_sigma, "{prior:?}");
+        for _ in 0..15 {
+            v.update_shared(one_walk, 1000.0, 0.9, 1e-6, module, walk_sigma);
+        }
+        assert!((v.value - 4e-5).abs() < 4e-6, "sixteen walks: {}", v.value);
+        // A non-finite walk teaches nothing.
+        let before = v.clone();
+        v.update_shared(
+            Estimate {
+                value: f64::NAN,
+                sigma: 1e-6,
+            },
+            1000.0,
+            0.9,
+            1e-6,
+            module,
+            walk_sigma,
+        );
+        assert_eq!(v, before);
+    }
 
     #[test]
     fn recursive_update_converges_and_forgets() {
