@@ -652,7 +652,7 @@ mod tests {
         }
         assert!((v.value - 4e-5).abs() < 4e-6, "sixteen walks: {}", v.value);
         // A non-finite walk teaches nothing.
-        let before = v.clone();
+        let before = v;
         v.update_shared(
             Estimate {
                 value: f64::NAN,
