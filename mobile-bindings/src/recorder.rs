@@ -103,7 +103,8 @@ fn runtime() -> Result<tokio::runtime::Runtime, PlasysError> {
         .map_err(|e| PlasysError::internal(format!("tokio runtime: {e}")))
 }
 
-fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
+/// Locks `m`, taking the data of a poisoned lock as it is (a panicked holder left it whole).
+pub(crate) fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
     m.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
 }
 

@@ -27,9 +27,10 @@ use crate::error::PlasysError as ApiError;
 use crate::listener::{
     LinkState, LinkStatus, ListenerStats, Outbox, PositionUpdate, Rare, StepUpdate, TripListener,
 };
+use crate::recorder::lock;
 use plasys_core::learn::{
-    fused_summary, module_key, LiveFusion, LiveFusionConfig, LiveFusionEvent, LiveFusionStatus,
-    Priors,
+    fused_summary, module_key, FusedPoint, LiveFusion, LiveFusionConfig, LiveFusionEvent,
+    LiveFusionStatus, Priors,
 };
 use plasys_core::link::{Link, LinkEvent, ModuleInfo, ReconnectPolicy, Transport};
 use plasys_core::nav::{NavConfig, NavEvent, NavSummary, Navigator};
@@ -806,14 +807,7 @@ impl Pipeline {
         self.publish_position(
             PositionUpdate {
                 t_s,
-                position_m: [
-                    lp.point.position_m[0] - o[0],
-                    lp.point.position_m[1] - o[1],
-                    lp.point.up_m,
-                ],
-                sigma_m: [lp.point.sigma_m, lp.point.sigma_m, sigma_up_m],
-                distance_m: lp.distance_m,
-                geo: lp.point.geo,
+                ..fused_update(&lp.point, o, sigma_up_m, lp.distance_m)
             },
             arrived.into_std(),
         );
@@ -880,18 +874,8 @@ impl Pipeline {
                 LiveFusionEvent::Position(lp) if active => {
                     let o = origin.unwrap_or(lp.point.position_m);
                     self.last_fused_geo = lp.point.geo;
-                    let u = PositionUpdate {
-                        t_s: lp.point.t_s,
-                        position_m: [
-                            lp.point.position_m[0] - o[0],
-                            lp.point.position_m[1] - o[1],
-                            lp.point.up_m,
-                        ],
-                        sigma_m: [lp.point.sigma_m, lp.point.sigma_m, self.last_sigma_up_m],
-                        distance_m: lp.distance_m,
-                        geo: lp.point.geo,
-                    };
-                    lock_track(&self.fused_track).push(u);
+                    let u = fused_update(&lp.point, o, self.last_sigma_up_m, lp.distance_m);
+                    lock(&self.fused_track).push(u);
                     self.publish_position(
                         u,
                         arrived.map_or_else(std::time::Instant::now, Instant::into_std),
@@ -912,22 +896,20 @@ impl Pipeline {
         let Some(o) = f.start_position_m() else {
             return;
         };
-        let mut track = lock_track(&self.fused_track);
+        let mut track = lock(&self.fused_track);
+        // Both are in time order: one pass keeps each stride's delivered distance.
+        let mut delivered = track.iter().peekable();
         let mut last_distance_m = 0.0;
         let rebuilt: Vec<PositionUpdate> = f
             .track()
             .iter()
             .map(|p| {
-                if let Some(u) = track.iter().find(|u| u.t_s == p.t_s) {
-                    last_distance_m = u.distance_m;
+                while let Some(u) = delivered.next_if(|u| u.t_s <= p.t_s) {
+                    if u.t_s == p.t_s {
+                        last_distance_m = u.distance_m;
+                    }
                 }
-                PositionUpdate {
-                    t_s: p.t_s,
-                    position_m: [p.position_m[0] - o[0], p.position_m[1] - o[1], p.up_m],
-                    sigma_m: [p.sigma_m, p.sigma_m, self.last_sigma_up_m],
-                    distance_m: last_distance_m,
-                    geo: p.geo,
-                }
+                fused_update(p, o, self.last_sigma_up_m, last_distance_m)
             })
             .collect();
         *track = rebuilt;
@@ -1192,6 +1174,22 @@ impl Pipeline {
     }
 }
 
-fn lock_track(t: &FusedTrack) -> std::sync::MutexGuard<'_, Vec<PositionUpdate>> {
-    t.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
+/// The listener's update for a fused stride, relative to the fused track's start `origin_m`.
+fn fused_update(
+    p: &FusedPoint,
+    origin_m: [f64; 2],
+    sigma_up_m: f64,
+    distance_m: f64,
+) -> PositionUpdate {
+    PositionUpdate {
+        t_s: p.t_s,
+        position_m: [
+            p.position_m[0] - origin_m[0],
+            p.position_m[1] - origin_m[1],
+            p.up_m,
+        ],
+        sigma_m: [p.sigma_m, p.sigma_m, sigma_up_m],
+        distance_m,
+        geo: p.geo,
+    }
 }

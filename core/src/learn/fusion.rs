@@ -59,7 +59,7 @@ type Mat8 = SMatrix<f64, N, N>;
 const MAX_HELD_FIXES: usize = 600;
 
 /// The longest a stride lasts, s: a longer one was a pause and then a stride.
-const MAX_STRIDE_S: f64 = 2.5;
+const MAX_STRIDE_S: f64 = crate::nav::steps::MAX_STRIDE_INTERVAL_S;
 
 /// A learned quantity with its 1-sigma uncertainty.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]

@@ -442,6 +442,23 @@ mod tests {
             .collect()
     }
 
+    /// An error-free fix at `t` of a walker going at 1.4 m/s from the frame's origin along
+    /// `heading_rad` (counter-clockwise from east), starting at t = 5 s, `side_m` to the left
+    /// of that line.
+    fn fix_on_line(frame: &LocalFrame, heading_rad: f64, t: f64, side_m: f64) -> GpsFix {
+        let d = 1.4 * (t - 5.0).max(0.0);
+        let (c, s) = (heading_rad.cos(), heading_rad.sin());
+        let g = frame.to_geo([d * c - side_m * s, d * s + side_m * c, 0.0]);
+        GpsFix {
+            t_s: t,
+            lat_deg: g.lat_deg,
+            lon_deg: g.lon_deg,
+            alt_m: g.alt_m,
+            h_acc_m: 3.0,
+            velocity: None,
+        }
+    }
+
     #[test]
     fn positions_handed_out_before_anchoring_or_a_reanchoring_are_revised() {
         let frame = LocalFrame::new(GeoPoint {
@@ -451,19 +468,7 @@ mod tests {
         });
         // True path along north-east; GPS for 60 s, none for 60 s, then back 25 m to the side
         // of where the foot navigation (which drifted) says.
-        let fix_at = |t: f64, side_m: f64| {
-            let d = 1.4 * (t - 5.0).max(0.0);
-            let (c, s) = (0.8f64.cos(), 0.8f64.sin());
-            let g = frame.to_geo([d * c - side_m * s, d * s + side_m * c, 0.0]);
-            GpsFix {
-                t_s: t,
-                lat_deg: g.lat_deg,
-                lon_deg: g.lon_deg,
-                alt_m: g.alt_m,
-                h_acc_m: 3.0,
-                velocity: None,
-            }
-        };
+        let fix_at = |t: f64, side_m: f64| fix_on_line(&frame, 0.8, t, side_m);
         let mut lf =
             LiveFusion::new(LiveFusionConfig::default(), Priors::default()).expect("test value");
         let mut out = Vec::new();
@@ -529,19 +534,7 @@ mod tests {
             alt_m: 500.0,
         });
         let truth_heading: f64 = 0.6;
-        let fix_at = |t: f64| {
-            // True path: 1.4 m/s along `truth_heading` from the origin, starting at t = 5 s.
-            let d = 1.4 * (t - 5.0).max(0.0);
-            let g = frame.to_geo([d * truth_heading.cos(), d * truth_heading.sin(), 0.0]);
-            GpsFix {
-                t_s: t,
-                lat_deg: g.lat_deg,
-                lon_deg: g.lon_deg,
-                alt_m: g.alt_m,
-                h_acc_m: 3.0,
-                velocity: None,
-            }
-        };
+        let fix_at = |t: f64| fix_on_line(&frame, truth_heading, t, 0.0);
         let mut lf =
             LiveFusion::new(LiveFusionConfig::default(), Priors::default()).expect("test value");
         let mut out = Vec::new();

@@ -536,8 +536,9 @@ pub struct StepDistance {
     finished: bool,
 }
 
-/// Longest stride interval still counted as continuous walking, s.
-const MAX_STRIDE_INTERVAL_S: f64 = 2.5;
+/// Longest stride interval still counted as continuous walking, s (a longer one was a pause
+/// and then a stride).
+pub const MAX_STRIDE_INTERVAL_S: f64 = 2.5;
 /// Half a typical stride, s: where the other foot's closing step goes when a walking bout had
 /// a single stride (no interval measured).
 const DEFAULT_HALF_STRIDE_S: f64 = 0.55;
