@@ -82,8 +82,10 @@ pub struct WalkArgs {
     #[arg(long, default_value_t = sim::gps::DopplerQuality::Good)]
     pub gps_doppler: sim::gps::DopplerQuality,
     /// The sensors' low-pass filter: thesis (L3G4200D LPF2 12.5 Hz, ADXL345 bandwidth half the
-    /// rate; the PLASYS module), none (the signals point-sampled, impacts aliased), lpf2-25
-    /// (the L3G4200D's 25 Hz setting), dlpf-42 (an MPU-6050-class 42/44 Hz digital low-pass).
+    /// rate; the PLASYS module), thesis-1st / thesis-4th (the same cut-offs with a first- or
+    /// fourth-order gyroscope filter), none (the signals point-sampled, impacts aliased),
+    /// lpf2-25 (the L3G4200D's 25 Hz setting), dlpf-42 (an MPU-6050-class 42/44 Hz digital
+    /// low-pass).
     #[arg(long, default_value = "thesis")]
     pub low_pass: sim::LowPass,
 }

@@ -15,7 +15,9 @@
 //! Units are SI everywhere inside (m, s, m/s^2, rad/s).
 
 pub mod types;
-pub use types::{GpsFix, GpsVelocity, ImuSample};
+pub use types::{GpsFix, GpsVelocity, ImuSample, SensorFilters};
+
+mod dsp;
 
 pub mod geo;
 pub mod learn;

@@ -79,3 +79,24 @@ pub struct GpsVelocity {
     /// Course accuracy (68 %), degrees; `None` when the receiver does not say.
     pub bearing_acc_deg: Option<f64>,
 }
+
+/// The low-pass filters a module's parts apply before their samples, as far as a receiver knows
+/// them: the cut-offs (a datasheet rarely gives the order; second-order responses are assumed).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SensorFilters {
+    /// The gyroscope's cut-off (-3 dB), Hz.
+    pub gyro_cutoff_hz: f64,
+    /// The accelerometer's cut-off (-3 dB), Hz.
+    pub accel_cutoff_hz: f64,
+    /// The output rate the filters run at, Hz.
+    pub rate_hz: f64,
+}
+
+impl SensorFilters {
+    /// How much the gyroscope's output lags the accelerometer's at low frequency (the stride's
+    /// band), s: the difference of their group delays `sqrt(2) / (2 pi fc)`, at least 0.
+    pub fn gyro_lag_s(&self) -> f64 {
+        use crate::dsp::butterworth2_group_delay_s as delay;
+        (delay(self.gyro_cutoff_hz) - delay(self.accel_cutoff_hz)).max(0.0)
+    }
+}

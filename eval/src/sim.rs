@@ -73,9 +73,11 @@ pub struct SimResults {
 
 /// The sensor low-pass variants `plasys eval` reports on: the filter and the output rate, Hz
 /// (the last a higher-rate module without a filter, like the x-io recordings' 400 Hz).
-pub const LOW_PASS_CASES: [(LowPass, f64); 5] = [
+pub const LOW_PASS_CASES: [(LowPass, f64); 7] = [
     (LowPass::None, 100.0),
     (LowPass::Thesis, 100.0),
+    (LowPass::ThesisFirstOrder, 100.0),
+    (LowPass::ThesisFourthOrder, 100.0),
     (LowPass::Lpf2At25Hz, 100.0),
     (LowPass::Dlpf42Hz, 100.0),
     (LowPass::None, 400.0),
@@ -351,14 +353,14 @@ fn sim(spec: &WalkSpec) -> Result<SimWalk, EvalError> {
     })
 }
 
-/// `cfg` for a simulated walk: with `align`, the accelerometer delayed by the simulated part's
-/// gyroscope lag (`filter.accel_delay_s`, what a navigator configured for that module does).
+/// `cfg` for a simulated walk: with `align`, configured as a receiver told the simulated
+/// part's filters is ([`NavConfig::aligned_to_filters`]: the gyroscope's bandwidth restored,
+/// the accelerometer delayed by the lag left).
 pub fn cfg_for(cfg: &NavConfig, spec: &WalkSpec, align: bool) -> NavConfig {
-    let mut c = cfg.clone();
-    if align && spec.sensor_errors {
-        c.filter.accel_delay_s = spec.low_pass.gyro_lag_s(spec.rate_hz);
+    match spec.low_pass.sensor_filters(spec.rate_hz) {
+        Some(f) if align && spec.sensor_errors => cfg.clone().aligned_to_filters(&f),
+        _ => cfg.clone(),
     }
-    c
 }
 
 /// The thesis protocol and the longer walks with methods `ms`, every walk's spec passed
@@ -503,7 +505,10 @@ pub fn evaluate(
             out.low_pass.push(LowPassRow {
                 low_pass: lp.to_string(),
                 rate_hz,
-                accel_delay_s: if align { lp.gyro_lag_s(rate_hz) } else { 0.0 },
+                accel_delay_s: match lp.sensor_filters(rate_hz) {
+                    Some(f) if align => cfg.clone().aligned_to_filters(&f).filter.accel_delay_s,
+                    _ => 0.0,
+                },
                 protocol,
                 long_walks,
             });

@@ -69,8 +69,8 @@ fn stored_frames_reprocess_to_the_live_result() {
     // (reprocessing aligns the same way).
     let live_cfg = cfg.clone().aligned_to(&sim.device_info);
     assert!(
-        live_cfg.filter.accel_delay_s > 0.01,
-        "the thesis module's gyro lags"
+        live_cfg.filter.gyro_lowpass_hz > 0.0 && live_cfg.filter.accel_delay_s > 0.0,
+        "the thesis module's gyro is restored and lags what is left"
     );
     let live = nav::navigate(&live_cfg, &live_samples).expect("navigate live");
     w.finish(&live, 1.75e9 + 200.0).expect("finish");

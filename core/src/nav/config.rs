@@ -288,6 +288,50 @@ pub struct EkfParams {
     /// rate) lags its gyroscope ~13.5 ms behind its accelerometer (docs/navigation-log.md,
     /// 2026-12-18); 0 for modules whose sensors share a filter.
     pub accel_delay_s: f64,
+    /// The gyroscope part's own low-pass cut-off, Hz (0, the default: none or unknown). Set
+    /// with `gyro_lowpass_rate_hz` from the module's device info ([`NavConfig::aligned_to`]);
+    /// with it the navigator restores the gyroscope's bandwidth to `gyro_restore_hz` before
+    /// anything sees the samples (docs/navigation.md, "Gyroscope bandwidth").
+    pub gyro_lowpass_hz: f64,
+    /// The output rate the part's low-pass runs at, Hz (0 with `gyro_lowpass_hz` 0).
+    pub gyro_lowpass_rate_hz: f64,
+    /// The gyroscope bandwidth restored, Hz (0 = do not restore): a second-order Butterworth
+    /// at this corner replaces the part's at `gyro_lowpass_hz` (default 25 Hz, at most
+    /// 0.4 x the rate; nothing is restored for a part already that wide).
+    pub gyro_restore_hz: f64,
+}
+
+/// Highest restored gyroscope corner, as a fraction of the sample rate.
+pub const MAX_GYRO_RESTORE_FRACTION: f64 = 0.4;
+
+impl EkfParams {
+    /// The corner the gyroscope is restored to, Hz, or `None` when nothing is restored (no
+    /// part filter known, restoration off, or the part already as wide).
+    pub fn restored_gyro_hz(&self) -> Option<f64> {
+        let to = self
+            .gyro_restore_hz
+            .min(MAX_GYRO_RESTORE_FRACTION * self.gyro_lowpass_rate_hz);
+        (self.gyro_lowpass_hz > 0.0 && to > self.gyro_lowpass_hz).then_some(to)
+    }
+
+    /// These parameters for sensors behind `filters`: the part's gyroscope low-pass noted (so
+    /// that it is restored, see [`EkfParams::restored_gyro_hz`]) and the accelerometer delayed
+    /// by the lag left between the two. Unchanged when a delay or a part filter is already set
+    /// (e.g. by the user).
+    #[must_use]
+    pub fn aligned_to_filters(mut self, filters: &crate::types::SensorFilters) -> Self {
+        if self.accel_delay_s != 0.0 || self.gyro_lowpass_hz != 0.0 {
+            return self;
+        }
+        self.gyro_lowpass_hz = filters.gyro_cutoff_hz;
+        self.gyro_lowpass_rate_hz = filters.rate_hz;
+        let effective = crate::types::SensorFilters {
+            gyro_cutoff_hz: self.restored_gyro_hz().unwrap_or(filters.gyro_cutoff_hz),
+            ..*filters
+        };
+        self.accel_delay_s = effective.gyro_lag_s().min(MAX_ACCEL_DELAY_S);
+        self
+    }
 }
 
 impl Default for EkfParams {
@@ -321,6 +365,9 @@ impl Default for EkfParams {
             gap_yaw_sigma_rad_s: 0.035,
             gap_tilt_sigma_rad: 0.05,
             accel_delay_s: 0.0,
+            gyro_lowpass_hz: 0.0,
+            gyro_lowpass_rate_hz: 0.0,
+            gyro_restore_hz: 25.0,
         }
     }
 }
@@ -400,16 +447,24 @@ fn positive(field: &'static str, v: f64) -> Result<(), NavError> {
 }
 
 impl NavConfig {
-    /// This configuration for samples of the module `info` describes: the accelerometer is
-    /// delayed by the module's gyroscope lag ([`DeviceInfo::gyro_lag_s`]) unless a delay is
-    /// already set (`filter.accel_delay_s` > 0, e.g. given by the user).
+    /// This configuration for samples of the module `info` describes: its gyroscope's known
+    /// low-pass restored and the accelerometer delayed by the lag left
+    /// ([`EkfParams::aligned_to_filters`] with [`DeviceInfo::sensor_filters`]), unless a delay
+    /// or a part filter is already set (e.g. given by the user). Unknown parts: unchanged.
     ///
-    /// [`DeviceInfo::gyro_lag_s`]: crate::protocol::DeviceInfo::gyro_lag_s
+    /// [`DeviceInfo::sensor_filters`]: crate::protocol::DeviceInfo::sensor_filters
     #[must_use]
-    pub fn aligned_to(mut self, info: &crate::protocol::DeviceInfo) -> Self {
-        if self.filter.accel_delay_s == 0.0 {
-            self.filter.accel_delay_s = info.gyro_lag_s().min(MAX_ACCEL_DELAY_S);
+    pub fn aligned_to(self, info: &crate::protocol::DeviceInfo) -> Self {
+        match info.sensor_filters() {
+            Some(f) => self.aligned_to_filters(&f),
+            None => self,
         }
+    }
+
+    /// This configuration for sensors behind `filters` (see [`EkfParams::aligned_to_filters`]).
+    #[must_use]
+    pub fn aligned_to_filters(mut self, filters: &crate::types::SensorFilters) -> Self {
+        self.filter = self.filter.aligned_to_filters(filters);
         self
     }
 
@@ -463,6 +518,26 @@ impl NavConfig {
                 field: "filter.accel_delay_s",
                 value: f.accel_delay_s,
                 reason: "must be within 0 ..= 0.1 s",
+            });
+        }
+        for (field, v) in [
+            ("filter.gyro_lowpass_hz", f.gyro_lowpass_hz),
+            ("filter.gyro_lowpass_rate_hz", f.gyro_lowpass_rate_hz),
+            ("filter.gyro_restore_hz", f.gyro_restore_hz),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(NavError::InvalidConfig {
+                    field,
+                    value: v,
+                    reason: "must be finite and >= 0",
+                });
+            }
+        }
+        if f.gyro_lowpass_hz > 0.0 && f.gyro_lowpass_hz >= 0.5 * f.gyro_lowpass_rate_hz {
+            return Err(NavError::InvalidConfig {
+                field: "filter.gyro_lowpass_rate_hz",
+                value: f.gyro_lowpass_rate_hz,
+                reason: "must be more than twice filter.gyro_lowpass_hz",
             });
         }
         let s = &self.stance_params;
@@ -522,5 +597,56 @@ impl NavConfig {
             });
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::protocol::DeviceInfo;
+
+    #[test]
+    fn the_thesis_module_is_aligned_for_the_lag_its_filters_leave() {
+        let info = DeviceInfo::thesis_module([1; 8]);
+        let gd = crate::dsp::butterworth2_group_delay_s;
+        // Restoration off: the part's 12.5 Hz lag against the accelerometer's (13.5 ms).
+        let mut off = NavConfig::default();
+        off.filter.gyro_restore_hz = 0.0;
+        let off = off.aligned_to(&info);
+        assert_eq!(off.filter.restored_gyro_hz(), None);
+        assert!((off.filter.accel_delay_s - (gd(12.5) - gd(50.0))).abs() < 1e-12);
+        assert!((off.filter.accel_delay_s - 0.0135).abs() < 1e-4);
+        // Restored to 30 Hz: only the lag a 30 Hz part would have is left.
+        let mut on = NavConfig::default();
+        on.filter.gyro_restore_hz = 30.0;
+        let on = on.aligned_to(&info);
+        assert_eq!(on.filter.restored_gyro_hz(), Some(30.0));
+        assert!((on.filter.accel_delay_s - (gd(30.0) - gd(50.0))).abs() < 1e-12);
+        assert!(on.validate().is_ok());
+        // Never above 0.4 x the rate.
+        let mut wide = NavConfig::default();
+        wide.filter.gyro_restore_hz = 200.0;
+        assert_eq!(wide.aligned_to(&info).filter.restored_gyro_hz(), Some(40.0));
+    }
+
+    #[test]
+    fn unknown_parts_and_a_users_delay_are_left_alone() {
+        let mut info = DeviceInfo::thesis_module([1; 8]);
+        info.gyro_model = "BMI270".to_owned();
+        assert_eq!(NavConfig::default().aligned_to(&info), NavConfig::default());
+        let mut user = NavConfig::default();
+        user.filter.accel_delay_s = 0.02;
+        let thesis = DeviceInfo::thesis_module([1; 8]);
+        assert_eq!(user.clone().aligned_to(&thesis), user);
+    }
+
+    #[test]
+    fn a_part_filter_above_nyquist_is_refused() {
+        let mut c = NavConfig::default();
+        c.filter.gyro_lowpass_hz = 60.0;
+        c.filter.gyro_lowpass_rate_hz = 100.0;
+        assert!(c.validate().is_err());
+        c.filter.gyro_lowpass_hz = f64::NAN;
+        assert!(c.validate().is_err());
     }
 }

@@ -16,6 +16,7 @@ pub mod ekf;
 pub mod error;
 pub mod navigator;
 pub mod output;
+mod restore;
 pub mod smoother;
 pub mod stance;
 

@@ -158,6 +158,8 @@ pub struct Navigator {
     engine: Engine,
     /// Recent accelerometer readings `(t_s, accel)` for `filter.accel_delay_s`.
     accel_history: std::collections::VecDeque<(f64, [f64; 3])>,
+    /// The gyroscope's bandwidth restoration (with a known part low-pass).
+    restore: Option<super::restore::GyroRestore>,
 }
 
 fn rot_z(a: f64) -> Matrix3<f64> {
@@ -199,6 +201,10 @@ impl Navigator {
             cfg.calib.gyro_dev_rad_s,
             cfg.calib.accel_dev_mps2,
         );
+        let f = &cfg.filter;
+        let restore = f.restored_gyro_hz().map(|to| {
+            super::restore::GyroRestore::new(f.gyro_lowpass_hz, to, f.gyro_lowpass_rate_hz)
+        });
         Ok(Navigator {
             cfg,
             calibrator,
@@ -211,6 +217,7 @@ impl Navigator {
             trip: Trip::default(),
             decided: Vec::with_capacity(4),
             accel_history: std::collections::VecDeque::new(),
+            restore,
             engine,
         })
     }
@@ -346,6 +353,17 @@ impl Navigator {
         if self.first_t.is_none() {
             self.first_t = Some(s.t_s);
         }
+        let restored;
+        let s = match self.restore.as_mut() {
+            Some(r) => {
+                restored = ImuSample {
+                    gyro_rad_s: r.step(s.t_s, s.gyro_rad_s),
+                    ..*s
+                };
+                &restored
+            }
+            None => s,
+        };
         let aligned;
         let s = if self.cfg.filter.accel_delay_s > 0.0 {
             aligned = self.delay_accel(s);

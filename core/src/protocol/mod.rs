@@ -32,8 +32,7 @@ pub use framelog::{
     is_frame_log, replay, FrameLogError, FrameLogReader, FrameLogStats, FrameLogWriter, LogRecord,
 };
 pub use notify::{notify_chunks, notify_chunks_per_frame, DEFAULT_MTU_PAYLOAD};
-pub(crate) use types::butterworth2_group_delay_s;
-pub use types::{DeviceInfo, RawSample};
+pub use types::{DeviceInfo, RawSample, L3G4200D_LPF2_CUTOFF_AT_100_HZ};
 
 /// Wire protocol version of this implementation (frames and device info).
 pub const PROTOCOL_VERSION: u8 = 1;

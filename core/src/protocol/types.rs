@@ -48,28 +48,34 @@ pub struct DeviceInfo {
 /// rate (its LPF2 at 12.5 Hz, the thesis's setting; `docs/protocol.md` section 3), Hz.
 pub const L3G4200D_LPF2_CUTOFF_AT_100_HZ: f64 = 12.5;
 
-/// Low-frequency group delay of a 2nd-order Butterworth low-pass with cut-off `fc_hz`, s.
-pub(crate) fn butterworth2_group_delay_s(fc_hz: f64) -> f64 {
-    std::f64::consts::SQRT_2 / (2.0 * std::f64::consts::PI * fc_hz)
-}
-
 impl DeviceInfo {
-    /// How much the module's gyroscope output lags its accelerometer output, s, from the parts
-    /// and rate it reports: the difference of their filters' group delays in the stride's band.
-    /// Known: an L3G4200D at 100 Hz (LPF2 12.5 Hz, as the PLASYS firmware sets it) beside an
-    /// ADXL345 (bandwidth half its rate): 13.5 ms. 0 for any other combination (no alignment,
-    /// as for recordings of unknown sensors).
+    /// The low-pass filters of the module's parts, from the parts and rate it reports (the
+    /// normative table in docs/protocol.md "Sensor filters"). Known: an L3G4200D at 100 Hz
+    /// (LPF2 12.5 Hz, as the PLASYS firmware sets it) beside an ADXL345 (bandwidth half its
+    /// rate). `None` for any other combination (not aligned, as recordings of unknown sensors).
+    pub fn sensor_filters(&self) -> Option<crate::types::SensorFilters> {
+        let rate_hz = f64::from(self.sample_rate_hz);
+        let gyro_cutoff_hz = match self.gyro_model.as_str() {
+            "L3G4200D" if (rate_hz - 100.0).abs() < 0.5 => L3G4200D_LPF2_CUTOFF_AT_100_HZ,
+            _ => return None,
+        };
+        let accel_cutoff_hz = match self.accel_model.as_str() {
+            "ADXL345" => 0.5 * rate_hz,
+            _ => return None,
+        };
+        Some(crate::types::SensorFilters {
+            gyro_cutoff_hz,
+            accel_cutoff_hz,
+            rate_hz,
+        })
+    }
+
+    /// How much the module's gyroscope output lags its accelerometer output, s (see
+    /// [`SensorFilters::gyro_lag_s`]; 13.5 ms for the thesis module, 0 for unknown parts).
+    ///
+    /// [`SensorFilters::gyro_lag_s`]: crate::types::SensorFilters::gyro_lag_s
     pub fn gyro_lag_s(&self) -> f64 {
-        let rate = f64::from(self.sample_rate_hz);
-        let gyro_fc = match self.gyro_model.as_str() {
-            "L3G4200D" if (rate - 100.0).abs() < 0.5 => L3G4200D_LPF2_CUTOFF_AT_100_HZ,
-            _ => return 0.0,
-        };
-        let accel_delay = match self.accel_model.as_str() {
-            "ADXL345" => butterworth2_group_delay_s(0.5 * rate),
-            _ => return 0.0,
-        };
-        (butterworth2_group_delay_s(gyro_fc) - accel_delay).max(0.0)
+        self.sensor_filters().map_or(0.0, |f| f.gyro_lag_s())
     }
 
     /// The thesis's foot BSU: ADXL345 (full resolution 3.9 mg/LSB, +-16 g), L3G4200D

@@ -17,6 +17,7 @@ use std::str::FromStr;
 use serde::{Deserialize, Serialize};
 
 use super::SimError;
+use crate::dsp::{Biquad, BUTTERWORTH4_Q};
 
 /// Lowest internal rate of a filtered simulation, Hz (the 35 Hz impact has ~23 samples per
 /// period there).
@@ -34,6 +35,14 @@ pub enum LowPass {
     #[default]
     #[serde(rename = "thesis")]
     Thesis,
+    /// The thesis module's cut-offs with a first-order gyroscope filter: the part's LPF2 order is
+    /// not in its datasheet, so the receiver, which assumes a second-order response, is judged on
+    /// other shapes too.
+    #[serde(rename = "thesis-1st")]
+    ThesisFirstOrder,
+    /// The thesis module's cut-offs with a fourth-order Butterworth gyroscope filter.
+    #[serde(rename = "thesis-4th")]
+    ThesisFourthOrder,
     /// The L3G4200D at its other 100 Hz setting (LPF2 25 Hz), ADXL345 as in the thesis.
     #[serde(rename = "lpf2-25")]
     Lpf2At25Hz,
@@ -44,9 +53,11 @@ pub enum LowPass {
 
 impl LowPass {
     /// Every variant.
-    pub const ALL: [LowPass; 4] = [
+    pub const ALL: [LowPass; 6] = [
         LowPass::None,
         LowPass::Thesis,
+        LowPass::ThesisFirstOrder,
+        LowPass::ThesisFourthOrder,
         LowPass::Lpf2At25Hz,
         LowPass::Dlpf42Hz,
     ];
@@ -56,6 +67,8 @@ impl LowPass {
         match self {
             LowPass::None => "none",
             LowPass::Thesis => "thesis",
+            LowPass::ThesisFirstOrder => "thesis-1st",
+            LowPass::ThesisFourthOrder => "thesis-4th",
             LowPass::Lpf2At25Hz => "lpf2-25",
             LowPass::Dlpf42Hz => "dlpf-42",
         }
@@ -65,7 +78,9 @@ impl LowPass {
     pub fn gyro_cutoff_hz(self, _rate_hz: f64) -> Option<f64> {
         match self {
             LowPass::None => None,
-            LowPass::Thesis => Some(12.5),
+            LowPass::Thesis | LowPass::ThesisFirstOrder | LowPass::ThesisFourthOrder => {
+                Some(crate::protocol::L3G4200D_LPF2_CUTOFF_AT_100_HZ)
+            }
             LowPass::Lpf2At25Hz => Some(25.0),
             LowPass::Dlpf42Hz => Some(42.0),
         }
@@ -75,18 +90,40 @@ impl LowPass {
     pub fn accel_cutoff_hz(self, rate_hz: f64) -> Option<f64> {
         match self {
             LowPass::None => None,
-            LowPass::Thesis | LowPass::Lpf2At25Hz => Some(0.5 * rate_hz),
+            LowPass::Thesis
+            | LowPass::ThesisFirstOrder
+            | LowPass::ThesisFourthOrder
+            | LowPass::Lpf2At25Hz => Some(0.5 * rate_hz),
             LowPass::Dlpf42Hz => Some(44.0),
         }
     }
 
-    /// How much the gyroscope lags the accelerometer through these filters at low frequency
-    /// (the stride's band), s: the difference of their group delays `sqrt(2) / (2 pi fc)`,
-    /// at least 0. What a navigator's `filter.accel_delay_s` must be to align this part's
-    /// sensors (13.5 ms for the thesis module at 100 Hz).
+    /// The shape of the gyroscope's filter (every accelerometer filter is a second-order
+    /// Butterworth).
+    pub fn gyro_shape(self) -> FilterShape {
+        match self {
+            LowPass::ThesisFirstOrder => FilterShape::FirstOrder,
+            LowPass::ThesisFourthOrder => FilterShape::Butterworth4,
+            _ => FilterShape::Butterworth2,
+        }
+    }
+
+    /// The filters as a receiver told the parts and rate knows them (`None` unfiltered): the
+    /// cut-offs, not the shape (the `thesis-1st` and `thesis-4th` parts are not second-order).
+    pub fn sensor_filters(self, rate_hz: f64) -> Option<crate::types::SensorFilters> {
+        Some(crate::types::SensorFilters {
+            gyro_cutoff_hz: self.gyro_cutoff_hz(rate_hz)?,
+            accel_cutoff_hz: self.accel_cutoff_hz(rate_hz)?,
+            rate_hz,
+        })
+    }
+
+    /// How much the gyroscope lags the accelerometer as such a receiver assumes it, s
+    /// ([`SensorFilters::gyro_lag_s`]; 13.5 ms for the thesis module at 100 Hz).
+    ///
+    /// [`SensorFilters::gyro_lag_s`]: crate::types::SensorFilters::gyro_lag_s
     pub fn gyro_lag_s(self, rate_hz: f64) -> f64 {
-        let delay = |fc: Option<f64>| fc.map_or(0.0, crate::protocol::butterworth2_group_delay_s);
-        (delay(self.gyro_cutoff_hz(rate_hz)) - delay(self.accel_cutoff_hz(rate_hz))).max(0.0)
+        self.sensor_filters(rate_hz).map_or(0.0, |f| f.gyro_lag_s())
     }
 
     /// Internal samples per output sample at `rate_hz` (1 without a filter).
@@ -115,62 +152,45 @@ impl FromStr for LowPass {
     }
 }
 
-/// A second-order Butterworth low-pass (direct form II transposed), one per axis.
-#[derive(Clone, Copy, Debug)]
-pub(crate) struct Biquad {
-    b0: f64,
-    b1: f64,
-    b2: f64,
-    a1: f64,
-    a2: f64,
-    z1: f64,
-    z2: f64,
+/// The shape of a part's low-pass response (the datasheets give the cut-off, rarely the order).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FilterShape {
+    /// One pole.
+    FirstOrder,
+    /// Second-order Butterworth (maximally flat).
+    Butterworth2,
+    /// Fourth-order Butterworth (two sections).
+    Butterworth4,
 }
 
-impl Biquad {
-    /// Cut-off `cutoff_hz` at sample rate `rate_hz` (the cut-off is clamped below Nyquist),
-    /// started in the steady state of a constant input `x0`.
-    pub(crate) fn butterworth(cutoff_hz: f64, rate_hz: f64, x0: f64) -> Self {
-        let fc = cutoff_hz.clamp(1e-3, 0.45 * rate_hz);
-        let k = (std::f64::consts::PI * fc / rate_hz).tan();
-        let s2 = std::f64::consts::SQRT_2;
-        let norm = 1.0 / (1.0 + s2 * k + k * k);
-        let b0 = k * k * norm;
-        let a1 = 2.0 * (k * k - 1.0) * norm;
-        let a2 = (1.0 - s2 * k + k * k) * norm;
-        Self {
-            b0,
-            b1: 2.0 * b0,
-            b2: b0,
-            a1,
-            a2,
-            z1: (1.0 - b0) * x0,
-            z2: (b0 - a2) * x0,
-        }
-    }
-
-    /// Filters one sample.
-    pub(crate) fn step(&mut self, x: f64) -> f64 {
-        let y = self.b0 * x + self.z1;
-        self.z1 = self.b1 * x - self.a1 * y + self.z2;
-        self.z2 = self.b2 * x - self.a2 * y;
-        y
-    }
-}
-
-/// The filters of one three-axis sensor (or none).
-pub(crate) struct AxisFilters(Option<[Biquad; 3]>);
+/// The filters of one three-axis sensor (or none): one to two sections per axis.
+pub(crate) struct AxisFilters(Vec<[Biquad; 3]>);
 
 impl AxisFilters {
-    pub(crate) fn new(cutoff_hz: Option<f64>, internal_rate_hz: f64, x0: [f64; 3]) -> Self {
-        Self(cutoff_hz.map(|c| x0.map(|x| Biquad::butterworth(c, internal_rate_hz, x))))
+    pub(crate) fn new(
+        cutoff_hz: Option<f64>,
+        shape: FilterShape,
+        internal_rate_hz: f64,
+        x0: [f64; 3],
+    ) -> Self {
+        let Some(c) = cutoff_hz else {
+            return Self(Vec::new());
+        };
+        let r = internal_rate_hz;
+        Self(match shape {
+            FilterShape::FirstOrder => vec![x0.map(|x| Biquad::first_order(c, r, x))],
+            FilterShape::Butterworth2 => vec![x0.map(|x| Biquad::butterworth(c, r, x))],
+            FilterShape::Butterworth4 => BUTTERWORTH4_Q
+                .iter()
+                .map(|&q| x0.map(|x| Biquad::low_pass(c, q, r, x)))
+                .collect(),
+        })
     }
 
     pub(crate) fn step(&mut self, x: [f64; 3]) -> [f64; 3] {
-        match &mut self.0 {
-            None => x,
-            Some(f) => std::array::from_fn(|i| f[i].step(x[i])),
-        }
+        self.0
+            .iter_mut()
+            .fold(x, |y, f| std::array::from_fn(|i| f[i].step(y[i])))
     }
 }
 

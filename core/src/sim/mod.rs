@@ -740,6 +740,7 @@ pub fn simulate(spec: &WalkSpec) -> Result<SimWalk, SimError> {
                     let fa = accel_filter.get_or_insert_with(|| {
                         lowpass::AxisFilters::new(
                             spec.low_pass.accel_cutoff_hz(spec.rate_hz),
+                            lowpass::FilterShape::Butterworth2,
                             internal_rate_hz,
                             a,
                         )
@@ -747,6 +748,7 @@ pub fn simulate(spec: &WalkSpec) -> Result<SimWalk, SimError> {
                     let fw = gyro_filter.get_or_insert_with(|| {
                         lowpass::AxisFilters::new(
                             spec.low_pass.gyro_cutoff_hz(spec.rate_hz),
+                            spec.low_pass.gyro_shape(),
                             internal_rate_hz,
                             w,
                         )
