@@ -121,6 +121,14 @@ class LiveTripControl internal constructor(
     /** Stores a GPS fix from the phone (never blocks). */
     fun pushGps(fix: GpsFixRecord) = trip.pushGps(fix)
 
+    /**
+     * The fused track so far, one position per fused stride, as the fusion now places it
+     * (empty while the GPS fusion is not active). Fetch it when [GpsStatus.trackRevision]
+     * changes: the positions delivered before the fusion anchored the trip on GPS (or put it
+     * back after an outage) have moved.
+     */
+    fun fusedTrack(): List<LivePosition> = trip.fusedTrack()
+
     /** Stores a GPS fix measured now. */
     fun pushGpsNow(latDeg: Double, lonDeg: Double, altM: Double, hAccM: Double) =
         trip.pushGpsNow(latDeg, lonDeg, altM, hAccM)

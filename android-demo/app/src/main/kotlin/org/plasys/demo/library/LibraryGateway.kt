@@ -105,12 +105,25 @@ class LibraryGateway private constructor(private val client: PlasysClient) : Pla
         val events = Channel<LiveEvent>(Channel.UNLIMITED)
         val stopped = CompletableDeferred<TripSummary>()
         scope.launch {
+            var control: LiveTripControl? = null
+            var revision = 0L
             try {
                 client.liveTrip(moduleSource(source)).collect { e ->
                     when (e) {
-                        is FfiEvent.Started -> started.complete(e.control)
+                        is FfiEvent.Started -> {
+                            control = e.control
+                            started.complete(e.control)
+                        }
                         is FfiEvent.Stopped -> stopped.complete(summary(e.summary))
                         else -> convert(e)?.let { events.send(it) }
+                    }
+                    // The fusion moved positions it had delivered: the path is redrawn from its track.
+                    val rev = (e as? FfiEvent.GpsState)?.status?.trackRevision?.toLong() ?: return@collect
+                    val c = control ?: return@collect
+                    if (rev > revision) {
+                        revision = rev
+                        val points = c.fusedTrack().map { TrackPoint(it.tS, it.eastM, it.northM, maxOf(it.sigmaEastM, it.sigmaNorthM)) }
+                        events.send(LiveEvent.TrackRevised(rev, points))
                     }
                 }
             } catch (e: Exception) {
@@ -379,6 +392,7 @@ class LibraryGateway private constructor(private val client: PlasysClient) : Pla
             accepted = e.status.accepted.toInt(),
             rejected = e.status.rejected.toInt(),
             profileApplied = e.status.profileApplied,
+            trackRevision = e.status.trackRevision.toLong(),
         )
         is FfiEvent.Gps, is FfiEvent.Started, is FfiEvent.Stopped -> null
     }

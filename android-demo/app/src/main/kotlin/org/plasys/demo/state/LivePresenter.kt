@@ -78,6 +78,8 @@ data class LiveTripView(
     val sigmaM: Double = 0.0,
     val link: LinkView = LinkView(),
     val gps: GpsView = GpsView(),
+    /** The fusion's track revision the path is drawn from (see [LiveEvent.TrackRevised]). */
+    val trackRevision: Long = 0,
 ) {
     /** Pace, s per km (null until [LivePresenter.PACE_MIN_DISTANCE_M] is walked). */
     val paceSPerKm: Double?
@@ -113,6 +115,18 @@ data class LiveTripView(
                 profileApplied = event.profileApplied,
             ),
         )
+        is LiveEvent.TrackRevised ->
+            if (event.revision <= trackRevision || event.points.isEmpty()) {
+                this
+            } else {
+                // The revised track up to its last stride, then what was drawn after it.
+                val end = event.points.last().tS
+                val revised = event.points.fold(emptyList<TrackPoint>()) { acc, p -> appendThinned(acc, p) }
+                copy(
+                    trackRevision = event.revision,
+                    path = path.filter { it.tS > end }.fold(revised) { acc, p -> appendThinned(acc, p) },
+                )
+            }
     }
 
     private fun appendThinned(path: List<TrackPoint>, p: TrackPoint): List<TrackPoint> {

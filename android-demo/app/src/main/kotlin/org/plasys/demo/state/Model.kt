@@ -168,7 +168,16 @@ sealed interface LiveEvent {
         val rejected: Int = 0,
         /** Whether the module's learned profile corrects this trip. */
         val profileApplied: Boolean = false,
+        /** Grows each time the fusion moves positions it already delivered (see [TrackRevised]). */
+        val trackRevision: Long = 0,
     ) : LiveEvent
+
+    /**
+     * The fusion moved positions it had already delivered (it anchored the trip on GPS, or
+     * put it back after an outage): [points] is the whole fused track as now placed, one
+     * point per fused stride, and replaces the path drawn up to its last point.
+     */
+    data class TrackRevised(val revision: Long, val points: List<TrackPoint>) : LiveEvent
 }
 
 /** What a finished live trip stored. */

@@ -1,6 +1,7 @@
 package org.plasys.demo.library
 
 import kotlinx.coroutines.runBlocking
+import kotlin.math.hypot
 import org.junit.After
 import org.junit.Assert.assertEquals
 import org.junit.Assert.assertNull
@@ -153,5 +154,27 @@ class LivePresenterTest {
         val done = live.state.value as LiveState.Finished
         val detail = runBlocking { lib.gateway.trip(done.summary.tripId) }
         assertTrue("the phone's fixes are stored with the trip (and the simulated module's): ${detail.gpsFixes}", detail.gpsFixes >= 3)
+    }
+
+    @Test
+    fun whenTheFusionAnchorsOnGpsThePathIsRedrawnWhereTheFusionPlacesIt() {
+        // The simulated walk brings its GPS: the fusion anchors the trip and revises the positions it gave.
+        val live = presenter(LibraryFixture.quickWalk(distanceM = 40.0))
+        val seen = lib.record(live.state)
+        live.start()
+        lib.await(live.state, what = "a revised track and 30 m walked") {
+            it is LiveState.Recording && it.trip.trackRevision >= 1 && it.trip.distanceM > 30.0
+        }
+        runBlocking { live.stop()?.join() ?: fail("stop() did nothing while recording") }
+        val views = seen.filterIsInstance<LiveState.Recording>().map { it.trip }
+        val i = views.indexOfFirst { it.trackRevision >= 1 }
+        val (before, after) = views[i - 1] to views[i]
+        // The anchoring moved the drawn path (the foot's own frame is not east-north) ...
+        val moved = before.path.zip(after.path).maxOf { (a, b) -> hypot(a.eastM - b.eastM, a.northM - b.northM) }
+        assertTrue("the path before the revision was redrawn (moved $moved m)", moved > 0.5)
+        // ... and the live positions that follow continue it without a jump (a stride or so apart).
+        val last = views.last().path
+        val jump = last.zipWithNext().maxOf { (a, b) -> hypot(b.eastM - a.eastM, b.northM - a.northM) }
+        assertTrue("no jump in the drawn path after the revision: $jump m", jump < 2.5)
     }
 }
