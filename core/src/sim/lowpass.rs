@@ -199,17 +199,11 @@ mod tests {
     use super::*;
 
     fn gain_at(freq_hz: f64, cutoff_hz: f64, rate_hz: f64) -> f64 {
-        let mut f = Biquad::butterworth(cutoff_hz, rate_hz, 0.0);
-        let n = (rate_hz * 4.0) as usize;
-        let mut peak: f64 = 0.0;
-        for i in 0..n {
-            let t = i as f64 / rate_hz;
-            let y = f.step((2.0 * std::f64::consts::PI * freq_hz * t).sin());
-            if i > n / 2 {
-                peak = peak.max(y.abs());
-            }
-        }
-        peak
+        crate::dsp::tests::gain_of(
+            vec![Biquad::butterworth(cutoff_hz, rate_hz, 0.0)],
+            freq_hz,
+            rate_hz,
+        )
     }
 
     #[test]
