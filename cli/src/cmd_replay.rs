@@ -32,9 +32,10 @@ pub struct Args {
     pub hdr: bool,
     /// Delay the accelerometer by this much before navigating, ms (`filter.accel_delay_s`):
     /// the gyroscope's low-pass lag behind the accelerometer on modules whose parts filter
-    /// differently, 13.5 for the thesis module (`plasys simulate`'s default low-pass).
-    /// Default: a frame log's module's own lag from its device info (13.5 ms for the PLASYS
-    /// module), else the configuration's (0: CSV recordings of unknown sensors).
+    /// differently. Default: from a frame log's device info, the PLASYS module's gyroscope
+    /// restored to 25 Hz and the 4.5 ms left (13.5 ms without the restoration,
+    /// `filter.gyro_restore_hz` 0); else the configuration's (0: CSV recordings of unknown
+    /// sensors). Given, it replaces that alignment: nothing is restored.
     #[arg(long)]
     pub accel_delay_ms: Option<f64>,
     /// Navigation configuration: a JSON `NavConfig` (fields left out keep their defaults; the
