@@ -1,7 +1,10 @@
 //! The heading experiment of `plasys eval --heading`: how the navigator's yaw error grows with
 //! time on long simulated loops, with the gyroscope's error sources switched on one at a time
-//! (perfect gyroscope, noise only, constant bias only, bias random walk only, scale and
-//! misalignment only, all; and without the heel-strike impacts). The yaw error is measured in the middle of every true foot-flat
+//! over its white noise (perfect gyroscope, noise only, noise + constant bias, noise + bias
+//! random walk, noise + scale and misalignment, all; and without the heel-strike impacts). The
+//! noise is in every single-source row because without it the 70 mdps counts are not dithered:
+//! a still foot reads a quantised rate, a moving one the mean, and that difference (up to half a
+//! count, 120 deg/h) is an artefact of the experiment, not a part of the heading error. The yaw error is measured in the middle of every true foot-flat
 //! (where the foot's attitude is known exactly: level, heading from the truth) against the
 //! filter's attitude at that sample, so it is the navigator's own heading error, free of the
 //! stride bookkeeping.
@@ -36,7 +39,7 @@ pub struct HeadingVariant {
 }
 
 /// The variants: every gyroscope variant of [`gyro_variants`] with the default low-pass (the
-/// thesis module's), then the perfect and the default gyroscope with every other low-pass.
+/// thesis module's), then the noise-only and the default gyroscope with every other low-pass.
 pub fn variants() -> Vec<HeadingVariant> {
     let mut v: Vec<HeadingVariant> = gyro_variants()
         .into_iter()
@@ -52,7 +55,13 @@ pub fn variants() -> Vec<HeadingVariant> {
             continue;
         }
         for (gyro, sources) in [
-            ("perfect gyro", GyroErrorSources::NONE),
+            (
+                "noise only",
+                GyroErrorSources {
+                    noise: true,
+                    ..GyroErrorSources::NONE
+                },
+            ),
             ("all (default sim)", GyroErrorSources::ALL),
         ] {
             v.push(HeadingVariant {
@@ -70,28 +79,32 @@ pub fn variants() -> Vec<HeadingVariant> {
 /// impacts are simulated.
 pub fn gyro_variants() -> Vec<(&'static str, GyroErrorSources, bool)> {
     let none = GyroErrorSources::NONE;
+    let noisy = GyroErrorSources {
+        noise: true,
+        ..none
+    };
     let mut v: Vec<(&'static str, GyroErrorSources, bool)> = vec![
         ("perfect gyro", none),
+        ("noise only", noisy),
         (
-            "noise only",
+            "noise + bias",
             GyroErrorSources {
-                noise: true,
-                ..none
+                bias: true,
+                ..noisy
             },
         ),
-        ("bias only", GyroErrorSources { bias: true, ..none }),
         (
-            "bias walk only",
+            "noise + bias walk",
             GyroErrorSources {
                 bias_walk: true,
-                ..none
+                ..noisy
             },
         ),
         (
-            "scale+misalignment only",
+            "noise + scale+misal.",
             GyroErrorSources {
                 scale_misalignment: true,
-                ..none
+                ..noisy
             },
         ),
         ("all (default sim)", GyroErrorSources::ALL),
@@ -99,7 +112,7 @@ pub fn gyro_variants() -> Vec<(&'static str, GyroErrorSources, bool)> {
     .into_iter()
     .map(|(n, g)| (n, g, true))
     .collect();
-    v.push(("perfect gyro, no impacts", none, false));
+    v.push(("noise only, no impacts", noisy, false));
     v.push(("all, no impacts", GyroErrorSources::ALL, false));
     v
 }
