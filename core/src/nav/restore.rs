@@ -3,8 +3,8 @@
 //! A part that low-passes its gyroscope (the thesis module's L3G4200D: LPF2 at 12.5 Hz) smears
 //! the swing's fast rotation over the next stance: its output still reads tens of mrad/s when
 //! the foot is already flat, and the stance's zero-angular-rate updates take that tail for gyro
-//! bias, which with `zupt_gyro_bias = "tilt"` turns into a heading drift (9.3 deg/h on the
-//! simulated hour with a perfect gyroscope, 1.1 deg/h with the part's 25 Hz setting). When the
+//! bias, which with `zupt_gyro_bias = "tilt"` turns into a heading drift (5.2 deg/h on the
+//! simulated hour with the gyroscope's noise alone, 2.3 deg/h restored). When the
 //! receiver knows the part's cut-off it divides the (assumed second-order Butterworth) response
 //! out and puts a wider one in its place (`filter.gyro_restore_hz`), before anything else sees
 //! the samples: the cascade is a Butterworth at the restored corner, the accelerometer delay is
