@@ -392,7 +392,6 @@ class LibraryGateway private constructor(private val client: PlasysClient) : Pla
             accepted = e.status.accepted.toInt(),
             rejected = e.status.rejected.toInt(),
             profileApplied = e.status.profileApplied,
-            trackRevision = e.status.trackRevision.toLong(),
         )
         is FfiEvent.Gps, is FfiEvent.Started, is FfiEvent.Stopped -> null
     }

@@ -168,8 +168,6 @@ sealed interface LiveEvent {
         val rejected: Int = 0,
         /** Whether the module's learned profile corrects this trip. */
         val profileApplied: Boolean = false,
-        /** Grows each time the fusion moves positions it already delivered (see [TrackRevised]). */
-        val trackRevision: Long = 0,
     ) : LiveEvent
 
     /**
