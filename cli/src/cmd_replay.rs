@@ -9,7 +9,7 @@ use serde_json::json;
 
 use crate::import_args::{check_recording, fixed, open_stream, ImportArgs};
 use crate::learn_args::{fused_json, load_gps, ProfileArgs};
-use plasys_core::learn::{fuse_trip, FusionConfig, Priors};
+use plasys_core::learn::{fuse_trip, FusionConfig, FusionResult, Priors};
 
 /// Arguments of `plasys replay`.
 #[derive(clap::Args, Debug)]
@@ -50,7 +50,8 @@ pub struct Args {
     /// With `--gps`: the smoother over the whole trip instead of the live filter.
     #[arg(long, requires = "gps")]
     pub smooth: bool,
-    /// The stored profile to apply (with `--db`/`--user`; without, none).
+    /// The stored profile to apply (with `--db`/`--user`; without, none): the fusion's prior
+    /// with `--gps`; without GPS, the track corrected by it (`profile_track` in the JSON).
     #[command(flatten)]
     pub profile: ProfileArgs,
     /// Print one JSON object instead of text.
@@ -136,19 +137,33 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     } else {
         Priors::default()
     };
+    let from_profile = priors.from_profile;
     let fused = match &args.gps {
         Some(path) => {
             let (t0, t1) = span_s.unwrap_or((0.0, 0.0));
             let fixes = load_gps(path, t0, t1)?;
             Some(fuse_trip(
                 &FusionConfig::default(),
-                priors,
+                priors.clone(),
                 &s.track,
                 &fixes,
                 args.smooth,
             )?)
         }
         None => None,
+    };
+    // No GPS but a learned profile: the track corrected by it (distance scale per cadence band,
+    // turn gain, heading drift), in the navigator's frame, with the learned sigmas in its
+    // covariance.
+    let profile_track = match (&fused, from_profile) {
+        (None, true) => Some(fuse_trip(
+            &FusionConfig::default(),
+            priors,
+            &s.track,
+            &[],
+            false,
+        )?),
+        _ => None,
     };
     let strides_enu: Vec<serde_json::Value> = s
         .track
@@ -189,6 +204,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         let mut v = v;
         if let (Some(f), Some(obj)) = (&fused, v.as_object_mut()) {
             obj.insert("fused".into(), fused_json(f));
+        }
+        if let (Some(r), Some(obj)) = (&profile_track, v.as_object_mut()) {
+            obj.insert("profile_track".into(), profile_track_json(r));
         }
         println!("{}", serde_json::to_string_pretty(&v)?);
         return Ok(());
@@ -243,6 +261,22 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             ),
         }
     }
+    if let Some(p) = profile_track
+        .as_ref()
+        .and_then(|r| r.points.last().map(|p| (r, p)))
+    {
+        let (r, last) = p;
+        println!(
+            "with profile    final [{}, {}] m, closure {} m (+- {:.1} m), distance {} m (scale {:+.2} %, turn gain {:+.4})",
+            fixed(last.position_m[0], 2),
+            fixed(last.position_m[1], 2),
+            fixed(last.position_m[0].hypot(last.position_m[1]), 2),
+            last.sigma_m,
+            fixed(r.distance_m, 2),
+            100.0 * r.estimate.scale.value,
+            r.estimate.turn_gain.value
+        );
+    }
     if s.gap_s > 0.0 || s.skipped_samples > 0 {
         println!(
             "gaps            {} s not integrated, {} samples skipped",
@@ -272,4 +306,22 @@ pub fn activity_line(c: &plasys_core::nav::ActivityCounts) -> String {
     } else {
         parts.join(", ")
     }
+}
+
+/// The replay JSON's `profile_track`: a trip without GPS corrected by the learned profile.
+fn profile_track_json(r: &FusionResult) -> serde_json::Value {
+    let pts: Vec<serde_json::Value> = r
+        .points
+        .iter()
+        .map(|p| json!([p.t_s, p.position_m[0], p.position_m[1], p.sigma_m]))
+        .collect();
+    let last = r.points.last();
+    json!({
+        "profile_applied": r.profile_applied,
+        "final_position_m": last.map(|p| p.position_m),
+        "final_sigma_m": last.map(|p| p.sigma_m),
+        "distance_m": r.distance_m,
+        "strides_enu_m": pts,
+        "estimate": r.estimate,
+    })
 }

@@ -174,3 +174,71 @@ fn a_recorded_frame_log_teaches_the_profile_of_the_module_that_recorded_it() {
     ]));
     assert_eq!(own["profile"]["walks"], 2, "{own}");
 }
+
+#[test]
+fn a_trip_without_gps_is_corrected_by_the_stored_profile() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let db = db_arg(dir.path());
+    let walk = dir.path().join("walk");
+    let walk_s = walk.display().to_string();
+    let sim = plasys(&[
+        "simulate",
+        "--scenario",
+        "straight",
+        "--distance-m",
+        "150",
+        "--module-seed",
+        "7",
+        "--out",
+        &walk_s,
+    ]);
+    assert!(
+        sim.status.success(),
+        "{}",
+        String::from_utf8_lossy(&sim.stderr)
+    );
+    let frames = walk.join("frames.bin").display().to_string();
+    // Without a profile there is nothing to apply.
+    let plain = json(&plasys(&["replay", &frames, "--json"]));
+    assert!(plain.get("profile_track").is_none(), "{plain}");
+    // The walker says the track was 4 % longer than the foot measured: the profile learns a
+    // distance scale for the module.
+    let ins_m = plain["distance_m"].as_f64().expect("distance");
+    let told = format!("{:.2}", 1.04 * ins_m);
+    let v = json(&plasys(&[
+        "calibrate",
+        &frames,
+        "--known-distance-m",
+        &told,
+        "--db",
+        &db,
+        "--json",
+    ]));
+    let module = v["module"].as_str().expect("module").to_owned();
+    let shown = json(&plasys(&[
+        "profile", "show", "--db", &db, "--module", &module, "--json",
+    ]));
+    let scale = shown["profile"]["scale_by_band"]["normal"]["value"]
+        .as_f64()
+        .expect("normal band scale");
+    assert!(scale > 0.01, "the profile learned {scale}: {shown}");
+    // The same trip, no GPS, with the stored profile: corrected by it.
+    let r = json(&plasys(&["replay", &frames, "--db", &db, "--json"]));
+    let t = &r["profile_track"];
+    assert_eq!(t["profile_applied"], true, "{r}");
+    let corrected = t["distance_m"].as_f64().expect("corrected distance");
+    assert!(
+        (corrected / ins_m - (1.0 + scale)).abs() < 2e-3,
+        "corrected {corrected} m vs foot {ins_m} m with scale {scale}"
+    );
+    let strides = t["strides_enu_m"].as_array().expect("strides");
+    assert_eq!(strides.len(), r["track"].as_array().expect("track").len());
+    assert!(t["final_sigma_m"].as_f64().expect("sigma") > 0.0);
+    // With GPS the profile is the fusion's prior instead (`fused`), not a second track.
+    let gps = walk.join("gps.csv").display().to_string();
+    let r = json(&plasys(&[
+        "replay", &frames, "--gps", &gps, "--db", &db, "--json",
+    ]));
+    assert_eq!(r["fused"]["profile_applied"], true, "{r}");
+    assert!(r.get("profile_track").is_none());
+}

@@ -1,7 +1,8 @@
 //! The heading experiment of `plasys eval --heading`: how the navigator's yaw error grows with
 //! time on long simulated loops, with the gyroscope's error sources switched on one at a time
 //! over its white noise (perfect gyroscope, noise only, noise + constant bias, noise + bias
-//! random walk, noise + scale and misalignment, all; and without the heel-strike impacts). The
+//! random walk, noise + scale and misalignment, all, all but the scale and misalignment (what a
+//! heading reference would have to calibrate); and without the heel-strike impacts). The
 //! noise is in every single-source row because without it the 70 mdps counts are not dithered:
 //! a still foot reads a quantised rate, a moving one the mean, and that difference (up to half a
 //! count, 120 deg/h) is an artefact of the experiment, not a part of the heading error. The yaw error is measured in the middle of every true foot-flat
@@ -108,6 +109,13 @@ pub fn gyro_variants() -> Vec<(&'static str, GyroErrorSources, bool)> {
             },
         ),
         ("all (default sim)", GyroErrorSources::ALL),
+        (
+            "all but scale+misal.",
+            GyroErrorSources {
+                scale_misalignment: false,
+                ..GyroErrorSources::ALL
+            },
+        ),
     ]
     .into_iter()
     .map(|(n, g)| (n, g, true))
