@@ -451,3 +451,54 @@ fn side_steps_backwards_and_stairs_down_are_recognised() {
         assert!(10 * right >= 9 * total, "{sc}: {right} of {total}");
     }
 }
+
+/// Length of the track's horizontal path over its start-to-end displacement, minus one.
+fn path_excess(s: &plasys_core::nav::NavSummary) -> f64 {
+    let p: Vec<[f64; 3]> = s.track.iter().map(|r| r.position_m).collect();
+    let path: f64 = p
+        .windows(2)
+        .map(|w| (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]))
+        .sum();
+    let (a, b) = (p[0], p[p.len() - 1]);
+    path / (b[0] - a[0]).hypot(b[1] - a[1]) - 1.0
+}
+
+#[test]
+fn a_long_straight_walk_does_not_zigzag_so_its_distance_is_not_inflated() {
+    // 1.5 km (about 18 minutes) in a straight line: the truth's path is its displacement.
+    let mut spec = WalkSpec::new(Scenario::Straight, 1500.0, Gait::Normal, 5);
+    spec.module_seed = Some(7);
+    let w = simulate(&spec).expect("valid spec");
+    // As the phone and `plasys replay` run it: aligned to the module's filters.
+    let cfg = NavConfig::default().aligned_to(&w.device_info);
+    let s = navigate(&cfg, &w.samples).expect("navigates");
+    assert_eq!(s.strides, w.truth.strides);
+    // Without the fading of the position's correlations every stance moved the position
+    // sideways (white jitter of 0.15 m per stride by the end): the path came out 0.41 % longer
+    // than the displacement, and so did the distance.
+    let mut off = cfg.clone();
+    off.filter.position_correlation_s = 0.0;
+    let s_off = navigate(&off, &w.samples).expect("navigates");
+    let (on, without) = (path_excess(&s), path_excess(&s_off));
+    assert!(
+        on < 0.002,
+        "path {:.3} % longer than the displacement",
+        100.0 * on
+    );
+    assert!(without > 2.0 * on, "without fading {without}, with {on}");
+    let err = (s.distance_m - w.truth.distance_m) / w.truth.distance_m;
+    assert!(
+        err.abs() < 0.006,
+        "distance error {:.2} % ({} m)",
+        100.0 * err,
+        s.distance_m
+    );
+    println!(
+        "path excess {:.3} % (without fading {:.3} %), distance {:.2} m vs {:.2} m without, truth {:.2} m",
+        100.0 * on,
+        100.0 * without,
+        s.distance_m,
+        s_off.distance_m,
+        w.truth.distance_m
+    );
+}

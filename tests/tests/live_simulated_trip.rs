@@ -213,7 +213,16 @@ async fn a_disconnect_longer_than_the_buffer_is_recorded_with_its_gap() {
 
     // The listener heard it all.
     let positions = lock(&rec.positions).clone();
-    assert!(positions.len() >= 5, "{} positions", positions.len());
+    // A listener slower than the updates gets the newest position and the ones in between are
+    // counted as coalesced (by design: the map wants the newest); on a loaded machine that is
+    // most of them at this pace. Delivered + coalesced is every position the trip produced.
+    let produced = positions.len() as u64 + r.listener.positions_coalesced;
+    assert!(
+        !positions.is_empty() && produced >= 5,
+        "{} positions delivered, {} coalesced",
+        positions.len(),
+        r.listener.positions_coalesced
+    );
     assert!(positions.windows(2).all(|w| w[0].t_s <= w[1].t_s));
     let last = positions.last().expect("a position");
     assert!(

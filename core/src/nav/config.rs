@@ -242,6 +242,15 @@ pub struct EkfParams {
     /// The ZARU noise (1 sigma) grows by this factor times the residual rate (dimensionless;
     /// 0 = fixed noise).
     pub zaru_rate_weight: f64,
+    /// Time constant, s, with which the position's correlation with the other states fades
+    /// (0 = never). A zero-velocity update corrects the position only through that correlation:
+    /// the error the states it learns (tilt, biases, heading) built into the position. Over a
+    /// few minutes that linear picture holds; over an hour it does not, and each stance's small
+    /// unmodelled residual then moved the position sideways by about the distance walked times
+    /// the heading error the residual implied: white stride-to-stride jitter of 0.15 m, which
+    /// made a simulated 1.5 km straight walk's path 0.41 % longer than its displacement (see
+    /// docs/navigation-log.md, 2026-12-24). The position's own variance is not faded.
+    pub position_correlation_s: f64,
     /// Initial accelerometer bias uncertainty, m/s^2 (1 sigma).
     pub init_accel_bias_sigma_mps2: f64,
     /// Model the set-up calibration's tilt and gravity magnitude as coming from the biased
@@ -350,6 +359,7 @@ impl Default for EkfParams {
             zaru_gate_sigmas: 3.0,
             zaru_gate_min_rad_s: 0.005,
             zaru_rate_weight: 0.0,
+            position_correlation_s: 100.0,
             init_accel_bias_sigma_mps2: 0.05,
             still_bias_coupling: false,
             known_gravity_mps2: crate::types::STANDARD_GRAVITY_MPS2,
@@ -489,6 +499,13 @@ impl NavConfig {
         }
         positive("filter.zaru_gate_sigmas", f.zaru_gate_sigmas)?;
         positive("filter.zaru_gate_min_rad_s", f.zaru_gate_min_rad_s)?;
+        if !(f.position_correlation_s.is_finite() && f.position_correlation_s >= 0.0) {
+            return Err(NavError::InvalidConfig {
+                field: "filter.position_correlation_s",
+                value: f.position_correlation_s,
+                reason: "must be finite and >= 0 s (0 = never fade)",
+            });
+        }
         if !(f.zaru_rate_weight.is_finite() && f.zaru_rate_weight >= 0.0) {
             return Err(NavError::InvalidConfig {
                 field: "filter.zaru_rate_weight",

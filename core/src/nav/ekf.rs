@@ -159,6 +159,8 @@ pub struct Ekf {
     q_bg: f64,
     r_zupt: f64,
     r_zaru: f64,
+    /// Time constant of the position's correlation with the other states, s (0 = never fades).
+    position_correlation_s: f64,
     zupt_lever_m: f64,
     /// Height of the sensor above the point the foot rolls about during stance, m.
     zupt_contact_height_m: f64,
@@ -244,6 +246,7 @@ impl Ekf {
             q_bg: params.gyro_bias_rw.powi(2),
             r_zupt: params.zupt_sigma_m_s.powi(2),
             r_zaru: params.zaru_sigma_rad_s.powi(2),
+            position_correlation_s: params.position_correlation_s,
             zupt_lever_m: params.zupt_lever_m,
             zupt_contact_height_m: params.zupt_contact_height_m,
             prev: None,
@@ -317,6 +320,7 @@ impl Ekf {
             f_vba,
         };
         tr.propagate_cov(&mut self.p);
+        self.fade_position_correlation(dt_s);
         for i in 0..3 {
             self.p[(VEL + i, VEL + i)] += self.q_vel * dt_s;
             self.p[(ATT + i, ATT + i)] += self.q_att * dt_s;
@@ -324,6 +328,23 @@ impl Ekf {
             self.p[(BG + i, BG + i)] += self.q_bg * dt_s;
         }
         tr
+    }
+
+    /// Lets the position's cross-covariance with every other state fade over `dt_s` (a
+    /// first-order Gauss-Markov decorrelation with [`EkfParams::position_correlation_s`]). The
+    /// result is `a P + (1 - a) blockdiag(P_pos, P_rest)`, so it stays positive semi-definite;
+    /// the position's own variance is not touched here.
+    fn fade_position_correlation(&mut self, dt_s: f64) {
+        if self.position_correlation_s <= 0.0 || dt_s <= 0.0 {
+            return;
+        }
+        let a = (-dt_s / self.position_correlation_s).exp();
+        for i in POS..POS + 3 {
+            for j in VEL..N {
+                self.p[(i, j)] *= a;
+                self.p[(j, i)] *= a;
+            }
+        }
     }
 
     /// A 3-dimensional measurement of the states at offset `off` (selection matrix `H`),
@@ -625,6 +646,45 @@ mod tests {
 
     /// A sensor rotating in place (no translation) must not gain velocity: checks the
     /// mechanisation's rotation conventions and gravity sign.
+    #[test]
+    fn the_positions_correlation_fades_with_its_time_constant() {
+        // A foot at rest: propagation couples the position to the velocity only, and the
+        // velocity to the tilt, never the position to the heading. So what is left after one
+        // time constant of the position-heading correlation is the fading alone.
+        let att = UnitQuaternion::identity();
+        let f = Vector3::new(0.0, 0.0, 9.81);
+        let run = |tau_s: f64| {
+            let params = EkfParams {
+                position_correlation_s: tau_s,
+                ..EkfParams::default()
+            };
+            let mut ekf = Ekf::new(&params, att, Vector3::zeros(), 9.81);
+            ekf.p[(POS, POS)] = 4.0;
+            ekf.p[(ATT + 2, ATT + 2)] = 0.01;
+            ekf.p[(POS, ATT + 2)] = 0.15;
+            ekf.p[(ATT + 2, POS)] = 0.15;
+            for _ in 0..1000 {
+                ekf.propagate(&f, &Vector3::zeros(), 0.01);
+            }
+            (ekf.p[(POS, ATT + 2)], ekf.p[(POS, POS)], ekf.p)
+        };
+        let (kept, var_kept, _) = run(0.0);
+        let (faded, var_faded, p) = run(10.0);
+        assert!((kept - 0.15).abs() < 1e-9, "without fading {kept}");
+        assert!(
+            (faded / 0.15 - (-1.0f64).exp()).abs() < 1e-6,
+            "after one time constant {faded}"
+        );
+        // The position's own uncertainty still grows with the velocity's (a little less: the
+        // position-velocity correlation that feeds it fades too).
+        assert!(
+            var_faded > 4.0 + 0.5 * (var_kept - 4.0),
+            "{var_faded} vs {var_kept}"
+        );
+        // Still a covariance.
+        assert!(p.cholesky().is_some(), "not positive definite");
+    }
+
     #[test]
     fn rotation_in_place_does_not_translate() {
         let p = EkfParams::default();
