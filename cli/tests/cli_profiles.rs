@@ -3,7 +3,7 @@
 //! the profile learned before profiles were kept per module ("default") is kept and is what a
 //! module without its own profile starts from, and `plasys profile` shows a module's profile.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 fn plasys(args: &[&str]) -> Output {
@@ -20,6 +20,22 @@ fn json(o: &Output) -> serde_json::Value {
 
 fn db_arg(dir: &Path) -> String {
     dir.join("p.db").display().to_string()
+}
+
+/// `plasys simulate ARGS --out DIR/walk`; returns the walk's folder.
+fn simulated_walk(dir: &Path, args: &[&str]) -> PathBuf {
+    let walk = dir.join("walk");
+    let out = walk.display().to_string();
+    let mut all = vec!["simulate"];
+    all.extend_from_slice(args);
+    all.extend_from_slice(&["--out", &out]);
+    let sim = plasys(&all);
+    assert!(
+        sim.status.success(),
+        "{}",
+        String::from_utf8_lossy(&sim.stderr)
+    );
+    walk
 }
 
 #[test]
@@ -102,23 +118,16 @@ fn calibration_walks_teach_the_profile_of_their_module_and_the_default_profile_i
 fn a_recorded_frame_log_teaches_the_profile_of_the_module_that_recorded_it() {
     let dir = tempfile::tempdir().expect("tempdir");
     let db = db_arg(dir.path());
-    let walk = dir.path().join("walk");
-    let walk_s = walk.display().to_string();
-    let sim = plasys(&[
-        "simulate",
-        "--scenario",
-        "outdoor",
-        "--distance-m",
-        "800",
-        "--gps-outages",
-        "false",
-        "--out",
-        &walk_s,
-    ]);
-    assert!(
-        sim.status.success(),
-        "{}",
-        String::from_utf8_lossy(&sim.stderr)
+    let walk = simulated_walk(
+        dir.path(),
+        &[
+            "--scenario",
+            "outdoor",
+            "--distance-m",
+            "800",
+            "--gps-outages",
+            "false",
+        ],
     );
     let frames = walk.join("frames.bin").display().to_string();
     let csv = walk.join("imu.csv").display().to_string();
@@ -179,23 +188,16 @@ fn a_recorded_frame_log_teaches_the_profile_of_the_module_that_recorded_it() {
 fn a_trip_without_gps_is_corrected_by_the_stored_profile() {
     let dir = tempfile::tempdir().expect("tempdir");
     let db = db_arg(dir.path());
-    let walk = dir.path().join("walk");
-    let walk_s = walk.display().to_string();
-    let sim = plasys(&[
-        "simulate",
-        "--scenario",
-        "straight",
-        "--distance-m",
-        "150",
-        "--module-seed",
-        "7",
-        "--out",
-        &walk_s,
-    ]);
-    assert!(
-        sim.status.success(),
-        "{}",
-        String::from_utf8_lossy(&sim.stderr)
+    let walk = simulated_walk(
+        dir.path(),
+        &[
+            "--scenario",
+            "straight",
+            "--distance-m",
+            "150",
+            "--module-seed",
+            "7",
+        ],
     );
     let frames = walk.join("frames.bin").display().to_string();
     // Without a profile there is nothing to apply.

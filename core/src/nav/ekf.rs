@@ -644,8 +644,6 @@ pub fn attitude_from_gravity(roll_rad: f64, pitch_rad: f64) -> UnitQuaternion<f6
 mod tests {
     use super::*;
 
-    /// A sensor rotating in place (no translation) must not gain velocity: checks the
-    /// mechanisation's rotation conventions and gravity sign.
     #[test]
     fn the_positions_correlation_fades_with_its_time_constant() {
         // A foot at rest: propagation couples the position to the velocity only, and the
@@ -685,6 +683,8 @@ mod tests {
         assert!(p.cholesky().is_some(), "not positive definite");
     }
 
+    /// A sensor rotating in place (no translation) must not gain velocity: checks the
+    /// mechanisation's rotation conventions and gravity sign.
     #[test]
     fn rotation_in_place_does_not_translate() {
         let p = EkfParams::default();
