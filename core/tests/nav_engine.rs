@@ -257,6 +257,16 @@ fn invalid_config_is_rejected_with_the_field_name() {
         Err(NavError::InvalidConfig { field, .. }) => assert_eq!(field, "filter.zupt_sigma_m_s"),
         other => panic!("{other:?}"),
     }
+    for bad in [-1.0, f64::NAN, f64::INFINITY] {
+        let mut cfg = NavConfig::default();
+        cfg.filter.position_correlation_s = bad;
+        match Navigator::new(cfg) {
+            Err(NavError::InvalidConfig { field, .. }) => {
+                assert_eq!(field, "filter.position_correlation_s")
+            }
+            other => panic!("{bad}: {other:?}"),
+        }
+    }
 }
 
 #[test]
