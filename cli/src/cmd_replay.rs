@@ -261,11 +261,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             ),
         }
     }
-    if let Some(p) = profile_track
+    if let Some((r, last)) = profile_track
         .as_ref()
         .and_then(|r| r.points.last().map(|p| (r, p)))
     {
-        let (r, last) = p;
         println!(
             "with profile    final [{}, {}] m, closure {} m (+- {:.1} m), distance {} m (scale {:+.2} %, turn gain {:+.4})",
             fixed(last.position_m[0], 2),
