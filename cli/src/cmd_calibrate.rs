@@ -94,6 +94,13 @@ fn describe(m: &CalibrationMessage) -> String {
         CalibrationMessage::WalkStraight { needed_m } => {
             format!("walk a straight stretch of {needed_m:.0} m")
         }
+        CalibrationMessage::TurnBothWays {
+            left_deg,
+            right_deg,
+            needed_deg,
+        } => format!(
+            "turn both ways: a loop to the left and one to the right ({left_deg:.0} deg left, {right_deg:.0} deg right of {needed_deg:.0} each)"
+        ),
         CalibrationMessage::ManyRejected { fraction } => {
             format!("many GPS fixes rejected ({:.0} %)", 100.0 * fraction)
         }
@@ -124,11 +131,12 @@ fn run_walk(
             let first = |v: &[String]| v.first().cloned().unwrap_or_default();
             if p.elapsed_s - last_print >= 30.0 || first(&msgs) != first(&last_msgs) {
                 eprintln!(
-                    "{:>6.0} s  {:>6.0} m good GPS  scale +- {:.2} %  drift +- {:.1} deg/h  GPS {} used / {} rejected  {}",
+                    "{:>6.0} s  {:>6.0} m good GPS  scale +- {:.2} %  drift +- {:.1} deg/h  turn gain +- {:.2} %  GPS {} used / {} rejected  {}",
                     p.elapsed_s,
                     p.gps_distance_m,
                     100.0 * p.scale_sigma,
                     p.drift_sigma_rad_s.to_degrees() * 3600.0,
+                    100.0 * p.turn_gain_sigma,
                     p.gps_used,
                     p.gps_rejected,
                     msgs.join("; ")
@@ -317,6 +325,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         "gate": fusion.counts,
         "gps_distance_m": fusion.gps_distance_m,
         "longest_straight_m": fusion.longest_straight_gps_m,
+        "turned_left_deg": fusion.turned_gps_rad[0].to_degrees(),
+        "turned_right_deg": fusion.turned_gps_rad[1].to_degrees(),
         "converged_after_s": converged_after_s,
         "measured_distance_m": measured_m,
         "profile_stored": stored,

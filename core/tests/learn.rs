@@ -566,3 +566,142 @@ fn fused_distance_moves_off_the_ins_only_with_evidence() {
     );
     let _ = w;
 }
+
+/// Strides (1 per second, 1.2 m each) along a path of legs, each `(length_m, turn_rad)`: the
+/// heading turns by `turn_rad` spread evenly over the leg (0 = straight). Fixes at 1 Hz on
+/// the same path turned by 0.3 rad, at 41 N 8 W, 3 m accuracy.
+fn legs_walk(legs: &[(f64, f64)]) -> (Vec<StrideRecord>, Vec<GpsFix>) {
+    let frame = LocalFrame::new(GeoPoint::new(41.0, -8.0, 100.0).expect("origin"));
+    let (mut strides, mut fixes) = (Vec::new(), Vec::new());
+    let (mut p, mut h, mut t_s) = ([0.0f64; 2], 0.0f64, 0.0f64);
+    let mut push = |p: [f64; 2], h: f64, t_s: f64| {
+        strides.push(StrideRecord {
+            t_s,
+            position_m: [p[0], p[1], 0.0],
+            heading_rad: h,
+            sigma_m: [0.1; 3],
+            activity: Activity::default(),
+            floor: 0,
+        });
+        let (s, c) = 0.3f64.sin_cos();
+        let g = frame.to_geo([c * p[0] - s * p[1], s * p[0] + c * p[1], 0.0]);
+        fixes.push(GpsFix {
+            t_s,
+            lat_deg: g.lat_deg,
+            lon_deg: g.lon_deg,
+            alt_m: g.alt_m,
+            h_acc_m: 3.0,
+            velocity: None,
+        });
+    };
+    push(p, h, t_s);
+    for &(length_m, turn_rad) in legs {
+        let n = (length_m / 1.2).round().max(1.0) as usize;
+        for _ in 0..n {
+            h += turn_rad / n as f64;
+            p = [p[0] + 1.2 * h.cos(), p[1] + 1.2 * h.sin()];
+            t_s += 1.0;
+            push(p, h, t_s);
+        }
+    }
+    (strides, fixes)
+}
+
+/// Feeds a walk to a calibration in the fusion's order; returns every progress.
+fn run_calibration(
+    cfg: CalibrationConfig,
+    strides: &[StrideRecord],
+    fixes: &[GpsFix],
+) -> (
+    Vec<plasys_core::learn::CalibrationProgress>,
+    CalibrationOutcome,
+) {
+    let mut cal = CalibrationWalk::new(cfg).expect("cal");
+    let (mut out, mut j) = (Vec::new(), 0);
+    for st in strides {
+        while j < fixes.len() && fixes[j].t_s <= st.t_s {
+            out.push(cal.push_fix(&fixes[j]));
+            j += 1;
+        }
+        out.push(cal.push_stride(st));
+    }
+    (out, cal.finish())
+}
+
+#[test]
+fn a_calibration_walk_asks_for_turns_both_ways_before_it_is_done() {
+    // Every other target easy to meet, so only the turns decide.
+    let cfg = CalibrationConfig {
+        target_scale_sigma: 0.05,
+        target_drift_sigma_rad_s: 1e-2,
+        ..CalibrationConfig::default()
+    };
+    let asks = |p: &plasys_core::learn::CalibrationProgress| {
+        p.messages
+            .iter()
+            .any(|m| matches!(m, CalibrationMessage::TurnBothWays { .. }))
+    };
+    let tau = std::f64::consts::TAU;
+    // 400 m straight: never done, and told to turn both ways.
+    let (strides, fixes) = legs_walk(&[(400.0, 0.0)]);
+    let (progress, outcome) = run_calibration(cfg.clone(), &strides, &fixes);
+    let last = progress.last().expect("progress");
+    assert!(asks(last), "{:?}", last.messages);
+    assert!(
+        progress
+            .iter()
+            .all(|p| p.phase != plasys_core::learn::CalibrationPhase::Converged),
+        "converged without a turn"
+    );
+    assert!(
+        last.turned_deg.iter().all(|d| *d < 1.0),
+        "{:?}",
+        last.turned_deg
+    );
+    // Still accepted at its end (the scale is known); its turn gain keeps a large sigma.
+    match outcome {
+        CalibrationOutcome::Accepted(r) => assert!(r.converged_after_s.is_none()),
+        other => panic!("{other:?}"),
+    }
+    // Turns one way only (two loops to the left): still asked for the other way.
+    let (strides, fixes) = legs_walk(&[(200.0, 0.0), (150.0, tau), (150.0, tau), (50.0, 0.0)]);
+    let (progress, _) = run_calibration(cfg.clone(), &strides, &fixes);
+    let last = progress.last().expect("progress");
+    assert!(asks(last), "{:?}", last.messages);
+    assert!(
+        last.turned_deg[0] > 700.0 && last.turned_deg[1] < 1.0,
+        "{:?}",
+        last.turned_deg
+    );
+    // A figure of eight (a loop left, a loop right): done, and the turn gain is better known.
+    let (strides, fixes) = legs_walk(&[(200.0, 0.0), (150.0, tau), (150.0, -tau), (50.0, 0.0)]);
+    let (progress, outcome) = run_calibration(cfg, &strides, &fixes);
+    let last = progress.last().expect("progress");
+    assert!(!asks(last), "{:?}", last.messages);
+    assert!(
+        last.turned_deg.iter().all(|d| (d - 360.0).abs() < 5.0),
+        "{:?}",
+        last.turned_deg
+    );
+    assert_eq!(last.phase, plasys_core::learn::CalibrationPhase::Converged);
+    let straight_sigma = {
+        let (s, f) = legs_walk(&[(550.0, 0.0)]);
+        run_calibration(CalibrationConfig::default(), &s, &f)
+            .0
+            .last()
+            .expect("progress")
+            .turn_gain_sigma
+    };
+    match outcome {
+        CalibrationOutcome::Accepted(r) => {
+            assert!(r.converged_after_s.is_some());
+            assert!(
+                r.fusion.estimate.turn_gain.sigma < 0.5 * straight_sigma,
+                "turn gain sigma {} after the figure of eight, {} straight",
+                r.fusion.estimate.turn_gain.sigma,
+                straight_sigma
+            );
+        }
+        other => panic!("{other:?}"),
+    }
+}

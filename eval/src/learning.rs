@@ -10,14 +10,14 @@
 use std::time::Instant;
 
 use plasys_core::learn::{
-    fuse_trip, CalibrationConfig, CalibrationOutcome, CalibrationWalk, Fusion, FusionConfig,
-    FusionResult, GateCounts, GateDecision, Merged, Priors, Profile, TimeMerge,
+    fuse_trip, CalibrationConfig, CalibrationOutcome, CalibrationWalk, Estimate, Fusion,
+    FusionConfig, FusionResult, GateCounts, GateDecision, Merged, Priors, Profile, TimeMerge,
 };
 use plasys_core::nav::{navigate, Method, NavConfig, NavSummary};
 use plasys_core::sim::{
     self,
     gps::{geodetic_to_enu, DopplerQuality},
-    Gait, Scenario, SimWalk, WalkSpec,
+    Gait, GyroErrorSources, Scenario, SimWalk, WalkSpec,
 };
 use plasys_core::GpsFix;
 use serde::Serialize;
@@ -79,6 +79,11 @@ pub struct OutageRow {
     pub with_profile: Stat,
     /// Without (default priors).
     pub without_profile: Stat,
+    /// The floor a profile cannot go below: the same walks on the same module with its
+    /// gyroscope's learnable errors removed (scale, misalignment and the constant bias off; the
+    /// noise and the bias random walk kept), fused with a perfect profile's priors (see
+    /// [`perfect_profile_priors`]).
+    pub perfect_profile: Stat,
 }
 
 /// Everything `eval --learning` measures.
@@ -417,6 +422,36 @@ fn truth_distance(w: &SimWalk, t0: f64, t1: f64) -> f64 {
         .sum()
 }
 
+/// The error at the end of an outage of `minutes` that starts at the last fix `t_last_s`, % of
+/// the distance walked during it (`None` when the walk ends before it).
+fn outage_end_error_pct(w: &SimWalk, r: &FusionResult, t_last_s: f64, minutes: f64) -> Option<f64> {
+    let t_end = t_last_s + minutes * 60.0;
+    let i = r.points.partition_point(|p| p.t_s <= t_end);
+    if i == 0 || r.points[i - 1].t_s < t_end - 5.0 {
+        return None;
+    }
+    let d = truth_distance(w, t_last_s, r.points[i - 1].t_s);
+    Some(100.0 * fused_error(w, r, i - 1) / d)
+}
+
+/// What a perfect profile would give the fusion: the module's part of the heading drift and
+/// turn gain known exactly (zero, on a module without those errors), so only each walk's own
+/// part is left (the split of [`Priors::default`] that `Profile::priors` keeps after any
+/// number of walks); the distance scale as `learned` says.
+pub fn perfect_profile_priors(learned: &Priors) -> Priors {
+    let d = Priors::default();
+    let walk_part = |e: Estimate| Estimate {
+        value: 0.0,
+        sigma: e.sigma * std::f64::consts::FRAC_1_SQRT_2,
+    };
+    Priors {
+        scale_by_band: learned.scale_by_band,
+        drift_rad_s: walk_part(d.drift_rad_s),
+        turn_gain: walk_part(d.turn_gain),
+        from_profile: true,
+    }
+}
+
 /// Horizontal error of a fused point against the truth, m.
 fn fused_error(w: &SimWalk, r: &FusionResult, i: usize) -> f64 {
     let p = &r.points[i];
@@ -565,6 +600,8 @@ pub fn evaluate(walks: u64, module: u64, progress: &dyn Fn(&str)) -> Result<Lear
     // Test walks: 2 min GPS then 30 min outage.
     let mut with: Vec<Vec<f64>> = vec![Vec::new(); OUTAGE_MIN.len()];
     let mut without: Vec<Vec<f64>> = vec![Vec::new(); OUTAGE_MIN.len()];
+    let mut perfect: Vec<Vec<f64>> = vec![Vec::new(); OUTAGE_MIN.len()];
+    let perfect_priors = perfect_profile_priors(&priors);
     let (mut nav_s, mut fus_s) = (0.0_f64, 0.0_f64);
     let mut walk_rw = Vec::new();
     for seed in 1..=walks {
@@ -584,15 +621,31 @@ pub fn evaluate(walks: u64, module: u64, progress: &dyn Fn(&str)) -> Result<Lear
         let rp = fuse_trip(&fcfg, priors.clone(), &s.track, &fixes, false)?;
         fus_s += t0.elapsed().as_secs_f64();
         let rn = fuse_trip(&fcfg, Priors::default(), &s.track, &fixes, false)?;
+        let mut spec_perfect = spec.clone();
+        spec_perfect.gyro_errors = GyroErrorSources {
+            noise: true,
+            bias_walk: true,
+            ..GyroErrorSources::NONE
+        };
+        let (wo, so, _) = simulate_and_navigate(&spec_perfect)?;
+        let fixes_o: Vec<GpsFix> = wo
+            .gps
+            .iter()
+            .copied()
+            .filter(|f| f.t_s <= GPS_BEFORE_S)
+            .collect();
+        let ro = fuse_trip(&fcfg, perfect_priors.clone(), &so.track, &fixes_o, false)?;
+        let t_last_o = fixes_o.last().map_or(0.0, |f| f.t_s);
         for (k, m) in OUTAGE_MIN.iter().enumerate() {
-            let t_end = t_last + m * 60.0;
-            let i = rp.points.partition_point(|p| p.t_s <= t_end);
-            if i == 0 || i > rp.points.len() || rp.points[i - 1].t_s < t_end - 5.0 {
-                continue;
+            if let Some(e) = outage_end_error_pct(&w, &rp, t_last, *m) {
+                with[k].push(e);
             }
-            let d = truth_distance(&w, t_last, rp.points[i - 1].t_s);
-            with[k].push(100.0 * fused_error(&w, &rp, i - 1) / d);
-            without[k].push(100.0 * fused_error(&w, &rn, i - 1) / d);
+            if let Some(e) = outage_end_error_pct(&w, &rn, t_last, *m) {
+                without[k].push(e);
+            }
+            if let Some(e) = outage_end_error_pct(&wo, &ro, t_last_o, *m) {
+                perfect[k].push(e);
+            }
         }
         walk_rw.push(heading_walk(&w, &s));
     }
@@ -603,6 +656,7 @@ pub fn evaluate(walks: u64, module: u64, progress: &dyn Fn(&str)) -> Result<Lear
             outage_min: *m,
             with_profile: stat(with[k].clone()),
             without_profile: stat(without[k].clone()),
+            perfect_profile: stat(perfect[k].clone()),
         })
         .collect();
 
@@ -821,18 +875,25 @@ pub fn print(r: &LearningResults) {
         p.step_model.a_m,
         p.step_model.b_m_s
     );
-    println!("  outage after 2 min GPS | with profile median / p95 | without median / p95 | walks");
+    println!(
+        "  outage after 2 min GPS | with profile median / p95 | without median / p95 | perfect profile median / p95 | walks"
+    );
     for o in &r.outages {
         println!(
-            "  {:>4.0} min              | {:>6.2} % / {:>6.2} %      | {:>6.2} % / {:>6.2} %  | {}",
+            "  {:>4.0} min              | {:>6.2} % / {:>6.2} %      | {:>6.2} % / {:>6.2} %  | {:>6.2} % / {:>6.2} %             | {}",
             o.outage_min,
             o.with_profile.median_pct,
             o.with_profile.p95_pct,
             o.without_profile.median_pct,
             o.without_profile.p95_pct,
+            o.perfect_profile.median_pct,
+            o.perfect_profile.p95_pct,
             o.with_profile.n
         );
     }
+    println!(
+        "  (perfect profile: the same walks with the gyroscope's scale, misalignment and constant bias off, fused with priors that know them: the floor for any profile)"
+    );
     println!(
         "  5 km loop, GPS 5 of 15 min: worst outage-end error {:.2} % of the {:.0} m since the last fix",
         r.loop_duty_end_pct, r.loop_duty_since_fix_m

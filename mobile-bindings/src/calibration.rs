@@ -55,6 +55,12 @@ pub struct CalibrationProgress {
     pub scale_sigma: f64,
     /// 1-sigma of the heading drift rate now, rad/s.
     pub drift_sigma_rad_s: f64,
+    /// 1-sigma of the turn gain now (heading error per radian turned; 0.003 = 0.3 %).
+    pub turn_gain_sigma: f64,
+    /// Degrees turned to the left with good GPS so far.
+    pub turned_left_deg: f64,
+    /// Degrees turned to the right with good GPS so far.
+    pub turned_right_deg: f64,
     /// GPS fixes used.
     pub gps_used: u32,
     /// GPS fixes rejected.
@@ -86,6 +92,13 @@ fn sentence(m: &CalibrationMessage) -> String {
         CalibrationMessage::WalkStraight { needed_m } => {
             format!("walk straight for {needed_m:.0} m")
         }
+        CalibrationMessage::TurnBothWays {
+            left_deg,
+            right_deg,
+            needed_deg,
+        } => format!(
+            "turn both ways: walk a loop to the left and one to the right ({left_deg:.0}° left and {right_deg:.0}° right so far, {needed_deg:.0}° each needed)"
+        ),
         CalibrationMessage::ManyRejected { fraction } => {
             format!("many GPS fixes are rejected ({:.0} %)", 100.0 * fraction)
         }
@@ -105,6 +118,9 @@ impl From<learn::CalibrationProgress> for CalibrationProgress {
             gps_distance_m: p.gps_distance_m,
             scale_sigma: p.scale_sigma,
             drift_sigma_rad_s: p.drift_sigma_rad_s,
+            turn_gain_sigma: p.turn_gain_sigma,
+            turned_left_deg: p.turned_deg[0],
+            turned_right_deg: p.turned_deg[1],
             gps_used: p.gps_used,
             gps_rejected: p.gps_rejected,
             messages: p.messages.iter().map(sentence).collect(),

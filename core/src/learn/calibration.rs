@@ -5,7 +5,7 @@
 //! [`CalibrationProgress`] after each: the phase, metres walked with good GPS, the parameters'
 //! sigmas and messages for the walker. Phases: `CheckingGps` (before walking: fix rate and
 //! accuracy, says what is wrong) -> `Walking` -> `Converged` (scale sigma and drift sigma at
-//! their targets, enough good-GPS metres and a straight stretch), or, at
+//! their targets, enough good-GPS metres, a straight stretch and turns both ways), or, at
 //! [`CalibrationWalk::finish`], refused with a [`RefusalReason`].
 
 use serde::{Deserialize, Serialize};
@@ -35,6 +35,12 @@ pub struct CalibrationConfig {
     pub min_gps_distance_m: f64,
     /// A straight stretch (heading change < 10 degrees) with good GPS at least this long, m.
     pub min_straight_m: f64,
+    /// Turning with good GPS needed in each direction (left and right), degrees. The turn gain
+    /// (the heading error per radian turned, the gyroscope's scale about the vertical) is seen
+    /// only in turns, and told apart from the drift only when they go both ways. Needed for
+    /// `Converged`; a walk without it is still accepted at its end (its turn gain then
+    /// teaches with its own, large, sigma).
+    pub min_turned_each_way_deg: f64,
     /// Most of the fixes that may be rejected, 0-1.
     pub max_rejected_fraction: f64,
     /// GPS check: worst median accuracy accepted, m.
@@ -52,6 +58,7 @@ impl Default for CalibrationConfig {
             target_drift_sigma_rad_s: 1e-4,
             min_gps_distance_m: 200.0,
             min_straight_m: 40.0,
+            min_turned_each_way_deg: 180.0,
             max_rejected_fraction: 0.4,
             max_median_h_acc_m: 10.0,
             min_fix_rate_hz: 0.5,
@@ -104,6 +111,16 @@ pub enum CalibrationMessage {
         /// Needed, m.
         needed_m: f64,
     },
+    /// Turn both ways (a loop to the left and one to the right, or a figure of eight): the
+    /// turn gain needs turns in both directions.
+    TurnBothWays {
+        /// Turned to the left so far, degrees.
+        left_deg: f64,
+        /// Turned to the right so far, degrees.
+        right_deg: f64,
+        /// Needed each way, degrees.
+        needed_deg: f64,
+    },
     /// Many fixes are rejected.
     ManyRejected {
         /// Fraction rejected so far.
@@ -126,6 +143,10 @@ pub struct CalibrationProgress {
     pub scale_sigma: f64,
     /// 1-sigma of the heading drift rate now, rad/s.
     pub drift_sigma_rad_s: f64,
+    /// 1-sigma of the turn gain now (heading error per radian turned).
+    pub turn_gain_sigma: f64,
+    /// Turning done with good GPS so far, degrees: `[left, right]`.
+    pub turned_deg: [f64; 2],
     /// Fixes used / rejected so far.
     pub gps_used: u32,
     /// Fixes rejected so far.
@@ -320,6 +341,17 @@ impl CalibrationWalk {
             && e.drift_rad_s.sigma <= self.cfg.target_drift_sigma_rad_s
             && self.fusion.gps_distance_m() >= self.cfg.min_gps_distance_m
             && self.fusion.longest_straight_gps_m() >= self.cfg.min_straight_m
+            && self.turned_enough()
+    }
+
+    fn turned_deg(&self) -> [f64; 2] {
+        self.fusion.turned_gps_rad().map(f64::to_degrees)
+    }
+
+    fn turned_enough(&self) -> bool {
+        self.turned_deg()
+            .iter()
+            .all(|d| *d >= self.cfg.min_turned_each_way_deg)
     }
 
     fn step(&mut self) -> CalibrationProgress {
@@ -371,6 +403,16 @@ impl CalibrationWalk {
                     needed_m: self.cfg.min_straight_m,
                 });
             }
+            if !self.turned_enough()
+                && self.fusion.gps_distance_m() > 0.5 * self.cfg.min_gps_distance_m
+            {
+                let [left_deg, right_deg] = self.turned_deg();
+                messages.push(CalibrationMessage::TurnBothWays {
+                    left_deg,
+                    right_deg,
+                    needed_deg: self.cfg.min_turned_each_way_deg,
+                });
+            }
             if counts.seen >= 30 {
                 let f = f64::from(counts.rejected()) / f64::from(counts.seen);
                 if f > 0.5 * self.cfg.max_rejected_fraction {
@@ -388,6 +430,8 @@ impl CalibrationWalk {
             gps_distance_m: self.fusion.gps_distance_m(),
             scale_sigma: e.scale.sigma,
             drift_sigma_rad_s: e.drift_rad_s.sigma,
+            turn_gain_sigma: e.turn_gain.sigma,
+            turned_deg: self.turned_deg(),
             gps_used: counts.accepted,
             gps_rejected: counts.rejected(),
             messages,

@@ -362,6 +362,11 @@ pub struct FusionResult {
     pub distance_m: f64,
     /// Longest straight stretch walked with good GPS (heading change < 10 degrees), m.
     pub longest_straight_gps_m: f64,
+    /// Turning done with good GPS, rad: to the left (counter-clockwise) and to the right, each
+    /// a sum of magnitudes. The turn gain needs both: turns one way only at a steady pace look
+    /// like a drift.
+    #[serde(default)]
+    pub turned_gps_rad: [f64; 2],
     /// The steps behind the step-length model (strides walked with good GPS; their lengths
     /// with the trip's scale at the end).
     pub step_samples: Vec<StepSample>,
@@ -421,6 +426,7 @@ pub struct Fusion {
     straight_m: f64,
     straight_turn_rad: f64,
     longest_straight_gps_m: f64,
+    turned_gps_rad: [f64; 2],
     band_counts: [u32; 4],
     step_samples: Vec<StepSample>,
     sigma_gps_ema: f64,
@@ -548,6 +554,7 @@ impl Fusion {
             straight_m: 0.0,
             straight_turn_rad: 0.0,
             longest_straight_gps_m: 0.0,
+            turned_gps_rad: [0.0; 2],
             band_counts: [0; 4],
             step_samples: Vec::new(),
             sigma_gps_ema: 3.0,
@@ -611,6 +618,11 @@ impl Fusion {
     /// Longest straight stretch walked with good GPS so far, m.
     pub fn longest_straight_gps_m(&self) -> f64 {
         self.longest_straight_gps_m
+    }
+
+    /// Turning done with good GPS so far, rad: `[left, right]` (magnitudes).
+    pub fn turned_gps_rad(&self) -> [f64; 2] {
+        self.turned_gps_rad
     }
 
     /// The current position estimate (local frame once anchored, else INS frame), m.
@@ -828,6 +840,9 @@ impl Fusion {
                     step_length_m: 0.5 * k_band * len,
                 });
             }
+        }
+        if good && moving {
+            self.turned_gps_rad[usize::from(dpsi < 0.0)] += dpsi.abs();
         }
         self.straight_turn_rad += dpsi;
         if good && self.straight_turn_rad.abs() < 10f64.to_radians() {
@@ -1405,6 +1420,7 @@ impl Fusion {
             gps_distance_m: self.gps_distance_m,
             distance_m,
             longest_straight_gps_m: self.longest_straight_gps_m,
+            turned_gps_rad: self.turned_gps_rad,
             step_samples: {
                 let k = 1.0 + self.x[SCALE];
                 self.step_samples
