@@ -10,8 +10,9 @@
 use std::time::Instant;
 
 use plasys_core::learn::{
-    fuse_trip, CalibrationConfig, CalibrationOutcome, CalibrationWalk, Estimate, Fusion,
-    FusionConfig, FusionResult, GateCounts, GateDecision, Merged, Priors, Profile, TimeMerge,
+    fuse_trip, walk_own_sigmas, CalibrationConfig, CalibrationOutcome, CalibrationWalk, Estimate,
+    Fusion, FusionConfig, FusionResult, GateCounts, GateDecision, Merged, Priors, Profile,
+    TimeMerge,
 };
 use plasys_core::nav::{navigate, Method, NavConfig, NavSummary};
 use plasys_core::sim::{
@@ -116,11 +117,18 @@ pub struct LearningResults {
     pub loop_duty_end_pct: f64,
     /// ... and the distance since the last fix, m.
     pub loop_duty_since_fix_m: f64,
+    /// The same loop without the profile, worst outage-end error, %.
+    pub loop_duty_no_profile_pct: f64,
+    /// The same loop with a perfect profile (the module without its gyroscope's learnable
+    /// errors, [`perfect_profile_priors`]), worst outage-end error, %: the floor.
+    pub loop_duty_perfect_pct: f64,
     /// 5 km loop, GPS in the first 5 minutes only, with the profile: end error / distance
     /// since the last fix, %.
     pub loop_first5_profile_pct: f64,
     /// ... without the profile.
     pub loop_first5_no_profile_pct: f64,
+    /// ... with a perfect profile (as `loop_duty_perfect_pct`).
+    pub loop_first5_perfect_pct: f64,
     /// GPS throughout, 30 % outliers: fused RMS error, m.
     pub outliers30_fused_rms_m: f64,
     /// ... the GPS's own RMS error (outliers excluded), m.
@@ -436,18 +444,15 @@ fn outage_end_error_pct(w: &SimWalk, r: &FusionResult, t_last_s: f64, minutes: f
 
 /// What a perfect profile would give the fusion: the module's part of the heading drift and
 /// turn gain known exactly (zero, on a module without those errors), so only each walk's own
-/// part is left (the split of [`Priors::default`] that `Profile::priors` keeps after any
-/// number of walks); the distance scale as `learned` says.
+/// part is left (`profile::walk_own_sigmas`, what `Profile::priors` keeps after any number of
+/// walks); the distance scale as `learned` says.
 pub fn perfect_profile_priors(learned: &Priors) -> Priors {
-    let d = Priors::default();
-    let walk_part = |e: Estimate| Estimate {
-        value: 0.0,
-        sigma: e.sigma * std::f64::consts::FRAC_1_SQRT_2,
-    };
+    let (drift_sigma, turn_sigma) = walk_own_sigmas();
+    let zero = |sigma: f64| Estimate { value: 0.0, sigma };
     Priors {
         scale_by_band: learned.scale_by_band,
-        drift_rad_s: walk_part(d.drift_rad_s),
-        turn_gain: walk_part(d.turn_gain),
+        drift_rad_s: zero(drift_sigma),
+        turn_gain: zero(turn_sigma),
         from_profile: true,
     }
 }
@@ -485,6 +490,42 @@ fn gps_rms(w: &SimWalk) -> f64 {
 }
 
 /// End error as % of the distance since the last accepted fix.
+/// The worst error at the end of an outage (the last stride before GPS returns after a gap of
+/// a minute or more), % of the distance walked since the last fix, and that distance, m.
+fn worst_outage_end(w: &SimWalk, r: &FusionResult) -> (f64, f64) {
+    let mut worst = (0.0f64, 0.0f64);
+    for pair in w.gps.windows(2) {
+        let (a, b) = (pair[0].t_s, pair[1].t_s);
+        if b - a < 60.0 {
+            continue;
+        }
+        let i = r.points.partition_point(|p| p.t_s < b);
+        if i == 0 {
+            continue;
+        }
+        let e = fused_error(w, r, i - 1);
+        let d = truth_distance(w, a, r.points[i - 1].t_s);
+        let pct = 100.0 * e / d.max(1.0);
+        if pct > worst.0 {
+            worst = (pct, d);
+        }
+    }
+    worst
+}
+
+/// The same walk on the same module without the gyroscope's learnable errors (scale,
+/// misalignment and the constant bias off; the noise and the bias random walk kept): what a
+/// perfect profile would leave.
+fn without_learnable_errors(spec: &WalkSpec) -> WalkSpec {
+    let mut s = spec.clone();
+    s.gyro_errors = GyroErrorSources {
+        noise: true,
+        bias_walk: true,
+        ..GyroErrorSources::NONE
+    };
+    s
+}
+
 fn end_since_fix_pct(w: &SimWalk, r: &FusionResult, last_fix_t: f64) -> (f64, f64) {
     let i = r.points.len() - 1;
     let e = fused_error(w, r, i);
@@ -621,13 +662,7 @@ pub fn evaluate(walks: u64, module: u64, progress: &dyn Fn(&str)) -> Result<Lear
         let rp = fuse_trip(&fcfg, priors.clone(), &s.track, &fixes, false)?;
         fus_s += t0.elapsed().as_secs_f64();
         let rn = fuse_trip(&fcfg, Priors::default(), &s.track, &fixes, false)?;
-        let mut spec_perfect = spec.clone();
-        spec_perfect.gyro_errors = GyroErrorSources {
-            noise: true,
-            bias_walk: true,
-            ..GyroErrorSources::NONE
-        };
-        let (wo, so, _) = simulate_and_navigate(&spec_perfect)?;
+        let (wo, so, _) = simulate_and_navigate(&without_learnable_errors(&spec))?;
         let fixes_o: Vec<GpsFix> = wo
             .gps
             .iter()
@@ -665,32 +700,24 @@ pub fn evaluate(walks: u64, module: u64, progress: &dyn Fn(&str)) -> Result<Lear
     let mut spec = walk(Scenario::Loop, 5000.0, Gait::Normal, 5, module);
     spec.gps_quality.duty_s = Some([300.0, 600.0]);
     let (w, s, _) = simulate_and_navigate(&spec)?;
+    let (wo, so, _) = simulate_and_navigate(&without_learnable_errors(&spec))?;
     let r = fuse_trip(&fcfg, priors.clone(), &s.track, &w.gps, false)?;
-    // Score the end of every outage (the last stride before GPS returns, or the walk's end).
-    let mut worst = (0.0f64, 0.0f64);
-    for pair in w.gps.windows(2) {
-        let (a, b) = (pair[0].t_s, pair[1].t_s);
-        if b - a < 60.0 {
-            continue;
-        }
-        let i = r.points.partition_point(|p| p.t_s < b);
-        if i == 0 {
-            continue;
-        }
-        let e = fused_error(&w, &r, i - 1);
-        let d = truth_distance(&w, a, r.points[i - 1].t_s);
-        let pct = 100.0 * e / d.max(1.0);
-        if pct > worst.0 {
-            worst = (pct, d);
-        }
-    }
-    let (loop_duty_end_pct, loop_duty_since_fix_m) = worst;
-    let first5: Vec<GpsFix> = w.gps.iter().copied().filter(|f| f.t_s <= 300.0).collect();
-    let last5 = first5.last().map_or(0.0, |f| f.t_s);
-    let r = fuse_trip(&fcfg, priors.clone(), &s.track, &first5, false)?;
+    let (loop_duty_end_pct, loop_duty_since_fix_m) = worst_outage_end(&w, &r);
+    let r = fuse_trip(&fcfg, Priors::default(), &s.track, &w.gps, false)?;
+    let loop_duty_no_profile_pct = worst_outage_end(&w, &r).0;
+    let r = fuse_trip(&fcfg, perfect_priors.clone(), &so.track, &wo.gps, false)?;
+    let loop_duty_perfect_pct = worst_outage_end(&wo, &r).0;
+    let first5 =
+        |w: &SimWalk| -> Vec<GpsFix> { w.gps.iter().copied().filter(|f| f.t_s <= 300.0).collect() };
+    let (fixes, fixes_o) = (first5(&w), first5(&wo));
+    let last5 = fixes.last().map_or(0.0, |f| f.t_s);
+    let r = fuse_trip(&fcfg, priors.clone(), &s.track, &fixes, false)?;
     let loop_first5_profile_pct = end_since_fix_pct(&w, &r, last5).0;
-    let r = fuse_trip(&fcfg, Priors::default(), &s.track, &first5, false)?;
+    let r = fuse_trip(&fcfg, Priors::default(), &s.track, &fixes, false)?;
     let loop_first5_no_profile_pct = end_since_fix_pct(&w, &r, last5).0;
+    let r = fuse_trip(&fcfg, perfect_priors.clone(), &so.track, &fixes_o, false)?;
+    let last5_o = fixes_o.last().map_or(0.0, |f| f.t_s);
+    let loop_first5_perfect_pct = end_since_fix_pct(&wo, &r, last5_o).0;
 
     // Outliers.
     progress("outliers");
@@ -763,8 +790,11 @@ pub fn evaluate(walks: u64, module: u64, progress: &dyn Fn(&str)) -> Result<Lear
         outages,
         loop_duty_end_pct,
         loop_duty_since_fix_m,
+        loop_duty_no_profile_pct,
+        loop_duty_perfect_pct,
         loop_first5_profile_pct,
         loop_first5_no_profile_pct,
+        loop_first5_perfect_pct,
         outliers30_fused_rms_m,
         outliers30_gps_rms_m,
         outliers30_max_jump_m,
@@ -895,12 +925,12 @@ pub fn print(r: &LearningResults) {
         "  (perfect profile: the same walks with the gyroscope's scale, misalignment and constant bias off, fused with priors that know them: the floor for any profile)"
     );
     println!(
-        "  5 km loop, GPS 5 of 15 min: worst outage-end error {:.2} % of the {:.0} m since the last fix",
-        r.loop_duty_end_pct, r.loop_duty_since_fix_m
+        "  5 km loop, GPS 5 of 15 min: worst outage-end error {:.2} % of the {:.0} m since the last fix ({:.2} % without profile, {:.2} % perfect profile)",
+        r.loop_duty_end_pct, r.loop_duty_since_fix_m, r.loop_duty_no_profile_pct, r.loop_duty_perfect_pct
     );
     println!(
-        "  5 km loop, GPS first 5 min only: {:.2} % with profile, {:.2} % without",
-        r.loop_first5_profile_pct, r.loop_first5_no_profile_pct
+        "  5 km loop, GPS first 5 min only: {:.2} % with profile, {:.2} % without, {:.2} % perfect profile",
+        r.loop_first5_profile_pct, r.loop_first5_no_profile_pct, r.loop_first5_perfect_pct
     );
     println!(
         "  30 % outliers: fused RMS {:.2} m vs GPS {:.2} m, largest move on a rejected fix {:.3} m, gate {:?}",

@@ -51,6 +51,6 @@ pub use live::{
 };
 pub use merge::{Merged, TimeMerge};
 pub use profile::{
-    module_key, CadenceBand, LearnOutcome, LearnedValue, Profile, ProfileError, ProfileSource,
-    StepModel, UserModel, PROFILE_VERSION,
+    module_key, walk_own_sigmas, CadenceBand, LearnOutcome, LearnedValue, Profile, ProfileError,
+    ProfileSource, StepModel, UserModel, PROFILE_VERSION, TURN_GAIN_WALK_SIGMA,
 };

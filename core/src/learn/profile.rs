@@ -20,22 +20,52 @@ pub const PROFILE_VERSION: u32 = 1;
 /// Good-GPS metres a walk needs to teach.
 pub const MIN_TEACHING_DISTANCE_M: f64 = 150.0;
 
-/// The heading's drift and turn gain of a walk are partly the module's (gyro scale, the part of
-/// the bias its still period does not take out) and partly the walk's own (the bias random walk,
-/// the gait, the turns). How much is which is not known before several walks agree, so the
-/// default prior's variance (a trip without a profile) is split evenly: the module's part
-/// starts with half of it and each walk's own part is the other half. Returns (the module's
-/// prior, the walk's own 1-sigma). Measured 18 Dec evening: a one-walk profile's drift
-/// +5.4 +- 8.8 deg/h and turn gain +0.0087 taken whole made a 5 km loop 2.70 % instead of 0.70 %
-/// without a profile (docs/learning.md).
-fn heading_prior_split(default: Estimate) -> (Estimate, f64) {
-    let half = default.sigma * std::f64::consts::FRAC_1_SQRT_2;
+/// The heading's drift of a walk is partly the module's (the part of the bias its still period
+/// does not take out) and partly the walk's own (the turn-on bias, the bias random walk). How
+/// much is which is not known before several walks agree, so the default prior's variance (a
+/// trip without a profile) is split evenly: the module's part starts with half of it and each
+/// walk's own part is the other half. Returns (the module's prior, the walk's own 1-sigma).
+/// Measured 18 Dec evening: a one-walk profile's drift +5.4 +- 8.8 deg/h taken whole made a
+/// 5 km loop 2.70 % instead of 0.70 % without a profile (docs/learning.md). The turn gain has
+/// its own split ([`TURN_GAIN_WALK_SIGMA`]).
+fn drift_prior_split(default: Estimate) -> (Estimate, f64) {
+    prior_split(default, default.sigma * std::f64::consts::FRAC_1_SQRT_2)
+}
+
+/// The walk's own part of the turn gain, 1-sigma (heading error per radian turned). The turn
+/// gain is the gyroscope's scale about the vertical as the navigator sees it: the module's
+/// scale factors and misalignment weighted by how the module sits, a property of the part
+/// that a walk changes only through the mounting. Measured 24 Dec on the simulator (the
+/// navigator's heading against the truth's over 1000 m outdoor walks, seeds 1-4): module 7's
+/// INS turns -0.53 / -0.73 / -0.62 / -0.41 % short (spread 0.14 %), ideal sensors -0.18 /
+/// -0.20 / -0.14 / -0.26 %. Twice the spread, for the remounting a real shoe sees.
+pub const TURN_GAIN_WALK_SIGMA: f64 = 0.003;
+
+/// Splits a default prior into the module's part (the rest of the variance) and the walk's own
+/// part (`walk_sigma`, at most the whole).
+fn prior_split(default: Estimate, walk_sigma: f64) -> (Estimate, f64) {
+    let walk = walk_sigma.min(default.sigma);
     (
         Estimate {
             value: default.value,
-            sigma: half,
+            sigma: (default.sigma.powi(2) - walk.powi(2)).max(0.0).sqrt(),
         },
-        half,
+        walk,
+    )
+}
+
+/// The turn gain's split: the module's part and the walk's own [`TURN_GAIN_WALK_SIGMA`].
+fn turn_gain_prior_split(default: Estimate) -> (Estimate, f64) {
+    prior_split(default, TURN_GAIN_WALK_SIGMA)
+}
+
+/// What a profile that knows the module perfectly would still leave open for each walk:
+/// the walk's own 1-sigma of the heading drift (rad/s) and of the turn gain.
+pub fn walk_own_sigmas() -> (f64, f64) {
+    let d = Priors::default();
+    (
+        drift_prior_split(d.drift_rad_s).1,
+        turn_gain_prior_split(d.turn_gain).1,
     )
 }
 
@@ -417,11 +447,11 @@ impl Profile {
             }
         }
         if self.drift_rad_s.walks > 0 {
-            let (_, walk) = heading_prior_split(p.drift_rad_s);
+            let (_, walk) = drift_prior_split(p.drift_rad_s);
             p.drift_rad_s = self.drift_rad_s.as_walk_prior(self.forgetting, walk);
         }
         if self.turn_gain.walks > 0 {
-            let (_, walk) = heading_prior_split(p.turn_gain);
+            let (_, walk) = turn_gain_prior_split(p.turn_gain);
             p.turn_gain = self.turn_gain.as_walk_prior(self.forgetting, walk);
         }
         p.from_profile = true;
@@ -446,10 +476,10 @@ impl Profile {
             .entry(e.band)
             .or_insert_with(|| LearnedValue::unknown(0.0, 0.03))
             .update(e.scale, m, lambda, 5e-4);
-        let (drift_module, drift_walk) = heading_prior_split(Priors::default().drift_rad_s);
+        let (drift_module, drift_walk) = drift_prior_split(Priors::default().drift_rad_s);
         self.drift_rad_s
             .update_shared(e.drift_rad_s, m, lambda, 1e-6, drift_module, drift_walk);
-        let (turn_module, turn_walk) = heading_prior_split(Priors::default().turn_gain);
+        let (turn_module, turn_walk) = turn_gain_prior_split(Priors::default().turn_gain);
         self.turn_gain
             .update_shared(e.turn_gain, m, lambda, 5e-4, turn_module, turn_walk);
         self.step_model.update(&walk.step_samples, m, lambda);
@@ -637,7 +667,7 @@ mod tests {
     #[test]
     fn a_heading_value_is_shrunk_until_walks_agree() {
         let default = Priors::default().drift_rad_s;
-        let (module, walk_sigma) = heading_prior_split(default);
+        let (module, walk_sigma) = drift_prior_split(default);
         let one_walk = Estimate {
             value: 4e-5,
             sigma: 1e-6,
@@ -665,6 +695,35 @@ mod tests {
             walk_sigma,
         );
         assert_eq!(v, before);
+    }
+
+    /// The turn gain is nearly all the module's: one calibration walk's value is mostly
+    /// believed (the drift's is halved, above), and the prior a trip gets is nearly as sure as
+    /// the walk was.
+    #[test]
+    fn one_walks_turn_gain_is_mostly_believed() {
+        let default = Priors::default().turn_gain;
+        let (module, walk_sigma) = turn_gain_prior_split(default);
+        assert!((module.sigma.hypot(walk_sigma) - default.sigma).abs() < 1e-12);
+        assert_eq!(walk_sigma, TURN_GAIN_WALK_SIGMA);
+        let one_walk = Estimate {
+            value: 0.006,
+            sigma: 0.004,
+        };
+        let mut v = LearnedValue::unknown(0.0, default.sigma);
+        v.update_shared(one_walk, 1000.0, 0.85, 5e-4, module, walk_sigma);
+        assert!(
+            v.value > 0.8 * 0.006 && v.value < 0.006,
+            "one walk: {}",
+            v.value
+        );
+        let prior = v.as_walk_prior(0.85, walk_sigma);
+        // An even split would leave 0.014 in every prior; this one is within 1.6x the walk's.
+        assert!(
+            prior.sigma > walk_sigma && prior.sigma < 1.6 * one_walk.sigma,
+            "{prior:?}"
+        );
+        assert_eq!(walk_own_sigmas().1, TURN_GAIN_WALK_SIGMA);
     }
 
     #[test]

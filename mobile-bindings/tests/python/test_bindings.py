@@ -178,9 +178,11 @@ def test_replay_a_recording_file(tmp_path):
 class Progress(pm.CalibrationListener):
     def __init__(self):
         self.n = 0
+        self.last = None
 
     def on_progress(self, progress):
         self.n += 1
+        self.last = progress
 
 
 def test_calibration_walks_on_the_simulated_module_produce_a_profile(tmp_path):
@@ -204,6 +206,10 @@ def test_calibration_walks_on_the_simulated_module_produce_a_profile(tmp_path):
         assert p.profile(s.device_id).walks == 2
         assert not p.profile("0011223344556677").calibrated
         assert progress.n > 50
+        # The turn gain is reported with what taught it: the walk's turning each way.
+        last = progress.last
+        assert 0.0 < last.turn_gain_sigma <= 0.02, last
+        assert last.turned_left_deg >= 0.0 and last.turned_right_deg >= 0.0, last
         assert not p.reset_profile().calibrated
 
 
