@@ -162,6 +162,11 @@ pub struct Profile {
     pub drift_rad_s: f64,
     /// Its 1-sigma, rad/s.
     pub drift_sigma_rad_s: f64,
+    /// Turn gain: the heading correction per radian turned (0.004 = the module's INS turns
+    /// 0.4 % short).
+    pub turn_gain: f64,
+    /// Its 1-sigma.
+    pub turn_gain_sigma: f64,
 }
 
 impl Profile {
@@ -184,6 +189,8 @@ impl Profile {
                 .collect(),
             drift_rad_s: p.drift_rad_s.value,
             drift_sigma_rad_s: p.drift_rad_s.sigma,
+            turn_gain: p.turn_gain.value,
+            turn_gain_sigma: p.turn_gain.sigma,
         }
     }
 }

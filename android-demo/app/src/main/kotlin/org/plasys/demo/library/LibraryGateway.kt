@@ -460,8 +460,11 @@ class LibraryGateway private constructor(private val client: PlasysClient) : Pla
             } else {
                 p.scales.map {
                     "Distance scale at a ${it.band} pace: ${"%.3f".format(1.0 + it.scale)} ± ${"%.3f".format(it.sigma)}"
-                } + "Heading drift: ${"%.2f".format(Math.toDegrees(p.driftRadS) * 3600.0)} ± " +
-                    "${"%.2f".format(Math.toDegrees(p.driftSigmaRadS) * 3600.0)} °/h"
+                } + listOf(
+                    "Heading drift: ${"%.2f".format(Math.toDegrees(p.driftRadS) * 3600.0)} ± " +
+                        "${"%.2f".format(Math.toDegrees(p.driftSigmaRadS) * 3600.0)} °/h",
+                    "Turn gain: ${"%+.2f".format(100.0 * p.turnGain)} ± ${"%.2f".format(100.0 * p.turnGainSigma)} % of each turn",
+                )
             }
             return Profile(
                 moduleId = p.module,

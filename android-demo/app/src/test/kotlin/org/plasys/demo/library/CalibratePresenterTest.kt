@@ -85,6 +85,7 @@ class CalibratePresenterTest {
         assertEquals(accepted.profile.distanceScale, shown.distanceScale, 1e-12)
         assertTrue("a plausible scale: ${shown.distanceScale}", shown.distanceScale in 0.8..1.25)
         assertTrue("the details say what was learned: ${shown.details}", shown.details.any { it.startsWith("Distance scale at a") })
+        assertTrue("the turn gain is shown: ${shown.details}", shown.details.any { it.startsWith("Turn gain:") })
 
         // Reset: only after confirmation.
         cal.askReset()
