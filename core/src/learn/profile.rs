@@ -38,7 +38,9 @@ fn drift_prior_split(default: Estimate) -> (Estimate, f64) {
 /// that a walk changes only through the mounting. Measured 24 Dec on the simulator (the
 /// navigator's heading against the truth's over 1000 m outdoor walks, seeds 1-4): module 7's
 /// INS turns -0.53 / -0.73 / -0.62 / -0.41 % short (spread 0.14 %), ideal sensors -0.18 /
-/// -0.20 / -0.14 / -0.26 %. Twice the spread, for the remounting a real shoe sees.
+/// -0.20 / -0.14 / -0.26 %. Twice the spread, for the remounting a real shoe sees (over
+/// 3000 m walks the same fit spreads 0.2-0.5 %, the bias random walk's wander leaking into it;
+/// docs/learning.md). The protocol's outages are flat from 0.0015 to 0.006.
 pub const TURN_GAIN_WALK_SIGMA: f64 = 0.003;
 
 /// Splits a default prior into the module's part (the rest of the variance) and the walk's own
