@@ -292,28 +292,37 @@ fn circle_walk(radius_m: f64, loops: usize) -> (Vec<StrideRecord>, Vec<GpsFix>) 
     let (mut strides, mut fixes) = (Vec::new(), Vec::new());
     for k in 0..=per_loop * loops {
         let a = std::f64::consts::TAU * k as f64 / per_loop as f64;
-        let t_s = k as f64;
         let p = [radius_m * a.sin(), radius_m * (1.0 - a.cos())];
-        strides.push(StrideRecord {
+        let (st, fix) = stride_and_fix(&frame, p, a, k as f64);
+        strides.push(st);
+        fixes.push(fix);
+    }
+    (strides, fixes)
+}
+
+/// A stride at INS position `p` (m) with heading `h` (rad) at `t_s`, and a perfect fix of it
+/// (3 m accuracy) in a GPS frame turned by 0.3 rad from the INS frame.
+fn stride_and_fix(frame: &LocalFrame, p: [f64; 2], h: f64, t_s: f64) -> (StrideRecord, GpsFix) {
+    let (s, c) = 0.3f64.sin_cos();
+    let g = frame.to_geo([c * p[0] - s * p[1], s * p[0] + c * p[1], 0.0]);
+    (
+        StrideRecord {
             t_s,
             position_m: [p[0], p[1], 0.0],
-            heading_rad: a,
+            heading_rad: h,
             sigma_m: [0.1; 3],
             activity: Activity::default(),
             floor: 0,
-        });
-        let (s, c) = 0.3f64.sin_cos();
-        let g = frame.to_geo([c * p[0] - s * p[1], s * p[0] + c * p[1], 0.0]);
-        fixes.push(GpsFix {
+        },
+        GpsFix {
             t_s,
             lat_deg: g.lat_deg,
             lon_deg: g.lon_deg,
             alt_m: g.alt_m,
             h_acc_m: 3.0,
             velocity: None,
-        });
-    }
-    (strides, fixes)
+        },
+    )
 }
 
 #[test]
@@ -575,24 +584,9 @@ fn legs_walk(legs: &[(f64, f64)]) -> (Vec<StrideRecord>, Vec<GpsFix>) {
     let (mut strides, mut fixes) = (Vec::new(), Vec::new());
     let (mut p, mut h, mut t_s) = ([0.0f64; 2], 0.0f64, 0.0f64);
     let mut push = |p: [f64; 2], h: f64, t_s: f64| {
-        strides.push(StrideRecord {
-            t_s,
-            position_m: [p[0], p[1], 0.0],
-            heading_rad: h,
-            sigma_m: [0.1; 3],
-            activity: Activity::default(),
-            floor: 0,
-        });
-        let (s, c) = 0.3f64.sin_cos();
-        let g = frame.to_geo([c * p[0] - s * p[1], s * p[0] + c * p[1], 0.0]);
-        fixes.push(GpsFix {
-            t_s,
-            lat_deg: g.lat_deg,
-            lon_deg: g.lon_deg,
-            alt_m: g.alt_m,
-            h_acc_m: 3.0,
-            velocity: None,
-        });
+        let (st, fix) = stride_and_fix(&frame, p, h, t_s);
+        strides.push(st);
+        fixes.push(fix);
     };
     push(p, h, t_s);
     for &(length_m, turn_rad) in legs {

@@ -347,18 +347,13 @@ pub fn doppler_study(walks: u64, module: u64, progress: &dyn Fn(&str)) -> Result
                 .sum();
             let _ = (t0, t1);
             let true_scale = chords / ins.max(1.0) - 1.0;
-            let fixes: Vec<GpsFix> = w.gps.iter().copied().filter(|f| f.t_s <= t_end).collect();
+            let fixes = fixes_until(&w, t_end);
             // The outage walk (as the protocol's test walks).
             let dist = 1.35 * (GPS_BEFORE_S + 31.0 * 60.0);
             let mut ospec = walk(Scenario::Outdoor, dist, Gait::Normal, seed, module);
             ospec.gps_quality.doppler = q;
             let (ow, os, _) = simulate_and_navigate(&ospec)?;
-            let ofixes: Vec<GpsFix> = ow
-                .gps
-                .iter()
-                .copied()
-                .filter(|f| f.t_s <= GPS_BEFORE_S)
-                .collect();
+            let ofixes = fixes_until(&ow, GPS_BEFORE_S);
             let t_last = ofixes.last().map_or(0.0, |f| f.t_s);
             for (u, (_, cfg)) in doppler_uses().iter().enumerate() {
                 let r = fuse_trip(cfg, Priors::default(), &track, &fixes, false)?;
@@ -490,6 +485,11 @@ fn gps_rms(w: &SimWalk) -> f64 {
 }
 
 /// End error as % of the distance since the last accepted fix.
+/// A walk's fixes up to `t_s` (the GPS before an outage that lasts to the walk's end).
+fn fixes_until(w: &SimWalk, t_s: f64) -> Vec<GpsFix> {
+    w.gps.iter().copied().filter(|f| f.t_s <= t_s).collect()
+}
+
 /// The worst error at the end of an outage (the last stride before GPS returns after a gap of
 /// a minute or more), % of the distance walked since the last fix, and that distance, m.
 fn worst_outage_end(w: &SimWalk, r: &FusionResult) -> (f64, f64) {
@@ -581,7 +581,7 @@ fn calibrate(module: u64) -> Result<Calibrated> {
     let whole = true_scale(f64::INFINITY);
     let t5 = s.track.first().map_or(0.0, |p| p.t_s) + 300.0;
     let track5: Vec<_> = s.track.iter().copied().filter(|p| p.t_s <= t5).collect();
-    let fixes5: Vec<GpsFix> = w.gps.iter().copied().filter(|f| f.t_s <= t5).collect();
+    let fixes5 = fixes_until(&w, t5);
     let r5 = fuse_trip(
         &CalibrationConfig::default().fusion,
         Priors::default(),
@@ -651,24 +651,14 @@ pub fn evaluate(walks: u64, module: u64, progress: &dyn Fn(&str)) -> Result<Lear
         let spec = walk(Scenario::Outdoor, dist, Gait::Normal, seed, module);
         let (w, s, t_nav) = simulate_and_navigate(&spec)?;
         nav_s += t_nav;
-        let fixes: Vec<GpsFix> = w
-            .gps
-            .iter()
-            .copied()
-            .filter(|f| f.t_s <= GPS_BEFORE_S)
-            .collect();
+        let fixes = fixes_until(&w, GPS_BEFORE_S);
         let t_last = fixes.last().map_or(0.0, |f| f.t_s);
         let t0 = Instant::now();
         let rp = fuse_trip(&fcfg, priors.clone(), &s.track, &fixes, false)?;
         fus_s += t0.elapsed().as_secs_f64();
         let rn = fuse_trip(&fcfg, Priors::default(), &s.track, &fixes, false)?;
         let (wo, so, _) = simulate_and_navigate(&without_learnable_errors(&spec))?;
-        let fixes_o: Vec<GpsFix> = wo
-            .gps
-            .iter()
-            .copied()
-            .filter(|f| f.t_s <= GPS_BEFORE_S)
-            .collect();
+        let fixes_o = fixes_until(&wo, GPS_BEFORE_S);
         let ro = fuse_trip(&fcfg, perfect_priors.clone(), &so.track, &fixes_o, false)?;
         let t_last_o = fixes_o.last().map_or(0.0, |f| f.t_s);
         for (k, m) in OUTAGE_MIN.iter().enumerate() {
@@ -707,9 +697,7 @@ pub fn evaluate(walks: u64, module: u64, progress: &dyn Fn(&str)) -> Result<Lear
     let loop_duty_no_profile_pct = worst_outage_end(&w, &r).0;
     let r = fuse_trip(&fcfg, perfect_priors.clone(), &so.track, &wo.gps, false)?;
     let loop_duty_perfect_pct = worst_outage_end(&wo, &r).0;
-    let first5 =
-        |w: &SimWalk| -> Vec<GpsFix> { w.gps.iter().copied().filter(|f| f.t_s <= 300.0).collect() };
-    let (fixes, fixes_o) = (first5(&w), first5(&wo));
+    let (fixes, fixes_o) = (fixes_until(&w, 300.0), fixes_until(&wo, 300.0));
     let last5 = fixes.last().map_or(0.0, |f| f.t_s);
     let r = fuse_trip(&fcfg, priors.clone(), &s.track, &fixes, false)?;
     let loop_first5_profile_pct = end_since_fix_pct(&w, &r, last5).0;
