@@ -699,3 +699,81 @@ fn a_calibration_walk_asks_for_turns_both_ways_before_it_is_done() {
         other => panic!("{other:?}"),
     }
 }
+
+/// The navigator's turn error on a walk, from the truth: least squares of the stride heading's
+/// error on the truth's turned angle and on time. Returns the turn gain that corrects it
+/// (heading correction per radian the INS turned).
+fn true_turn_gain(w: &SimWalk, s: &NavSummary) -> f64 {
+    let times: Vec<f64> = w.truth.stride_positions_m.iter().map(|r| r[0]).collect();
+    let walking: Vec<&StrideRecord> = s
+        .track
+        .iter()
+        .filter(|r| r.activity == Activity::Walk)
+        .collect();
+    let mut unwrapped: Vec<f64> = Vec::with_capacity(walking.len());
+    for r in &walking {
+        let h = match unwrapped.last() {
+            None => r.heading_rad,
+            Some(&prev) => {
+                let d = (r.heading_rad - prev + std::f64::consts::PI)
+                    .rem_euclid(std::f64::consts::TAU)
+                    - std::f64::consts::PI;
+                prev + d
+            }
+        };
+        unwrapped.push(h);
+    }
+    let truth_at = |t: f64| {
+        let i = times.partition_point(|x| *x <= t).saturating_sub(1);
+        w.truth.heading_rad[i.min(w.truth.heading_rad.len() - 1)]
+    };
+    let (t0, g0, h0) = (walking[0].t_s, truth_at(walking[0].t_s), unwrapped[0]);
+    let mut ata = nalgebra::Matrix3::<f64>::zeros();
+    let mut aty = nalgebra::Vector3::<f64>::zeros();
+    for (r, h) in walking.iter().zip(&unwrapped) {
+        let turned = truth_at(r.t_s) - g0;
+        let a = nalgebra::Vector3::new(1.0, turned, r.t_s - t0);
+        ata += a * a.transpose();
+        aty += a * ((h - h0) - turned);
+    }
+    let k = ata.lu().solve(&aty).expect("regression")[1];
+    -k / (1.0 + k)
+}
+
+#[test]
+fn a_gps_walks_turn_gain_is_the_navigators_turn_error() {
+    let (w, _) = walk(1000.0, 1, 0.0);
+    // As the product navigates (aligned to the module's sensors).
+    let s = navigate(&NavConfig::default().aligned_to(&w.device_info), &w.samples).expect("nav");
+    let truth = true_turn_gain(&w, &s);
+    // Module 7's INS turns about 0.5 % short: there is something to learn.
+    assert!(truth > 0.003, "true turn gain {truth}");
+    let r = fuse_trip(
+        &FusionConfig::default(),
+        Priors::default(),
+        &s.track,
+        &w.gps,
+        false,
+    )
+    .expect("fuse");
+    let e = r.estimate.turn_gain;
+    assert!(e.sigma < 0.006, "the walk taught little: {e:?}");
+    assert!(
+        (e.value - truth).abs() < 2.5 * e.sigma,
+        "learned {e:?}, true {truth}"
+    );
+    // And closer to the truth than half of it: a turn gain not learnt (0) fails here.
+    assert!(
+        (e.value - truth).abs() < 0.5 * truth,
+        "learned {e:?}, true {truth}"
+    );
+    // A profile taught by it hands the next trip nearly that value, nearly that sure.
+    let mut p = Profile::default();
+    p.learn(&r);
+    let prior = p.priors().turn_gain;
+    assert!(
+        (prior.value - e.value).abs() < 0.2 * e.value.abs() + 1e-4,
+        "{prior:?} vs {e:?}"
+    );
+    assert!(prior.sigma < 1.6 * e.sigma, "{prior:?} vs {e:?}");
+}
