@@ -11,13 +11,19 @@ use plasys_core::nav::{navigate, Activity, NavConfig, NavSummary, StrideRecord};
 use plasys_core::sim::{self, gps::geodetic_to_enu, Gait, Scenario, SimWalk, WalkSpec};
 use plasys_core::GpsFix;
 
-fn walk(distance_m: f64, seed: u64, outliers: f64) -> (SimWalk, NavSummary) {
+/// An outdoor walk on module 7 with GPS throughout (2 m sigma, `outliers` of the fixes wild).
+fn sim_walk(distance_m: f64, seed: u64, outliers: f64) -> SimWalk {
     let mut spec = WalkSpec::new(Scenario::Outdoor, distance_m, Gait::Normal, seed);
     spec.module_seed = Some(7);
     spec.gps_outages = false;
     spec.gps_quality.outlier_rate = outliers;
     spec.gps_quality.sigma_m = Some(2.0);
-    let w = sim::simulate(&spec).expect("sim");
+    sim::simulate(&spec).expect("sim")
+}
+
+/// [`sim_walk`] navigated with the default configuration.
+fn walk(distance_m: f64, seed: u64, outliers: f64) -> (SimWalk, NavSummary) {
+    let w = sim_walk(distance_m, seed, outliers);
     let s = navigate(&NavConfig::default(), &w.samples).expect("nav");
     (w, s)
 }
@@ -44,17 +50,22 @@ fn rms(v: &[f64]) -> f64 {
     (v.iter().map(|x| x * x).sum::<f64>() / v.len().max(1) as f64).sqrt()
 }
 
+/// The live filter over a walk with the default tuning and priors (no profile).
+fn fuse_plain(track: &[StrideRecord], fixes: &[GpsFix]) -> FusionResult {
+    fuse_trip(
+        &FusionConfig::default(),
+        Priors::default(),
+        track,
+        fixes,
+        false,
+    )
+    .expect("fuse")
+}
+
 #[test]
 fn fused_track_beats_the_gps_and_the_smoother_beats_the_live_filter() {
     let (w, s) = walk(400.0, 11, 0.01);
-    let live = fuse_trip(
-        &FusionConfig::default(),
-        Priors::default(),
-        &s.track,
-        &w.gps,
-        false,
-    )
-    .expect("fuse");
+    let live = fuse_plain(&s.track, &w.gps);
     let smooth = fuse_trip(
         &FusionConfig::default(),
         Priors::default(),
@@ -139,14 +150,7 @@ fn gps_is_never_locked_out_after_a_long_outage() {
         .copied()
         .filter(|f| f.t_s < 120.0 || f.t_s > 420.0)
         .collect();
-    let r = fuse_trip(
-        &FusionConfig::default(),
-        Priors::default(),
-        &s.track,
-        &fixes,
-        false,
-    )
-    .expect("fuse");
+    let r = fuse_plain(&s.track, &fixes);
     let end = errors(&w, &r);
     let tail = &end[end.len() - 20..];
     assert!(rms(tail) < 5.0, "after GPS came back: {:.2} m", rms(tail));
@@ -193,14 +197,7 @@ fn bad_fixes_are_counted_not_fatal() {
     }
     // A fix back in time (out of order).
     fixes.insert(40, GpsFix { t_s: 1.0, ..good });
-    let r = fuse_trip(
-        &FusionConfig::default(),
-        Priors::default(),
-        &s.track,
-        &fixes,
-        false,
-    )
-    .expect("fuse");
+    let r = fuse_plain(&s.track, &fixes);
     assert!(r.counts.invalid >= 6, "{:?}", r.counts);
     assert!(r.counts.out_of_order >= 1, "{:?}", r.counts);
     assert!(r.frame.is_some());
@@ -209,14 +206,7 @@ fn bad_fixes_are_counted_not_fatal() {
 #[test]
 fn a_profile_corrects_a_trip_without_gps_and_its_sigma_stays_honest() {
     let (w, s) = walk(500.0, 15, 0.0);
-    let calib = fuse_trip(
-        &FusionConfig::default(),
-        Priors::default(),
-        &s.track,
-        &w.gps,
-        false,
-    )
-    .expect("fuse");
+    let calib = fuse_plain(&s.track, &w.gps);
     let mut profile = Profile::new();
     profile.learn(&calib);
     assert_eq!(profile.walks, 1);
@@ -329,14 +319,7 @@ fn stride_and_fix(frame: &LocalFrame, p: [f64; 2], h: f64, t_s: f64) -> (StrideR
 fn a_walk_round_a_small_block_anchors_on_gps() {
     // A 24 m wide loop: never 30 m from its start, but 34 m across its corners.
     let (strides, fixes) = circle_walk(12.0, 4);
-    let r = fuse_trip(
-        &FusionConfig::default(),
-        Priors::default(),
-        &strides,
-        &fixes,
-        false,
-    )
-    .expect("fuse");
+    let r = fuse_plain(&strides, &fixes);
     assert!(r.frame.is_some(), "the loop never anchored: {:?}", r.counts);
     assert!(
         r.counts.accepted as f64 >= 0.95 * fixes.len() as f64,
@@ -438,14 +421,7 @@ fn doppler_variants_are_realistic_and_leave_the_positions_alone() {
 fn doppler_course_is_used_gated_and_bad_velocities_are_counted() {
     use plasys_core::GpsVelocity;
     let (w, s) = walk_doppler(600.0, 22, sim::gps::DopplerQuality::Good);
-    let r = fuse_trip(
-        &FusionConfig::default(),
-        Priors::default(),
-        &s.track,
-        &w.gps,
-        false,
-    )
-    .expect("fuse");
+    let r = fuse_plain(&s.track, &w.gps);
     let c = r.counts.doppler;
     assert!(c.bearing_used > 50, "{c:?}");
     assert!(
@@ -527,14 +503,7 @@ fn doppler_course_is_used_gated_and_bad_velocities_are_counted() {
 fn fused_distance_moves_off_the_ins_only_with_evidence() {
     // No GPS and no profile: no evidence, the distance is the INS's exactly.
     let (w, s) = walk(300.0, 23, 0.0);
-    let r = fuse_trip(
-        &FusionConfig::default(),
-        Priors::default(),
-        &s.track,
-        &[],
-        false,
-    )
-    .expect("fuse");
+    let r = fuse_plain(&s.track, &[]);
     // The INS's strides, the walk from the navigator's origin to its first stride included.
     let first = s.track[0].position_m[0].hypot(s.track[0].position_m[1]);
     let ins: f64 = first
@@ -555,14 +524,7 @@ fn fused_distance_moves_off_the_ins_only_with_evidence() {
     let mut worse = 0;
     for seed in 30..36 {
         let (w, s) = walk(60.0, seed, 0.01);
-        let r = fuse_trip(
-            &FusionConfig::default(),
-            Priors::default(),
-            &s.track,
-            &w.gps,
-            false,
-        )
-        .expect("fuse");
+        let r = fuse_plain(&s.track, &w.gps);
         let truth = w.truth.distance_m;
         let (ins, fused) = ((s.distance_m - truth).abs(), (r.distance_m - truth).abs());
         if fused > ins + 0.005 * truth {
@@ -742,20 +704,13 @@ fn true_turn_gain(w: &SimWalk, s: &NavSummary) -> f64 {
 
 #[test]
 fn a_gps_walks_turn_gain_is_the_navigators_turn_error() {
-    let (w, _) = walk(1000.0, 1, 0.0);
+    let w = sim_walk(1000.0, 1, 0.0);
     // As the product navigates (aligned to the module's sensors).
     let s = navigate(&NavConfig::default().aligned_to(&w.device_info), &w.samples).expect("nav");
     let truth = true_turn_gain(&w, &s);
     // Module 7's INS turns about 0.5 % short: there is something to learn.
     assert!(truth > 0.003, "true turn gain {truth}");
-    let r = fuse_trip(
-        &FusionConfig::default(),
-        Priors::default(),
-        &s.track,
-        &w.gps,
-        false,
-    )
-    .expect("fuse");
+    let r = fuse_plain(&s.track, &w.gps);
     let e = r.estimate.turn_gain;
     assert!(e.sigma < 0.006, "the walk taught little: {e:?}");
     assert!(
@@ -768,7 +723,7 @@ fn a_gps_walks_turn_gain_is_the_navigators_turn_error() {
         "learned {e:?}, true {truth}"
     );
     // A profile taught by it hands the next trip nearly that value, nearly that sure.
-    let mut p = Profile::default();
+    let mut p = Profile::new();
     p.learn(&r);
     let prior = p.priors().turn_gain;
     assert!(
